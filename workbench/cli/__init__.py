@@ -1,0 +1,1 @@
+"""The ``workbench`` command line: one thin module per command over the library."""

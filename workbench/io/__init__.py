@@ -1,0 +1,167 @@
+"""Test files: one adapter per format over the same :class:`~workbench.record.TestRecord`.
+
+An adapter turns a file into :class:`FileContent` (streams under the file's own names, in the
+file's time base and units) and writes a record back. Everything common to the formats lives
+here, once: the extension registry, tag mapping, unit conversion, time-stamp checks,
+alignment of multi-rate streams, required channels and atomic writes.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from workbench.align import align_streams
+from workbench.channels import si_unit
+from workbench.errors import WorkbenchError
+from workbench.io.atomic import atomic_output
+from workbench.record import TestMeta, TestRecord
+from workbench.units import to_si
+
+__all__ = [
+    "FileContent",
+    "Adapter",
+    "FORMATS",
+    "adapter_for",
+    "read_test_file",
+    "write_test_file",
+]
+
+
+@dataclass
+class FileContent:
+    """What an adapter reads from a file, before mapping and conversion.
+
+    ``streams`` maps the file's own channel name (tag) to ``(t_s, values)``, times in the file's
+    time base; streams that share a time base should share the same array object. ``units`` are
+    units the file itself declares (a CSV header ``V2.P1 [bar]``, TDMS ``unit_string``).
+    ``meta`` is the metadata embedded in the file, if the format carries it (times in test
+    time, as in the record).
+    """
+
+    streams: dict[str, tuple[np.ndarray, np.ndarray]]
+    units: dict[str, str] = field(default_factory=dict)
+    meta: TestMeta | None = None
+
+
+class Adapter(Protocol):
+    """A file format. ``read`` raises :class:`WorkbenchError` naming the file on bad content."""
+
+    name: str
+    extensions: tuple[str, ...]
+    writable: bool
+
+    def read(self, path: Path) -> FileContent: ...
+
+    def write(self, record: TestRecord, path: Path) -> None: ...
+
+
+#: format name -> module implementing it (imported on first use: heavy dependencies stay lazy)
+FORMATS: dict[str, str] = {
+    "mcap": "workbench.io.mcap_format",
+    "parquet": "workbench.io.parquet_format",
+    "csv": "workbench.io.csv_format",
+    "tdms": "workbench.io.tdms_format",
+}
+_EXTENSIONS: dict[str, str] = {".mcap": "mcap", ".parquet": "parquet", ".pq": "parquet",
+                               ".csv": "csv", ".tdms": "tdms"}
+
+
+def adapter_for(path: str | Path) -> Adapter:
+    """The adapter for ``path``'s extension; an unknown extension is an error naming the file."""
+    path = Path(path)
+    fmt = _EXTENSIONS.get(path.suffix.lower())
+    if fmt is None:
+        known = ", ".join(sorted(_EXTENSIONS))
+        raise WorkbenchError(path, f"unknown file extension {path.suffix!r} (known: {known})")
+    module = importlib.import_module(FORMATS[fmt])
+    adapter: Adapter = module.ADAPTER
+    return adapter
+
+
+def _check_time(path: Path, name: str, t: np.ndarray) -> None:
+    if t.size == 0:
+        raise WorkbenchError(path, f"channel {name!r} has no samples")
+    if not np.all(np.isfinite(t)):
+        raise WorkbenchError(path, f"channel {name!r} has a missing (NaN) time stamp")
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        i = int(bad[0])
+        what = "duplicate" if dt[i] == 0 else "decreasing"
+        raise WorkbenchError(
+            path, f"{what} timestamps in channel {name!r} at sample {i + 1} "
+            f"(t = {t[i]:.6f} s then {t[i + 1]:.6f} s)"
+        )
+
+
+def read_test_file(
+    path: str | Path,
+    *,
+    tags: Mapping[str, str] | None = None,
+    units: Mapping[str, str] | None = None,
+    meta: TestMeta | None = None,
+    required: Iterable[str] = (),
+    rate_hz: float | None = None,
+) -> TestRecord:
+    """Read one test file into a record.
+
+    ``tags`` maps the file's names to channel names; ``units`` gives the unit each channel is
+    stored in (by channel name, after mapping), converted to SI. ``meta`` (from a campaign)
+    overrides what the file embeds. ``required`` channels must be present. Channels at several
+    rates are aligned (:func:`workbench.align.align_streams`), at ``rate_hz`` if given.
+    """
+    path = Path(path)
+    adapter = adapter_for(path)
+    if not path.is_file():
+        raise WorkbenchError(path, "no such file" if not path.exists() else "not a file")
+    content = adapter.read(path)
+    tags = tags or {}
+    streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    file_units: dict[str, str] = {}
+    for raw_name, (t, v) in content.streams.items():
+        name = tags.get(raw_name, raw_name)
+        if name in streams:
+            raise WorkbenchError(path, f"two columns map to channel {name!r}")
+        t = np.asarray(t, dtype=np.float64)
+        _check_time(path, raw_name, t)
+        streams[name] = (t, v)
+        if raw_name in content.units:
+            file_units[name] = content.units[raw_name]
+    missing = [c for c in required if c not in streams]
+    if missing:
+        raise WorkbenchError(
+            path, f"required channel{'s' if len(missing) > 1 else ''} "
+            f"{', '.join(map(repr, missing))} missing"
+        )
+    t_file, data, names = align_streams(streams, rate_hz=rate_hz)
+    declared = dict(units or {})
+    for k, name in enumerate(names):
+        unit = file_units.get(name)
+        other = declared.get(name)
+        if unit is not None and other is not None and unit != other:
+            raise WorkbenchError(
+                path, f"channel {name!r} is declared in {unit!r} by the file and in {other!r} "
+                "by the campaign"
+            )
+        unit = unit or other
+        if unit is not None:
+            data[k] = to_si(data[k], unit, si_unit(name), channel=name, path=path)
+    meta = meta or content.meta or TestMeta(test_id=path.stem)
+    return TestRecord(t_file - meta.ignition_s, data, names, meta)
+
+
+def write_test_file(record: TestRecord, path: str | Path) -> Path:
+    """Write ``record`` to ``path`` (format from the extension) atomically; SI units."""
+    path = Path(path)
+    adapter = adapter_for(path)
+    if not adapter.writable:
+        raise WorkbenchError(path, f"the {adapter.name} format is read-only here")
+    with atomic_output(path) as tmp:
+        adapter.write(record, tmp)
+    return path
