@@ -169,26 +169,35 @@ def sanity_check(
     failures = [f for f in faults if f.kind in COMPONENT_FAULTS]
     if len(failures) > 1:
         kinds = ", ".join(f"{f.kind}@{f.onset_s:g}s" for f in failures)
-        raise WorkbenchError(source, f"ground truth holds {len(failures)} failures ({kinds}); "
-                                     "a scored test holds at most one")
+        raise WorkbenchError(
+            source,
+            f"ground truth holds {len(failures)} failures ({kinds}); "
+            "a scored test holds at most one",
+        )
     for f in failures:
         if not math.isfinite(f.onset_s):
             raise WorkbenchError(source, f"{f.kind} onset_s is not finite ({f.onset_s})")
         if not (math.isfinite(f.transient_s) and f.transient_s >= 0.0):
-            raise WorkbenchError(source, f"{f.kind} transient_s must be >= 0 s, got "
-                                         f"{f.transient_s}")
+            raise WorkbenchError(
+                source, f"{f.kind} transient_s must be >= 0 s, got {f.transient_s}"
+            )
         if not (0.0 < f.intensity <= 1.0):
-            raise WorkbenchError(source, f"{f.kind} intensity must be in (0, 1], got "
-                                         f"{f.intensity}")
+            raise WorkbenchError(source, f"{f.kind} intensity must be in (0, 1], got {f.intensity}")
         if not (t_first <= f.onset_s <= t_last):
-            raise WorkbenchError(source, f"{f.kind} onset {f.onset_s:g} s lies outside the test "
-                                         f"[{t_first:g}, {t_last:g}] s")
+            raise WorkbenchError(
+                source,
+                f"{f.kind} onset {f.onset_s:g} s lies outside the test [{t_first:g}, {t_last:g}] s",
+            )
         if windows.failure is None:
-            raise WorkbenchError(source, f"a {f.kind} failure is in the truth but no failure "
-                                         "window was given")
+            raise WorkbenchError(
+                source, f"a {f.kind} failure is in the truth but no failure window was given"
+            )
         if windows.failure[0] != f.onset_s:
-            raise WorkbenchError(source, f"failure window starts at {windows.failure[0]:g} s, "
-                                         f"not at the {f.kind} onset {f.onset_s:g} s")
+            raise WorkbenchError(
+                source,
+                f"failure window starts at {windows.failure[0]:g} s, "
+                f"not at the {f.kind} onset {f.onset_s:g} s",
+            )
     if not failures and windows.failure is not None:
         raise WorkbenchError(source, "a failure window was given but the truth holds no failure")
     named = [("nominal", windows.nominal)]
@@ -198,11 +207,17 @@ def sanity_check(
         if not stop_s > start_s:
             raise WorkbenchError(source, f"{name} window [{start_s:g}, {stop_s:g}) s is empty")
         if start_s < t_first or stop_s > t_last:
-            raise WorkbenchError(source, f"{name} window [{start_s:g}, {stop_s:g}) s does not fit "
-                                         f"in the test [{t_first:g}, {t_last:g}] s")
+            raise WorkbenchError(
+                source,
+                f"{name} window [{start_s:g}, {stop_s:g}) s does not fit "
+                f"in the test [{t_first:g}, {t_last:g}] s",
+            )
     if steady_from_s is not None and windows.nominal[0] < steady_from_s:
-        raise WorkbenchError(source, f"nominal window starts at {windows.nominal[0]:g} s, before "
-                                     f"the steady state ({steady_from_s:g} s)")
+        raise WorkbenchError(
+            source,
+            f"nominal window starts at {windows.nominal[0]:g} s, before "
+            f"the steady state ({steady_from_s:g} s)",
+        )
 
 
 def any_flag(flags: Iterable[np.ndarray]) -> np.ndarray:
