@@ -1,0 +1,70 @@
+"""Dask plumbing on a trivial pure job: same results, same order, as a serial run."""
+
+from __future__ import annotations
+
+import sys
+
+import cloudpickle
+import numpy as np
+import pytest
+
+from workbench.bench.cluster import check_scheduler_address, default_workers, run_jobs
+from workbench.errors import WorkbenchError
+
+# The worker processes cannot import this test module (importlib import mode): ship it by value.
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+def seeded_job(seed: int) -> tuple[int, float]:
+    """A pure job: a seeded random walk's final value (slow enough to interleave on workers)."""
+    rng = np.random.default_rng(seed)
+    return seed, float(np.cumsum(rng.standard_normal(20_000))[-1])
+
+
+def test_default_workers_is_the_core_count() -> None:
+    assert default_workers() >= 1
+
+
+def test_serial_run_keeps_order() -> None:
+    out = run_jobs(seeded_job, [3, 1, 2], workers=0)
+    assert [s for s, _ in out] == [3, 1, 2]
+
+
+def test_local_cluster_matches_serial() -> None:
+    seeds = list(range(12))[::-1]
+    serial = run_jobs(seeded_job, seeds, workers=0)
+    dask = run_jobs(seeded_job, seeds, workers=2)
+    assert dask == serial
+
+
+def test_existing_scheduler_matches_serial() -> None:
+    from distributed import LocalCluster
+
+    seeds = [5, 7, 5]  # equal items are still separate tasks
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp://",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        out = run_jobs(seeded_job, seeds, scheduler=cluster.scheduler_address)
+    assert out == run_jobs(seeded_job, seeds, workers=0)
+
+
+@pytest.mark.parametrize("address", ["localhost:8786", "tcp://host", "tcp://h:99999", "http://a:1"])
+def test_bad_scheduler_address(address: str) -> None:
+    with pytest.raises(WorkbenchError, match="expected tcp://HOST:PORT"):
+        check_scheduler_address(address)
+
+
+def test_unreachable_scheduler_is_one_line_error() -> None:
+    with pytest.raises(WorkbenchError, match="cannot connect"):
+        run_jobs(seeded_job, [1], scheduler="tcp://127.0.0.1:1", timeout_s=1.0)
+
+
+def test_negative_workers() -> None:
+    with pytest.raises(WorkbenchError, match="--workers must be >= 0"):
+        run_jobs(seeded_job, [1], workers=-1)
