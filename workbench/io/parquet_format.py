@@ -1,0 +1,93 @@
+"""Parquet test files (pyarrow).
+
+Layout: column ``t`` (float64, file time base [s]) then one float32 column per channel (SI units,
+null/NaN = missing). The test metadata lives in the schema's key-value metadata under keys
+``workbench.<key>`` (one JSON value each, see :mod:`workbench.io.metadata`); each channel field
+also carries its unit in its own field metadata (``unit``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+from workbench.io import FileContent
+from workbench.io.metadata import meta_from_fields, meta_to_fields, si_units_of
+from workbench.record import TestRecord
+
+__all__ = ["ADAPTER", "ParquetAdapter"]
+
+_PREFIX = "workbench."
+
+
+class ParquetAdapter:
+    """Reads and writes the Parquet layout described in the module docstring."""
+
+    name = "parquet"
+    extensions = (".parquet", ".pq")
+    writable = True
+
+    def read(self, path: Path) -> FileContent:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path)
+        except (pa.ArrowException, OSError) as e:
+            raise WorkbenchError(path, f"truncated or corrupt Parquet file ({e})") from None
+        names = table.column_names
+        if "t" not in names:
+            raise WorkbenchError(path, "no time column 't'")
+        t = _column(table, "t", path)
+        streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        units: dict[str, str] = {}
+        for name in names:
+            if name == "t":
+                continue
+            streams[name] = (t, _column(table, name, path))
+            field_meta = table.schema.field(name).metadata or {}
+            if b"unit" in field_meta:
+                units[name] = field_meta[b"unit"].decode()
+        raw_meta = table.schema.metadata or {}
+        fields = {
+            k.decode()[len(_PREFIX) :]: v.decode()
+            for k, v in raw_meta.items()
+            if k.decode(errors="replace").startswith(_PREFIX)
+        }
+        meta, embedded_units = meta_from_fields(fields, path)
+        for name, unit in embedded_units.items():
+            units.setdefault(name, unit)
+        return FileContent(streams=streams, units=units, meta=meta)
+
+    def write(self, record: TestRecord, path: Path) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        units = si_units_of(record.channels)
+        fields = [pa.field("t", pa.float64(), nullable=False, metadata={"unit": "s"})]
+        columns = [pa.array(record.file_time)]
+        for k, name in enumerate(record.channels):
+            meta = {"unit": units[name]} if name in units else None
+            fields.append(pa.field(name, pa.float32(), metadata=meta))
+            columns.append(pa.array(record.data[k].astype(np.float32)))
+        schema_meta = {_PREFIX + k: v for k, v in meta_to_fields(record.meta, units).items()}
+        table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=schema_meta))
+        pq.write_table(table, path, compression="zstd")
+
+
+def _column(table: object, name: str, path: Path) -> np.ndarray:
+    """Column ``name`` as a float array (nulls become NaN); a non-numeric column is an error."""
+    import pyarrow as pa
+
+    col = table.column(name)  # type: ignore[attr-defined]
+    if not (pa.types.is_floating(col.type) or pa.types.is_integer(col.type)):
+        raise WorkbenchError(path, f"column {name!r} is not numeric ({col.type})")
+    dtype = np.float32 if pa.types.is_float32(col.type) else np.float64
+    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=dtype).astype(
+        np.float64, copy=False
+    )
+
+
+ADAPTER = ParquetAdapter()
