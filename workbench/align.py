@@ -36,8 +36,16 @@ def align_streams(
     names = tuple(streams)
     if not names:
         return np.empty(0), np.empty((0, 0)), ()
+    periods: dict[int, float] = {}  # streams sharing one time array are measured once
+
+    def period(name: str) -> float:
+        ts = streams[name][0]
+        if id(ts) not in periods:
+            periods[id(ts)] = _median_period(np.asarray(ts))
+        return periods[id(ts)]
+
     if rate_hz is None:
-        fastest = min(names, key=lambda n: _median_period(np.asarray(streams[n][0])))
+        fastest = min(names, key=period)
         base = np.asarray(streams[fastest][0], dtype=np.float64)
     else:
         t0 = min(float(np.asarray(streams[n][0])[0]) for n in names)
@@ -47,12 +55,12 @@ def align_streams(
     for k, name in enumerate(names):
         ts = np.asarray(streams[name][0], dtype=np.float64)
         vs = np.asarray(streams[name][1], dtype=np.float64)
-        if ts.size == base.size and np.array_equal(ts, base):
+        if ts is base or (ts.size == base.size and np.array_equal(ts, base)):
             data[k] = vs
             continue
         idx = np.searchsorted(ts, base, side="right") - 1  # latest sample at or before
         ok = idx >= 0
         held = np.where(ok, base - ts[np.clip(idx, 0, None)], np.inf)
-        ok &= held <= max_hold_periods * _median_period(ts) + 1e-12
+        ok &= held <= max_hold_periods * period(name) + 1e-12
         data[k, ok] = vs[idx[ok]]
     return base, data, names

@@ -12,7 +12,7 @@ from workbench.io import read_test_file, write_test_file
 from workbench.record import TestRecord
 
 
-@pytest.mark.parametrize("fmt", [f for f in WRITTEN_FORMATS if f != "mcap"])
+@pytest.mark.parametrize("fmt", WRITTEN_FORMATS)
 def test_round_trip_values(fmt: str, record: TestRecord, tmp: Path) -> None:
     path = write_test_file(record, tmp / f"T07.{fmt}")
     back = read_test_file(path, meta=record.meta if fmt == "csv" else None)

@@ -124,12 +124,15 @@ def read_test_file(
     tags = tags or {}
     streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     file_units: dict[str, str] = {}
+    checked: set[int] = set()  # time arrays shared by several streams are checked once
     for raw_name, (t, v) in content.streams.items():
         name = tags.get(raw_name, raw_name)
         if name in streams:
             raise WorkbenchError(path, f"two columns map to channel {name!r}")
         t = np.asarray(t, dtype=np.float64)
-        _check_time(path, raw_name, t)
+        if id(t) not in checked:
+            _check_time(path, raw_name, t)
+            checked.add(id(t))
         streams[name] = (t, v)
         if raw_name in content.units:
             file_units[name] = content.units[raw_name]

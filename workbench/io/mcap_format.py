@@ -1,0 +1,151 @@
+"""MCAP test files, the native format: protobuf sample blocks plus a metadata record.
+
+Layout (``docs/formats.md``):
+
+- one schema ``workbench.SampleBlock`` (encoding ``protobuf``, data = a ``FileDescriptorSet``,
+  see :mod:`workbench.io.mcap_schema`), so any MCAP/protobuf reader (``mcap_protobuf``,
+  Foxglove) decodes every message;
+- one channel (topic ``/workbench/samples``) whose messages each hold a block of
+  :data:`BLOCK_SAMPLES` consecutive samples: their float64 time stamps (file time base [s]) and
+  every channel's float32 values. A file may hold several topics of this schema, each with its
+  own time base (channels at different rates); the loader aligns them;
+- message ``log_time`` is the block's first time stamp in ns (shifted to be non-negative when the
+  file's time base starts before 0); the ``t_s`` field is authoritative;
+- a ``Metadata`` record named ``workbench.test`` with the test metadata as JSON values
+  (:mod:`workbench.io.metadata`): campaign, test id, ignition, operating point, nominal flag,
+  ground-truth faults, channel units;
+- chunks compressed with zstd.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+from workbench.io import FileContent
+from workbench.io.mcap_schema import (
+    SCHEMA_ENCODING,
+    SCHEMA_NAME,
+    WireError,
+    decode_block,
+    encode_block,
+    file_descriptor_set,
+)
+from workbench.io.metadata import meta_from_fields, meta_to_fields, si_units_of
+from workbench.record import TestRecord
+
+__all__ = ["ADAPTER", "McapAdapter", "BLOCK_SAMPLES", "TOPIC", "METADATA_NAME"]
+
+#: Samples per message.
+BLOCK_SAMPLES = 1000
+TOPIC = "/workbench/samples"
+METADATA_NAME = "workbench.test"
+_CHUNK_BYTES = 4 * 1024 * 1024
+
+
+class McapAdapter:
+    """Reads and writes the MCAP layout described in the module docstring."""
+
+    name = "mcap"
+    extensions = (".mcap",)
+    writable = True
+
+    def read(self, path: Path) -> FileContent:
+        try:
+            blocks, fields = _read_raw(path)
+        except WorkbenchError:
+            raise
+        except WireError as e:
+            raise WorkbenchError(path, f"corrupt MCAP sample block ({e})") from None
+        except Exception as e:  # the mcap library raises many types on damaged input
+            detail = str(e).strip().splitlines()[0] if str(e).strip() else ""
+            raise WorkbenchError(
+                path, f"truncated or corrupt MCAP file ({type(e).__name__}: {detail})"
+            ) from None
+        meta, units = meta_from_fields(fields, path)
+        streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for topic, (t_parts, per_channel) in blocks.items():
+            t = np.concatenate(t_parts) if len(t_parts) > 1 else t_parts[0]
+            for channel, (unit, parts) in per_channel.items():
+                if channel in streams:
+                    raise WorkbenchError(path, f"channel {channel!r} appears in two topics")
+                values = np.concatenate(parts) if len(parts) > 1 else parts[0]
+                if values.size != t.size:
+                    raise WorkbenchError(
+                        path,
+                        f"channel {channel!r} on topic {topic!r} has {values.size} samples "
+                        f"for {t.size} time stamps",
+                    )
+                streams[channel] = (t, values.astype(np.float64))
+                if unit:
+                    units.setdefault(channel, unit)
+        if not streams:
+            raise WorkbenchError(path, f"no {SCHEMA_NAME} messages in the MCAP file")
+        return FileContent(streams=streams, units=units, meta=meta)
+
+    def write(self, record: TestRecord, path: Path) -> None:
+        from mcap.writer import CompressionType, Writer
+
+        units = si_units_of(record.channels)
+        t_file = record.file_time
+        data32 = record.data.astype(np.float32)
+        ns_offset = 0 if t_file.size == 0 or t_file[0] >= 0 else -int(np.floor(t_file[0] * 1e9))
+        with path.open("wb") as f:
+            writer = Writer(f, chunk_size=_CHUNK_BYTES, compression=CompressionType.ZSTD)
+            writer.start(profile="", library="workbench")
+            schema_id = writer.register_schema(
+                name=SCHEMA_NAME, encoding=SCHEMA_ENCODING, data=file_descriptor_set()
+            )
+            channel_id = writer.register_channel(
+                topic=TOPIC,
+                message_encoding=SCHEMA_ENCODING,
+                schema_id=schema_id,
+                metadata={"block_samples": str(BLOCK_SAMPLES)},
+            )
+            for seq, i0 in enumerate(range(0, t_file.size, BLOCK_SAMPLES)):
+                i1 = min(i0 + BLOCK_SAMPLES, t_file.size)
+                payload = encode_block(
+                    t_file[i0:i1],
+                    [
+                        (name, units.get(name, ""), data32[k, i0:i1])
+                        for k, name in enumerate(record.channels)
+                    ],
+                )
+                log_ns = int(round(t_file[i0] * 1e9)) + ns_offset
+                writer.add_message(
+                    channel_id, log_time=log_ns, data=payload, publish_time=log_ns, sequence=seq
+                )
+            writer.add_metadata(METADATA_NAME, meta_to_fields(record.meta, units))
+            writer.finish()
+
+
+_Blocks = dict[str, tuple[list[np.ndarray], dict[str, tuple[str, list[np.ndarray]]]]]
+
+
+def _read_raw(path: Path) -> tuple[_Blocks, dict[str, str]]:
+    """Every workbench block per topic (in log-time order) and the test metadata fields."""
+    from mcap.reader import make_reader
+
+    blocks: _Blocks = {}
+    fields: dict[str, str] = {}
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            if schema is None or schema.name != SCHEMA_NAME:
+                continue  # other topics (annotations, video, ...) are not samples
+            if channel.message_encoding != SCHEMA_ENCODING:
+                raise WireError(f"topic {channel.topic!r} is not protobuf-encoded")
+            block = decode_block(message.data)
+            t_parts, per_channel = blocks.setdefault(channel.topic, ([], {}))
+            t_parts.append(block.t_s)
+            for name, unit, values in block.series:
+                per_channel.setdefault(name, (unit, []))[1].append(values)
+        for record in reader.iter_metadata():
+            if record.name == METADATA_NAME:
+                fields = dict(record.metadata)
+    return blocks, fields
+
+
+ADAPTER = McapAdapter()
