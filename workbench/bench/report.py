@@ -1,0 +1,348 @@
+"""Benchmark outputs: ``results.csv``, ``tradeoff.csv``, ``summary.md`` and PNG plots.
+
+Every file is written atomically. The tables aggregate over seeds with the mean (rates) and the
+median (delays); the scored section of a cell is the failure's water branch (``V2`` for L2 and
+L3) or, for L1 (a combustion-side failure with no branch of its own) and the nominal runs,
+``any``: the flag of a diagnoser on any of the five branches.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from workbench.bench.paper import TABLE1_COLUMNS, TABLE1_L3
+from workbench.bench.scenarios import FAILURES, NOMINAL
+from workbench.io.atomic import atomic_output
+
+__all__ = [
+    "RESULT_COLUMNS",
+    "TRADEOFF_COLUMNS",
+    "DIAGNOSERS",
+    "ANY_SECTION",
+    "scored_section",
+    "results_frame",
+    "write_csv",
+    "summary_markdown",
+    "plot_heatmap",
+    "plot_tradeoff",
+    "write_report",
+]
+
+#: Columns of ``results.csv``: the issue's ten first, then ours.
+RESULT_COLUMNS: tuple[str, ...] = (
+    "failure", "transient", "intensity", "seed", "diagnoser", "section",
+    "gd", "fd", "delay_s", "lead_s",
+    "setting", "redline_delay_s", "fa_events", "fa_firing", "flagged", "first_alarm_s",
+)  # fmt: skip
+#: Columns of ``tradeoff.csv`` (one row per threshold of the sweep).
+TRADEOFF_COLUMNS: tuple[str, ...] = (
+    "failure", "transient", "intensity", "seed", "diagnoser", "section", "lambda",
+    "gd", "fd", "fa_events", "fa_firing", "delay_s",
+)  # fmt: skip
+#: Diagnosers in display order.
+DIAGNOSERS: tuple[str, ...] = ("PI", "KF-P", "KF-T", "redline")
+#: Pseudo-section: OR of a diagnoser's flags over the five branches.
+ANY_SECTION = "any"
+_INTENSITY_ORDER = ("max", "mid", "low")
+_TRANSIENT_ORDER = ("quick", "slow")
+
+
+def scored_section(failure: str) -> str:
+    """The section a cell is scored on (see the module docstring)."""
+    section = FAILURES.get(failure, ANY_SECTION)
+    return section if section not in ("GH2", "GOX", "chamber") else ANY_SECTION
+
+
+def results_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:
+    """Rows as a DataFrame with exactly ``columns``, sorted for a stable file."""
+    df = pd.DataFrame(list(rows), columns=list(columns))
+    keys = [c for c in ("setting", "failure", "transient", "intensity", "lambda", "seed",
+                        "diagnoser", "section") if c in df.columns]  # fmt: skip
+    return df.sort_values(keys, kind="stable").reset_index(drop=True)
+
+
+def write_csv(df: pd.DataFrame, path: Path) -> Path:
+    with atomic_output(path) as tmp:
+        df.to_csv(tmp, index=False, float_format="%.6g")
+    return path
+
+
+# --- tables ----------------------------------------------------------------------------------
+
+
+def _fmt(x: float, digits: int = 1) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return lines
+
+
+def _scored(df: pd.DataFrame, failure: str) -> pd.DataFrame:
+    return df[(df.failure == failure) & (df.section == scored_section(failure))]
+
+
+def _table1(df: pd.DataFrame, failure: str, with_paper: bool) -> list[str]:
+    """Paper-shaped table: rows diagnoser x (gd, fd), columns intensity x transient."""
+    sub = _scored(df, failure)
+    means = sub.groupby(["diagnoser", "intensity", "transient"])[["gd", "fd"]].mean()
+    header = ["diagnoser", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS]]
+    rows: list[list[str]] = []
+    for diag in DIAGNOSERS:
+        for metric in ("gd", "fd"):
+            vals = [means[metric].get((diag, i, tr), math.nan) for i, tr in TABLE1_COLUMNS]
+            rows.append(
+                [f"{diag} {metric} %", *(_fmt(v, 2 if metric == "fd" else 1) for v in vals)]
+            )
+            if with_paper and (diag, metric) in TABLE1_L3:
+                paper = TABLE1_L3[(diag, metric)]
+                rows.append([f"*paper {diag} {metric} %*", *(f"*{v:g}*" for v in paper)])
+    return _md_table(header, rows)
+
+
+def _delay_table(df: pd.DataFrame, failure: str) -> list[str]:
+    """Median detection delay [s] and detected share (delay within the failure window)."""
+    sub = _scored(df, failure)
+    header = ["diagnoser", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS]]
+    rows = []
+    for diag in DIAGNOSERS:
+        cells = []
+        for i, tr in TABLE1_COLUMNS:
+            d = sub[(sub.diagnoser == diag) & (sub.intensity == i) & (sub.transient == tr)]
+            if d.empty:
+                cells.append("-")
+                continue
+            hit = d.flagged.astype(bool)
+            med = float(np.nanmedian(d.delay_s[hit])) if hit.any() else math.nan
+            cells.append(f"{_fmt(med, 2)} ({int(hit.sum())}/{len(d)})")
+        rows.append([diag, *cells])
+    return _md_table(header, rows)
+
+
+def _lead_table(df: pd.DataFrame, failure: str) -> list[str]:
+    """Median lead time over the redlines [s] where both detect; the redline's own misses."""
+    sub = _scored(df, failure)
+    header = ["diagnoser", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS]]
+    rows = []
+    for diag in ("PI", "KF-P", "KF-T"):
+        cells = []
+        for i, tr in TABLE1_COLUMNS:
+            d = sub[(sub.diagnoser == diag) & (sub.intensity == i) & (sub.transient == tr)]
+            if d.empty:
+                cells.append("-")
+                continue
+            hit = d.flagged.astype(bool)
+            rl_miss = d.redline_delay_s.isna()
+            lead = d.lead_s.dropna()
+            text = _fmt(float(lead.median()), 2) if len(lead) else "-"
+            only = int((hit & rl_miss).sum())
+            cells.append(text + (f" (+{only} redline missed)" if only else ""))
+        rows.append([diag, *cells])
+    return _md_table(header, rows)
+
+
+def _false_alarm_table(df: pd.DataFrame) -> list[str]:
+    sub = df[(df.failure == NOMINAL) & (df.section == ANY_SECTION)]
+    header = ["diagnoser", "fd % (nominal window)", "alarm events per nominal firing",
+              "firings with an alarm"]  # fmt: skip
+    rows = []
+    for diag in DIAGNOSERS:
+        d = sub[sub.diagnoser == diag]
+        if d.empty:
+            continue
+        rows.append([
+            diag, _fmt(float(d.fd.mean()), 2), _fmt(float(d.fa_firing.mean()), 2),
+            f"{int((d.fa_firing > 0).sum())}/{len(d)}",
+        ])  # fmt: skip
+    return _md_table(header, rows)
+
+
+def _isolation_table(df: pd.DataFrame, sections: Sequence[str]) -> list[str]:
+    """Share [%] of runs in which each diagnoser/branch raised a flag in the failure window."""
+    header = ["failure", *[f"{d}/{s}" for d in DIAGNOSERS for s in sections]]
+    rows = []
+    for failure in (*FAILURES, NOMINAL):
+        sub = df[df.failure == failure]
+        if sub.empty:
+            continue
+        share = sub.groupby(["diagnoser", "section"]).flagged.mean() * 100.0
+        rows.append([failure, *(_fmt(share.get((d, s), math.nan), 0)
+                                for d in DIAGNOSERS for s in sections)])  # fmt: skip
+    return _md_table(header, rows)
+
+
+def summary_markdown(
+    results: pd.DataFrame, tradeoff: pd.DataFrame | None, info: Mapping[str, Any]
+) -> str:
+    """The benchmark's ``summary.md``."""
+    out: list[str] = ["# Diagnostic benchmark summary", ""]
+    out += [f"- {k}: {v}" for k, v in info.items()]
+    out += [
+        "",
+        "gd, fd: mean over seeds [%] on the failure's branch (V2 for L2, L3; any branch for "
+        "L1). Windows: nominal = 10 s before the onset, failure = 10 s from the onset. "
+        "Paper values (Table 1, failure L3) in italics.",
+        "",
+    ]
+    sections = [s for s in ("M", "V1", "V2", "V3", "T") if s in set(results.section)]
+    for setting in sorted(set(results.setting)):
+        df = results[results.setting == setting]
+        out += [f"## Setting: {setting}", ""]
+        for failure in FAILURES:
+            if (df.failure == failure).any():
+                out += [f"### {failure}: gd and fd [%]", ""]
+                out += _table1(df, failure, with_paper=failure == "L3") + [""]
+        for failure in FAILURES:
+            if (df.failure == failure).any():
+                out += [
+                    f"### {failure}: median detection delay [s] (detected runs / runs)",
+                    "",
+                ]
+                out += _delay_table(df, failure) + [""]
+                out += [f"### {failure}: median lead time over the redlines [s]", ""]
+                out += _lead_table(df, failure) + [""]
+        if (df.failure == NOMINAL).any():
+            out += ["### False alarms on nominal runs (any branch)", ""]
+            out += _false_alarm_table(df) + [""]
+        out += [
+            "### Isolation: runs with a flag in the failure window [%]",
+            "",
+            "Rows: the injected failure (nominal: the same window in failure-free runs). "
+            "Columns: diagnoser/branch.",
+            "",
+        ]
+        out += _isolation_table(df, sections) + [""]
+    if tradeoff is not None and not tradeoff.empty:
+        out += ["## Trade-off when lambda varies (calibrated delta)", ""]
+        out += _tradeoff_table(tradeoff) + [""]
+    return "\n".join(out)
+
+
+def _tradeoff_summary(tradeoff: pd.DataFrame) -> pd.DataFrame:
+    """Per (diagnoser, lambda): mean gd over the L2/L3 cells on V2, false alarm events per
+    nominal firing and fd on the nominal runs (any branch)."""
+    faulty = tradeoff[tradeoff.failure.isin(["L2", "L3"]) & (tradeoff.section == "V2")]
+    nominal = tradeoff[(tradeoff.failure == NOMINAL) & (tradeoff.section == ANY_SECTION)]
+    gd = faulty.groupby(["diagnoser", "lambda"]).gd.mean()
+    fa = nominal.groupby(["diagnoser", "lambda"]).fa_firing.mean()
+    fd = nominal.groupby(["diagnoser", "lambda"]).fd.mean()
+    return pd.DataFrame({"gd": gd, "fa_firing": fa, "fd": fd}).reset_index()
+
+
+def _tradeoff_table(tradeoff: pd.DataFrame) -> list[str]:
+    s = _tradeoff_summary(tradeoff)
+    rows = [
+        [r.diagnoser, f"{r['lambda']:g}", _fmt(r.gd), _fmt(r.fd, 2), _fmt(r.fa_firing, 2)]
+        for _, r in s.iterrows()
+    ]
+    return _md_table(
+        ["diagnoser", "lambda", "gd % (L2+L3 on V2)", "fd % (nominal)", "alarms per firing"], rows
+    )
+
+
+# --- plots -----------------------------------------------------------------------------------
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> Path:
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    return path
+
+
+def plot_heatmap(results: pd.DataFrame, setting: str, path: Path) -> Path:
+    """gd and fd [%] over the matrix: one row per diagnoser, one column per cell."""
+    plt = _pyplot()
+    df = results[results.setting == setting]
+    cells = [
+        (f, tr, i) for f in FAILURES for tr in _TRANSIENT_ORDER for i in _INTENSITY_ORDER
+        if ((df.failure == f) & (df.transient == tr) & (df.intensity == i)).any()
+    ]  # fmt: skip
+    diags = [d for d in DIAGNOSERS if (df.diagnoser == d).any()]
+    fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.62 * len(cells) + 2), 6.4))
+    for ax, metric, cmap in ((axes[0], "gd", "Greens"), (axes[1], "fd", "Reds")):
+        grid = np.full((len(diags), len(cells)), np.nan)
+        for j, (f, tr, i) in enumerate(cells):
+            sub = df[(df.failure == f) & (df.transient == tr) & (df.intensity == i)
+                     & (df.section == scored_section(f))]  # fmt: skip
+            for k, d in enumerate(diags):
+                grid[k, j] = sub[sub.diagnoser == d][metric].mean()
+        vmax = 100.0 if metric == "gd" else max(5.0, float(np.nanmax(grid)) if grid.size else 5)
+        im = ax.imshow(grid, cmap=cmap, vmin=0.0, vmax=vmax, aspect="auto")
+        for (k, j), v in np.ndenumerate(grid):
+            if not math.isnan(v):
+                dark = v > 0.6 * vmax
+                ax.text(j, k, f"{v:.0f}" if metric == "gd" else f"{v:.1f}", ha="center",
+                        va="center", fontsize=8, color="white" if dark else "black")  # fmt: skip
+        ax.set_yticks(range(len(diags)), diags)
+        ax.set_xticks(range(len(cells)), [f"{f}\n{tr}\n{i}" for f, tr, i in cells], fontsize=8)
+        ax.set_title(f"{metric} % (mean over seeds) - setting: {setting}")
+        fig.colorbar(im, ax=ax, fraction=0.025, pad=0.01)
+    fig.tight_layout()
+    try:
+        return _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def plot_tradeoff(tradeoff: pd.DataFrame, path: Path) -> Path:
+    """Mean gd (L2, L3 on V2) against false alarm events per nominal firing, lambda varying."""
+    plt = _pyplot()
+    s = _tradeoff_summary(tradeoff)
+    fig, ax = plt.subplots(figsize=(7.0, 4.8))
+    for diag in [d for d in DIAGNOSERS if (s.diagnoser == d).any()]:
+        d = s[s.diagnoser == diag].sort_values("lambda")
+        x = d.fa_firing.to_numpy() + 0.01  # log axis: zero alarms shown at 0.01
+        ax.plot(x, d.gd, marker="o", label=diag)
+        for xv, yv, lam in zip(x, d.gd, d["lambda"], strict=True):
+            ax.annotate(f"{lam:g}", (xv, yv), textcoords="offset points", xytext=(4, 3),
+                        fontsize=7)  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_xlabel("false alarm events per nominal firing (+0.01, log scale)")
+    ax.set_ylabel("gd % (mean over L2, L3 cells, branch V2)")
+    ax.set_ylim(-2, 102)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(title="diagnoser (labels: lambda)")
+    ax.set_title("Detection against false alarms as the CUSUM threshold lambda varies")
+    fig.tight_layout()
+    try:
+        return _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def write_report(
+    out_dir: Path,
+    results: pd.DataFrame,
+    tradeoff: pd.DataFrame | None,
+    info: Mapping[str, Any],
+) -> list[Path]:
+    """Write every output into ``out_dir`` (created if missing); returns the paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [write_csv(results, out_dir / "results.csv")]
+    if tradeoff is not None and not tradeoff.empty:
+        paths.append(write_csv(tradeoff, out_dir / "tradeoff.csv"))
+    with atomic_output(out_dir / "summary.md") as tmp:
+        tmp.write_text(summary_markdown(results, tradeoff, info) + "\n", encoding="utf-8")
+    paths.append(out_dir / "summary.md")
+    for setting in sorted(set(results.setting)):
+        paths.append(plot_heatmap(results, setting, out_dir / f"heatmap_{setting}.png"))
+    if tradeoff is not None and not tradeoff.empty:
+        paths.append(plot_tradeoff(tradeoff, out_dir / "tradeoff.png"))
+    return paths
