@@ -1,0 +1,146 @@
+"""LabVIEW TDMS test files (npTDMS): bench exports, read with the campaign's tag mapping.
+
+Reading: every numeric channel of every group is a stream named by its channel name (or
+``group/channel`` when two groups use the same name); its unit is the ``unit_string`` property.
+Its time base is, in this order:
+
+1. the group's time channel (named ``t``, ``time`` or ``Time``; unit ``s`` or ``ms``), when it
+   has as many samples as the channel;
+2. the waveform properties: ``wf_start_offset + i * wf_increment`` [s].
+
+Channels of different groups or increments may have different rates; the loader aligns them
+(:func:`workbench.align.align_streams`).
+
+Writing (to make test files and for bench tools): one group ``workbench`` with a float64 time
+channel ``t`` (file time base [s]) and one float32 channel per channel with ``unit_string`` and
+the waveform properties (``wf_increment``, ``wf_start_offset``, ``wf_samples``) so LabVIEW shows
+waveforms; the test metadata is in the file's root properties ``workbench.<key>`` (JSON values).
+Because the time channel is read first, a written file reads back bit-exact.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+from workbench.io import FileContent
+from workbench.io.metadata import meta_from_fields, meta_to_fields, si_units_of
+from workbench.record import TestRecord
+
+__all__ = ["ADAPTER", "TdmsAdapter", "TIME_CHANNELS", "GROUP"]
+
+#: Names of a group's time channel.
+TIME_CHANNELS = ("t", "time", "Time", "TIME")
+GROUP = "workbench"
+_PREFIX = "workbench."
+
+
+class TdmsAdapter:
+    """Reads LabVIEW TDMS files and writes the layout described in the module docstring."""
+
+    name = "tdms"
+    extensions = (".tdms",)
+    writable = True
+
+    def read(self, path: Path) -> FileContent:
+        from nptdms import TdmsFile
+
+        try:
+            tdms = TdmsFile.read(path)
+        except Exception as e:  # npTDMS raises several types on damaged input
+            detail = str(e).strip().splitlines()[0] if str(e).strip() else ""
+            raise WorkbenchError(
+                path, f"truncated or corrupt TDMS file ({type(e).__name__}: {detail})"
+            ) from None
+        found: list[tuple[str, str, np.ndarray, np.ndarray, str | None]] = []
+        for group in tdms.groups():
+            channels = [c for c in group.channels() if _is_numeric(c)]
+            time_ch = next((c for c in channels if c.name in TIME_CHANNELS), None)
+            t_group = _time_of(time_ch, path) if time_ch is not None else None
+            for ch in channels:
+                if ch is time_ch:
+                    continue
+                values = np.asarray(ch[:], dtype=np.float64)
+                if t_group is not None and t_group.size == values.size:
+                    t = t_group
+                elif "wf_increment" in ch.properties:
+                    t = _waveform_time(ch.properties, values.size, path, ch.name)
+                else:
+                    raise WorkbenchError(
+                        path,
+                        f"channel {group.name}/{ch.name} has no time base (no time channel of "
+                        "its length in the group and no wf_increment property)",
+                    )
+                unit = str(ch.properties.get("unit_string", "")).strip() or None
+                found.append((group.name, ch.name, t, values, unit))
+        names = [name for _, name, *_ in found]
+        streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        units: dict[str, str] = {}
+        for group_name, name, t, values, unit in found:
+            key = name if names.count(name) == 1 else f"{group_name}/{name}"
+            streams[key] = (t, values)
+            if unit is not None:
+                units[key] = unit
+        fields = {
+            k[len(_PREFIX) :]: str(v)
+            for k, v in tdms.properties.items()
+            if str(k).startswith(_PREFIX)
+        }
+        meta, embedded_units = meta_from_fields(fields, path)
+        for name, unit in embedded_units.items():
+            units.setdefault(name, unit)
+        return FileContent(streams=streams, units=units, meta=meta)
+
+    def write(self, record: TestRecord, path: Path) -> None:
+        from nptdms import ChannelObject, GroupObject, RootObject, TdmsWriter
+
+        units = si_units_of(record.channels)
+        t_file = record.file_time
+        dt_s = float(np.median(np.diff(t_file))) if t_file.size > 1 else 1.0
+        wf: dict[str, Any] = {
+            "wf_increment": dt_s,
+            "wf_start_offset": float(t_file[0]) if t_file.size else 0.0,
+            "wf_samples": int(t_file.size),
+        }
+        root_props = {_PREFIX + k: v for k, v in meta_to_fields(record.meta, units).items()}
+        objects = [
+            RootObject(properties=root_props),
+            GroupObject(GROUP),
+            ChannelObject(GROUP, "t", t_file, properties={"unit_string": "s"}),
+        ]
+        for k, name in enumerate(record.channels):
+            props = dict(wf)
+            if name in units:
+                props["unit_string"] = units[name]
+            objects.append(
+                ChannelObject(GROUP, name, record.data[k].astype(np.float32), properties=props)
+            )
+        with TdmsWriter(str(path)) as writer:
+            writer.write_segment(objects)
+
+
+def _is_numeric(channel: Any) -> bool:
+    dtype = getattr(channel, "dtype", None)
+    return dtype is not None and np.issubdtype(dtype, np.number)
+
+
+def _time_of(channel: Any, path: Path) -> np.ndarray:
+    t = np.asarray(channel[:], dtype=np.float64)
+    unit = str(channel.properties.get("unit_string", "s")).strip() or "s"
+    if unit not in ("s", "ms"):
+        raise WorkbenchError(path, f"time channel {channel.name!r} has unit {unit!r} (use s or ms)")
+    return t * 1e-3 if unit == "ms" else t
+
+
+def _waveform_time(props: Any, n: int, path: Path, name: str) -> np.ndarray:
+    increment = float(props["wf_increment"])
+    if not increment > 0:
+        raise WorkbenchError(path, f"channel {name!r} has wf_increment {increment!r} (must be > 0)")
+    offset = float(props.get("wf_start_offset", 0.0))
+    return offset + np.arange(n) * increment
+
+
+ADAPTER = TdmsAdapter()
