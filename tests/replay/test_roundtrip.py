@@ -1,0 +1,139 @@
+"""Write a replay with hand-made traces, read the .rrd back, compare with what was logged."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from replay_helpers import fake_diagnose, write_campaign
+
+from workbench.replay import layout, logger, readback
+from workbench.replay.run import SettingsRun, open_source, write_replay
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory: pytest.TempPathFactory):
+    root = tmp_path_factory.mktemp("rt")
+    camp = write_campaign(root / "camp", n_tests=2)
+    source = open_source(camp)
+    runs = [
+        SettingsRun("A", "a.toml", 1.0, "hashA", "k = 1"),
+        SettingsRun("B", "b.toml", 3.0, "hashB", "k = 3"),
+    ]
+    out = root / "camp.rrd"
+    result = write_replay(out, source, runs, fake_diagnose)
+    records = {tid: load() for tid, load, _ in source.tests}
+    return out, result, records, readback.read_rrd(out)
+
+
+def test_every_measured_channel_is_there_bit_identical(written) -> None:
+    out, _, records, data = written
+    for tid, rec in records.items():
+        t_ns = logger.test_time_ns(rec.t)
+        for ch in rec.channels:
+            ent = data[layout.meas_path(tid, ch)]
+            assert ent.rows == rec.n_samples
+            np.testing.assert_array_equal(ent.timelines["test_time"], t_ns)
+            np.testing.assert_array_equal(ent.timelines["sample"], np.arange(rec.n_samples))
+            np.testing.assert_array_equal(ent.values("Scalars:scalars"), rec[ch])
+
+
+def test_diagnoser_outputs_identical_at_logging_precision(written) -> None:
+    _, _, records, data = written
+    for tid, rec in records.items():
+        for label, scale in (("A", 1.0), ("B", 3.0)):
+            for tr in fake_diagnose(rec, scale):
+                d, s = tr.diagnoser, tr.section
+                t_ns = logger.test_time_ns(tr.t)
+                if d == "KF-P":
+                    est = data[layout.estimate_path(tid, label, s, d)]
+                    np.testing.assert_array_equal(est.timelines["test_time"], t_ns)
+                    np.testing.assert_array_equal(
+                        est.values("Measurements:values"),
+                        logger.logged_values(tr.estimate, "float32"),
+                    )
+                    np.testing.assert_array_equal(
+                        est.values("Measurements:variances"),
+                        logger.logged_values(tr.variance, "float32"),
+                    )
+                    res = data[layout.residual_path(tid, label, s, d)]
+                    np.testing.assert_array_equal(
+                        res.values("Scalars:scalars"), logger.logged_values(tr.residual, "float32")
+                    )
+                    cus = data[layout.cusum_path(tid, label, s, d)].values("Scalars:scalars")
+                    assert cus.shape == (rec.n_samples, 2)
+                    np.testing.assert_array_equal(cus[:, 0], logger.logged_values(tr.s1, "float32"))
+                    np.testing.assert_array_equal(cus[:, 1], logger.logged_values(tr.s2, "float32"))
+                    np.testing.assert_allclose(cus[:, 0], tr.s1, rtol=6e-8)
+                    thr = data[layout.threshold_path(tid, label, s, d)]
+                    np.testing.assert_array_equal(thr.values("Scalars:scalars"), [tr.threshold] * 2)
+                    np.testing.assert_array_equal(thr.timelines["test_time"], t_ns[[0, -1]])
+                else:  # all-NaN series are not logged
+                    assert layout.estimate_path(tid, label, s, d) not in data
+                    assert layout.cusum_path(tid, label, s, d) not in data
+                # the flag lane, expanded back to samples, equals the flag
+                lane = data[layout.flag_path(tid, label, s, d)]
+                idx = lane.timelines["sample"]
+                states = np.asarray(lane.strings("StateChange:state"))
+                per_sample = states[np.searchsorted(idx, np.arange(rec.n_samples), "right") - 1]
+                np.testing.assert_array_equal(per_sample == "ALARM", tr.flag)
+                np.testing.assert_array_equal(lane.timelines["test_time"], t_ns[idx])
+
+
+def test_alarm_events_and_truth_lanes(written) -> None:
+    _, result, records, data = written
+    rec = records["T02"]
+    traces = fake_diagnose(rec, 1.0)
+    events = data[layout.events_path("T02", "A")].strings("TextLog:text")
+    expected = sorted(((tr.t[i], text) for tr in traces for i, text, _ in logger.alarm_events(tr)))
+    assert events == [text for _, text in expected]
+    pattern = re.compile(r"^(KF-P|redlines) V[12] (alarm|cleared) at [+-]\d+\.\d{3} s$")
+    assert all(pattern.match(e) for e in events), events[:5]
+    assert any(e.startswith("KF-P V2 alarm at +") for e in events)
+    truth = data[layout.truth_path("T02", "V2")]
+    assert truth.strings("StateChange:state") == ["nominal", "L3 50 % quick"]
+    np.testing.assert_array_equal(
+        truth.timelines["test_time"], logger.test_time_ns(np.array([rec.t[0], 1.5]))
+    )
+    assert data[layout.truth_path("T01", "V2")].strings("StateChange:state") == ["nominal"]
+    summary = {s.test_id: s for s in result.tests}
+    assert summary["T02"].truth == "L3 V2 at +1.500 s"
+    n_raises = sum(1 for tr in traces for _, _, lv in logger.alarm_events(tr) if lv == "WARN")
+    assert summary["T02"].alarm_count("A") == n_raises
+    # a higher threshold (B) raises no more alarms than A
+    assert summary["T02"].alarm_count("B") <= summary["T02"].alarm_count("A")
+
+
+def test_every_logged_entity_reads_back_with_its_rows(written) -> None:
+    _, result, _, data = written
+    for ent in result.entities:
+        if ent.rows == 0:
+            assert ent.path not in data
+            continue
+        assert data[ent.path].rows == ent.rows, ent.path
+
+
+def test_properties_blueprint_and_verify(written) -> None:
+    out, _, _, _ = written
+    props = readback.read_properties(out)
+    assert props["campaign"]["name"] == "camp"
+    assert props["settings_A"] == {"source": "a.toml", "hash": "hashA"}
+    assert props["settings_B"]["hash"] == "hashB"
+    prov = props["provenance"]
+    assert prov["settings_hash_B"] == "hashB"
+    import rerun
+
+    assert prov["rerun_version"] == rerun.__version__
+    assert prov["git_revision"]
+    assert props["test_T02"]["faults"].startswith("L3 V2 at +1.500 s")
+    assert props["test_T02"]["pc_bar"] == 30.0
+    assert readback.has_blueprint(out)
+    assert readback.recording_ids(out) == ["camp"]
+    rerun_cli = Path(sys.executable).parent / "rerun"
+    cmd = [str(rerun_cli)] if rerun_cli.exists() else ["rerun"]
+    done = subprocess.run(cmd + ["rrd", "verify", str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

@@ -1,0 +1,207 @@
+"""The blueprint sent with a replay recording (see ``docs/replay.md``).
+
+Tabs: a campaign overview (every test aligned on ignition: chamber pressure, all flag lanes and
+fault lanes, alarm events), then one tab per test holding one tab per branch. A branch tab shows,
+per diagnoser, the measured-vs-estimated plot, the residual and the CUSUM with its threshold, one
+column per settings run (A | B side by side under one time cursor), above the branch's flag and
+fault lanes. Every time axis has an explicit ``view_range`` over the whole test (without one the
+viewer shows only about 60 s around the cursor).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import rerun as rr
+import rerun.blueprint as rrb
+
+from workbench.replay import layout
+
+__all__ = ["DiagView", "BranchView", "TestView", "full_axis", "build_blueprint"]
+
+
+@dataclass(frozen=True)
+class DiagView:
+    """What one diagnoser logged on one branch (the same for every settings run)."""
+
+    diagnoser: str
+    measured_channel: str | None = None
+    estimate: bool = False
+    residual: bool = False
+    cusum: bool = False
+
+    @property
+    def has_plots(self) -> bool:
+        return self.estimate or self.residual or self.cusum
+
+
+@dataclass(frozen=True)
+class BranchView:
+    section: str
+    diagnosers: tuple[DiagView, ...] = ()
+
+
+@dataclass(frozen=True)
+class TestView:
+    """One logged test: its id, time span [s, test time] and branches."""
+
+    __test__ = False
+
+    test_id: str
+    start_s: float
+    stop_s: float
+    branches: tuple[BranchView, ...] = ()
+    overview_channel: str | None = None
+    extra: dict[str, str] = field(default_factory=dict)
+
+
+def full_axis(start_s: float, stop_s: float) -> rrb.TimeAxis:
+    """A time axis showing ``start_s`` .. ``stop_s`` (test time [s])."""
+    return rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=start_s),
+            end=rrb.TimeRangeBoundary.absolute(seconds=stop_s),
+        )
+    )
+
+
+def _diag_row(test: TestView, section: str, label: str, title: str, d: DiagView) -> rrb.Horizontal:
+    axis = full_axis(test.start_s, test.stop_s)
+    views = []
+    if d.estimate:
+        contents = [layout.estimate_path(test.test_id, label, section, d.diagnoser)]
+        what = "estimate"
+        if d.measured_channel:
+            contents.insert(0, layout.meas_path(test.test_id, d.measured_channel))
+            what = f"{d.measured_channel} measured vs estimate"
+        views.append(
+            rrb.TimeSeriesView(
+                name=f"{title} {d.diagnoser}: {what}", origin="/", contents=contents, axis_x=axis
+            )
+        )
+    if d.residual:
+        views.append(
+            rrb.TimeSeriesView(
+                name=f"{title} {d.diagnoser}: residual",
+                origin="/",
+                contents=[layout.residual_path(test.test_id, label, section, d.diagnoser)],
+                axis_x=axis,
+            )
+        )
+    if d.cusum:
+        root = layout.diag_root(test.test_id, label, section, d.diagnoser)
+        views.append(
+            rrb.TimeSeriesView(
+                name=f"{title} {d.diagnoser}: CUSUM S1, S2, λδ", origin=f"{root}/cusum", axis_x=axis
+            )
+        )
+    return rrb.Horizontal(*views, name=f"{title} {d.diagnoser}")
+
+
+def _branch_tab(
+    test: TestView, branch: BranchView, labels: Sequence[str], titles: Sequence[str]
+) -> rrb.Vertical:
+    axis = full_axis(test.start_s, test.stop_s)
+    plotted = [d for d in branch.diagnosers if d.has_plots]
+    columns = [
+        rrb.Vertical(
+            *[_diag_row(test, branch.section, label, title, d) for d in plotted], name=title
+        )
+        for label, title in zip(labels, titles, strict=True)
+    ]
+    lanes = [layout.truth_path(test.test_id, branch.section)]
+    for label in labels:
+        lanes += [
+            layout.flag_path(test.test_id, label, branch.section, d.diagnoser)
+            for d in branch.diagnosers
+        ]
+    parts: list[rrb.Container | rrb.View] = []
+    if plotted:
+        parts.append(rrb.Horizontal(*columns) if len(columns) > 1 else columns[0])
+    parts.append(
+        rrb.StateTimelineView(
+            name=f"{test.test_id} {branch.section}: truth and flags",
+            origin="/",
+            contents=lanes,
+            time_view=axis,
+        )
+    )
+    shares = [max(len(plotted), 1) * 3.0, 1.0 + 0.25 * len(lanes)] if plotted else [1.0]
+    return rrb.Vertical(*parts, row_shares=shares, name=branch.section)
+
+
+def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
+    start = min(t.start_s for t in tests)
+    stop = max(t.stop_s for t in tests)
+    axis = full_axis(start, stop)
+    parts: list[rrb.View] = []
+    overview = [
+        layout.meas_path(t.test_id, t.overview_channel) for t in tests if t.overview_channel
+    ]
+    if overview:
+        parts.append(
+            rrb.TimeSeriesView(
+                name="all tests aligned on ignition", origin="/", contents=overview, axis_x=axis
+            )
+        )
+    lanes = []
+    for t in tests:
+        lanes.append(f"{layout.test_root(t.test_id)}/truth/**")
+        lanes += [f"{layout.settings_root(t.test_id, label)}/**/flag" for label in labels]
+    parts.append(
+        rrb.StateTimelineView(
+            name="fault lanes and flags, all tests", origin="/", contents=lanes, time_view=axis
+        )
+    )
+    parts.append(
+        rrb.TextLogView(
+            name="alarms",
+            origin="/",
+            contents=[f"{layout.test_root(t.test_id)}/*/events" for t in tests],
+        )
+    )
+    shares = [2.0, 3.0, 1.5] if overview else [3.0, 1.5]
+    return rrb.Vertical(*parts, row_shares=shares, name="overview")
+
+
+def build_blueprint(
+    tests: Sequence[TestView],
+    labels: Sequence[str],
+    titles: Sequence[str] | None = None,
+    *,
+    active: str | None = None,
+) -> rrb.Blueprint:
+    """The replay blueprint. ``labels`` are the settings labels (``A``, ``B``), ``titles`` the
+    column titles shown (``A (strict.toml)``); ``active`` the tab opened first (test id and
+    branch, e.g. ``"T03/V2"``; default: the overview for several tests, else the first branch
+    with a fault or the first branch)."""
+    titles = list(titles) if titles is not None else list(labels)
+    test_tabs = []
+    active_test = 0  # tab index: 0 is the overview, k is tests[k - 1]
+    for k, test in enumerate(tests, start=1):
+        branch_tabs = [_branch_tab(test, b, labels, titles) for b in test.branches]
+        chosen = None
+        if active and active.startswith(f"{test.test_id}/"):
+            chosen = active.split("/", 1)[1]
+            active_test = k
+        elif test.extra.get("fault_section"):
+            chosen = test.extra["fault_section"]
+        names = [b.section for b in test.branches]
+        test_tabs.append(
+            rrb.Tabs(
+                *branch_tabs,
+                name=test.test_id,
+                active_tab=names.index(chosen) if chosen in names else 0,
+            )
+        )
+    if len(tests) == 1 and active is None:
+        active_test = 1
+    root = rrb.Tabs(_overview(tests, labels), *test_tabs, active_tab=active_test)
+    return rrb.Blueprint(
+        root,
+        rrb.TimePanel(timeline="test_time", expanded=False),
+        rrb.BlueprintPanel(expanded=False),
+        rrb.SelectionPanel(expanded=False),
+        collapse_panels=False,
+    )

@@ -1,0 +1,307 @@
+"""Columnar logging of test records and diagnoser traces to a Rerun recording.
+
+Everything goes through ``send_columns`` (one call per entity and test), never one call per
+sample. Every time-series row carries two timelines: ``test_time`` (a duration relative to
+ignition, negative before it) and ``sample`` (the sample index in the test's time base).
+
+Logging precision: measured channels are logged as loaded (float64; MCAP stores them as
+float32 already). Diagnoser outputs are rounded to float32 precision by default
+(``precision="float32"``, relative error <= 6e-8) so that LZ4 finds the repeated zero bytes; the
+read-back test compares with :func:`logged_values` of the trace.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import rerun as rr
+
+from workbench.diag.base import Status, Trace
+from workbench.record import Fault, TestRecord
+from workbench.replay import layout
+
+__all__ = [
+    "Precision",
+    "FLAG_STATES",
+    "logged_values",
+    "time_indexes",
+    "test_time_ns",
+    "flag_states",
+    "state_transitions",
+    "fault_label",
+    "alarm_events",
+    "log_record",
+    "log_faults",
+    "log_trace",
+    "log_events",
+    "LoggedEntity",
+]
+
+Precision = Literal["float32", "float64"]
+
+#: Flag lane states, in order, with their colours (RGBA).
+FLAG_STATES: tuple[str, ...] = ("warm-up", "ok", "ALARM")
+_FLAG_COLORS = np.array([0x9E9E9EFF, 0x4CAF50FF, 0xEF5350FF], dtype=np.uint32)
+_TRUTH_COLORS = {"nominal": 0x4CAF50FF, "not annotated": 0x9E9E9EFF, "anomalous": 0xFFA726FF}
+_FAULT_COLOR = 0xAB47BCFF
+
+_MEAS_COLOR = [150, 150, 150]
+_EST_COLOR = [30, 136, 229]
+_RESIDUAL_COLOR = [230, 120, 30]
+_S1_COLOR = [171, 71, 188]
+_S2_COLOR = [0, 172, 193]
+_THRESHOLD_COLOR = [239, 83, 80]
+
+
+@dataclass(frozen=True)
+class LoggedEntity:
+    """What was logged on one entity: its path, archetype and number of time rows."""
+
+    path: str
+    archetype: str
+    rows: int
+
+
+def logged_values(x: np.ndarray, precision: Precision) -> np.ndarray:
+    """The float64 values as written to the recording at ``precision``."""
+    x = np.asarray(x, dtype=np.float64)
+    if precision == "float32":
+        return x.astype(np.float32).astype(np.float64)
+    return x
+
+
+def test_time_ns(t_s: np.ndarray) -> np.ndarray:
+    """Test time [s] -> integer nanoseconds, as stored on the ``test_time`` timeline."""
+    return np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
+
+
+def time_indexes(t_s: np.ndarray, sample: np.ndarray) -> list[rr.TimeColumn]:
+    """``test_time`` (duration) and ``sample`` (sequence) columns for the given rows."""
+    return [
+        rr.TimeColumn("test_time", duration=test_time_ns(t_s).astype("timedelta64[ns]")),
+        rr.TimeColumn("sample", sequence=np.asarray(sample, dtype=np.int64)),
+    ]
+
+
+def state_transitions(states: Sequence[str]) -> tuple[np.ndarray, list[str]]:
+    """Indices where ``states`` changes (the first sample included) and the new states."""
+    codes = np.asarray(states)
+    if codes.size == 0:
+        return np.zeros(0, dtype=np.int64), []
+    change = np.flatnonzero(codes[1:] != codes[:-1]) + 1
+    idx = np.concatenate([[0], change]).astype(np.int64)
+    return idx, [str(s) for s in codes[idx]]
+
+
+def flag_states(trace: Trace) -> np.ndarray:
+    """Per-sample state of the flag lane: ``warm-up``, ``ok`` or ``ALARM`` (array of str)."""
+    flag = np.asarray(trace.flag, dtype=bool)
+    warm = np.asarray(trace.status) == int(Status.WARMUP)
+    codes = np.where(flag, 2, np.where(warm, 0, 1))
+    return np.asarray(FLAG_STATES, dtype=object)[codes]
+
+
+def fault_label(fault: Fault) -> str:
+    """Lane label of a fault, e.g. ``"L3 50 % quick"`` or ``"bias V2.P1"``."""
+    if fault.is_sensor_fault:
+        return f"{fault.kind} {fault.channel or fault.section}"
+    speed = "quick" if fault.transient_s < 0.5 else "slow"
+    return f"{fault.kind} {fault.intensity * 100:.0f} % {speed}"
+
+
+def _series_style(
+    path: str,
+    names: list[str],
+    colors: list[list[int]],
+    widths: list[float],
+    rec: rr.RecordingStream,
+    *,
+    step: bool = False,
+) -> None:
+    mode = rr.components.InterpolationMode.StepAfter if step else None
+    rec.log(
+        path,
+        rr.SeriesLines(names=names, colors=colors, widths=widths, interpolation_mode=mode),
+        static=True,
+    )
+
+
+def _finite_any(x: np.ndarray) -> bool:
+    return bool(np.isfinite(x).any())
+
+
+# --- measurements ------------------------------------------------------------------------------
+
+
+def log_record(
+    rec: rr.RecordingStream, record: TestRecord, channels: Iterable[str] | None = None
+) -> list[LoggedEntity]:
+    """Log the measured channels of ``record`` (all by default), one entity per channel."""
+    test_id = record.meta.test_id or "test"
+    sample = np.arange(record.n_samples, dtype=np.int64)
+    indexes = time_indexes(record.t, sample)
+    logged = []
+    for channel in channels if channels is not None else record.channels:
+        path = layout.meas_path(test_id, channel)
+        _series_style(path, [f"{channel} measured"], [_MEAS_COLOR], [1.0], rec)
+        rec.send_columns(
+            path, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(record[channel]))
+        )
+        logged.append(LoggedEntity(path, "Scalars", record.n_samples))
+    return logged
+
+
+# --- ground truth --------------------------------------------------------------------------------
+
+
+def log_faults(
+    rec: rr.RecordingStream, record: TestRecord, sections: Iterable[str]
+) -> list[LoggedEntity]:
+    """One state lane per section: the test's annotation, then each fault from its onset on.
+
+    Faults persist once injected (SPEC section 2), so a lane switches at each onset and stays.
+    """
+    meta = record.meta
+    test_id = meta.test_id or "test"
+    t = record.t
+    base = {True: "nominal", False: "anomalous", None: "not annotated"}[meta.nominal]
+    if meta.faults:
+        base = "nominal"  # before the first onset the test runs as designed
+    logged = []
+    for section in sections:
+        faults = sorted((f for f in meta.faults if f.section == section), key=lambda f: f.onset_s)
+        labels = [base] + [fault_label(f) for f in faults]
+        onsets = [float(t[0])] + [max(f.onset_s, float(t[0])) for f in faults]
+        sample = np.searchsorted(t, onsets, side="left").clip(0, max(t.size - 1, 0))
+        values = list(dict.fromkeys(labels))
+        colors = np.array([_TRUTH_COLORS.get(v, _FAULT_COLOR) for v in values], dtype=np.uint32)
+        path = layout.truth_path(test_id, section)
+        rec.log(path, rr.StateConfiguration(values=values, colors=colors), static=True)
+        rec.send_columns(
+            path,
+            indexes=time_indexes(np.asarray(onsets), sample),
+            columns=rr.StateChange.columns(state=labels),
+        )
+        logged.append(LoggedEntity(path, "StateChange", len(labels)))
+    return logged
+
+
+# --- diagnoser outputs -------------------------------------------------------------------------
+
+
+def log_trace(
+    rec: rr.RecordingStream,
+    trace: Trace,
+    test_id: str,
+    label: str,
+    *,
+    precision: Precision = "float32",
+) -> list[LoggedEntity]:
+    """Log one diagnoser's outputs on one section; all-NaN series are left out."""
+    d, s = trace.diagnoser, trace.section
+    n = trace.t.size
+    sample = np.arange(n, dtype=np.int64)
+    indexes = time_indexes(trace.t, sample)
+    unit = f" [{trace.estimate_unit}]" if trace.estimate_unit else ""
+    name = trace.estimate_name or "estimate"
+    logged = []
+
+    if _finite_any(trace.estimate):
+        path = layout.estimate_path(test_id, label, s, d)
+        values = logged_values(trace.estimate, precision)
+        if _finite_any(trace.variance):
+            # style only: a static ``values`` component would hide the temporal one
+            rec.log(
+                path,
+                rr.Measurements.from_fields(
+                    names=[f"{d} {name} estimate ±σ{unit}"], colors=[_EST_COLOR], widths=[1.5]
+                ),
+                static=True,
+            )
+            cols = rr.Measurements.columns(
+                values=values, variances=logged_values(trace.variance, precision)
+            )
+            archetype = "Measurements"
+        else:
+            _series_style(path, [f"{d} {name} estimate{unit}"], [_EST_COLOR], [1.5], rec)
+            cols = rr.Scalars.columns(scalars=values)
+            archetype = "Scalars"
+        rec.send_columns(path, indexes=indexes, columns=cols)
+        logged.append(LoggedEntity(path, archetype, n))
+
+    if _finite_any(trace.residual):
+        path = layout.residual_path(test_id, label, s, d)
+        _series_style(path, [f"{d} residual{unit}"], [_RESIDUAL_COLOR], [1.0], rec)
+        rec.send_columns(
+            path,
+            indexes=indexes,
+            columns=rr.Scalars.columns(scalars=logged_values(trace.residual, precision)),
+        )
+        logged.append(LoggedEntity(path, "Scalars", n))
+
+    if _finite_any(trace.s1) or _finite_any(trace.s2):
+        path = layout.cusum_path(test_id, label, s, d)
+        _series_style(path, [f"{d} S1", f"{d} S2"], [_S1_COLOR, _S2_COLOR], [1.2, 1.2], rec)
+        s12 = np.column_stack(
+            [logged_values(trace.s1, precision), logged_values(trace.s2, precision)]
+        )
+        rec.send_columns(path, indexes=indexes, columns=rr.Scalars.columns(scalars=s12))
+        logged.append(LoggedEntity(path, "Scalars", n))
+        if np.isfinite(trace.threshold) and n:
+            path = layout.threshold_path(test_id, label, s, d)
+            _series_style(path, [f"{d} threshold λδ"], [_THRESHOLD_COLOR], [1.5], rec)
+            ends = np.array([0, n - 1])
+            rec.send_columns(
+                path,
+                indexes=time_indexes(trace.t[ends], ends),
+                columns=rr.Scalars.columns(scalars=np.full(2, trace.threshold)),
+            )
+            logged.append(LoggedEntity(path, "Scalars", 2))
+
+    path = layout.flag_path(test_id, label, s, d)
+    idx, states = state_transitions(list(flag_states(trace)))
+    rec.log(path, rr.StateConfiguration(values=list(FLAG_STATES), colors=_FLAG_COLORS), static=True)
+    if idx.size:
+        rec.send_columns(
+            path,
+            indexes=time_indexes(trace.t[idx], idx),
+            columns=rr.StateChange.columns(state=states),
+        )
+    logged.append(LoggedEntity(path, "StateChange", int(idx.size)))
+    return logged
+
+
+def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
+    """(sample, text, level) of each flag raise and clear, e.g. ``"PI V2 alarm at +18.231 s"``."""
+    flag = np.asarray(trace.flag, dtype=bool)
+    if flag.size == 0:
+        return []
+    prev = np.concatenate([[False], flag[:-1]])
+    events = []
+    for i in np.flatnonzero(flag != prev):
+        raised = bool(flag[i])
+        what = "alarm" if raised else "cleared"
+        text = f"{trace.diagnoser} {trace.section} {what} at {trace.t[i]:+.3f} s"
+        events.append((int(i), text, "WARN" if raised else "INFO"))
+    return events
+
+
+def log_events(
+    rec: rr.RecordingStream, traces: Sequence[Trace], test_id: str, label: str
+) -> LoggedEntity:
+    """All alarm raises and clears of one settings run as text-log events, in time order."""
+    rows = [(tr.t[i], i, text, level) for tr in traces for i, text, level in alarm_events(tr)]
+    rows.sort(key=lambda r: (r[0], r[2]))
+    path = layout.events_path(test_id, label)
+    if rows:
+        t = np.array([r[0] for r in rows])
+        sample = np.array([r[1] for r in rows])
+        rec.send_columns(
+            path,
+            indexes=time_indexes(t, sample),
+            columns=rr.TextLog.columns(text=[r[2] for r in rows], level=[r[3] for r in rows]),
+        )
+    return LoggedEntity(path, "TextLog", len(rows))

@@ -1,0 +1,132 @@
+"""Recording properties: campaign, tests, settings and provenance of a replay.
+
+Properties appear in the viewer's recording panel and come back from queries under
+``/__properties/<name>``. Each settings run and each test gets its own property name (with the
+same name, merged files would keep only one value).
+"""
+
+from __future__ import annotations
+
+import functools
+import subprocess
+from collections.abc import Mapping
+from importlib import metadata
+from pathlib import Path
+
+import rerun as rr
+
+from workbench.record import TestRecord
+from workbench.replay import layout
+
+__all__ = [
+    "provenance",
+    "git_revision",
+    "log_campaign",
+    "log_test",
+    "log_settings",
+    "log_provenance",
+]
+
+
+@functools.cache
+def git_revision(folder: str | None = None) -> str:
+    """The git revision of the workbench source (``+dirty`` if modified), or ``"unknown"``."""
+    where = Path(folder) if folder else Path(__file__).resolve().parent
+    try:
+        rev = subprocess.run(
+            ["git", "-C", str(where), "rev-parse", "--short=12", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            [
+                "git",
+                "-C",
+                str(where),
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                "workbench",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return rev + ("+dirty" if dirty else "") if rev else "unknown"
+
+
+def _version(dist: str) -> str:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def provenance(settings_hashes: Mapping[str, str]) -> dict[str, str]:
+    """Workbench version, git revision, Rerun version and the hash of each settings run."""
+    out = {
+        "workbench_version": _version("workbench"),
+        "git_revision": git_revision(),
+        "rerun_version": rr.__version__,
+    }
+    out.update({f"settings_hash_{label}": h for label, h in settings_hashes.items()})
+    return out
+
+
+def _clean(values: Mapping[str, object]) -> dict[str, object]:
+    """AnyValues accepts str, int, float and bool; everything else is shown as text."""
+    out: dict[str, object] = {}
+    for key, value in values.items():
+        if value is None:
+            continue
+        out[key] = value if isinstance(value, str | int | float | bool) else str(value)
+    return out
+
+
+def log_campaign(rec: rr.RecordingStream, values: Mapping[str, object]) -> None:
+    rec.send_property("campaign", rr.AnyValues(**_clean(values)))
+
+
+def log_test(rec: rr.RecordingStream, record: TestRecord, file: str = "") -> None:
+    """Property ``test_<id>``: file, ignition, annotation, operating point and faults."""
+    m = record.meta
+    op = m.operating_point
+    values: dict[str, object] = {
+        "test_id": m.test_id,
+        "file": file,
+        "ignition_s": m.ignition_s,
+        "nominal": {True: "nominal", False: "anomalous", None: "unknown"}[m.nominal],
+        "pc_bar": op.pc_bar if op else None,
+        "mr": op.mr if op else None,
+        "duration_s": record.duration_s,
+        "sample_rate_hz": record.sample_rate_hz,
+        "faults": "; ".join(
+            f"{f.kind} {f.section} at {f.onset_s:+.3f} s, transient "
+            f"{f.transient_s:g} s, intensity {f.intensity:g}"
+            for f in m.faults
+        )
+        or "none",
+    }
+    rec.send_property(f"test_{layout.part(m.test_id or 'test')}", rr.AnyValues(**_clean(values)))
+
+
+def log_settings(rec: rr.RecordingStream, label: str, source: str, digest: str, text: str) -> None:
+    """Property ``settings_<label>`` and the full settings TOML as a static document."""
+    rec.send_property(f"settings_{layout.part(label)}", rr.AnyValues(source=source, hash=digest))
+    rec.log(
+        f"/settings/{layout.part(label)}",
+        rr.TextDocument(
+            f"# Settings {label}: {source}\n\nhash `{digest}`\n\n```toml\n{text}\n```",
+            media_type=rr.MediaType.MARKDOWN,
+        ),
+        static=True,
+    )
+
+
+def log_provenance(rec: rr.RecordingStream, settings_hashes: Mapping[str, str]) -> None:
+    rec.send_property("provenance", rr.AnyValues(**provenance(settings_hashes)))

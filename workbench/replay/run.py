@@ -1,0 +1,326 @@
+"""``workbench replay``: load a campaign or a test, run every diagnoser, write one ``.rrd``.
+
+One recording per invocation: a campaign folder gives ``recordings/<campaign>.rrd`` holding
+every test (so the overview can align them on ignition); a single test file gives
+``recordings/<campaign>_<test>.rrd`` (or ``recordings/<file stem>.rrd`` outside a campaign).
+The file is written to a temporary file beside the target and renamed at the end; an existing
+file is kept unless ``force``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from workbench.channels import SECTIONS
+from workbench.diag.base import Trace
+from workbench.errors import WorkbenchError
+from workbench.io.atomic import atomic_output, refuse_overwrite
+from workbench.record import TestRecord
+from workbench.replay import blueprint as bp
+from workbench.replay import layout, logger, properties
+
+__all__ = [
+    "APPLICATION_ID",
+    "SettingsRun",
+    "TraceSummary",
+    "TestSummary",
+    "ReplayResult",
+    "ReplaySource",
+    "open_source",
+    "default_output",
+    "write_replay",
+    "replay",
+]
+
+#: Blueprints bind to the application id: keep it fixed.
+APPLICATION_ID = "mascotte_workbench"
+
+Diagnose = Callable[[TestRecord, Any], Sequence[Trace]]
+
+
+@dataclass(frozen=True)
+class SettingsRun:
+    """One set of diagnoser settings: its label (``A``/``B``), where it came from and its hash."""
+
+    label: str
+    source: str
+    settings: Any
+    digest: str = ""
+    text: str = ""
+
+    @property
+    def title(self) -> str:
+        return f"{self.label} ({self.source})"
+
+
+@dataclass(frozen=True)
+class TraceSummary:
+    key: str
+    alarms: int
+    first_alarm_s: float | None
+    flagged_share: float
+
+
+@dataclass
+class TestSummary:
+    """Alarms of one test per settings label."""
+
+    __test__ = False
+
+    test_id: str
+    truth: str
+    traces: dict[str, list[TraceSummary]] = field(default_factory=dict)
+
+    def alarm_count(self, label: str) -> int:
+        return sum(t.alarms for t in self.traces.get(label, []))
+
+    def first_alarm(self, label: str) -> tuple[str, float] | None:
+        hits = [
+            (t.first_alarm_s, t.key)
+            for t in self.traces.get(label, [])
+            if t.first_alarm_s is not None
+        ]
+        if not hits:
+            return None
+        t_s, key = min(hits)
+        return key, t_s
+
+
+@dataclass
+class ReplayResult:
+    output: Path
+    labels: list[str]
+    tests: list[TestSummary]
+    seconds: float
+    size_bytes: int
+    entities: list[logger.LoggedEntity]
+
+
+@dataclass
+class ReplaySource:
+    """What to replay: a campaign name, the tests (id, loader, file) and the campaign facts."""
+
+    name: str
+    tests: list[tuple[str, Callable[[], TestRecord], str]]
+    facts: dict[str, object]
+    single_test: str | None = None
+    nominal_loaders: list[Callable[[], TestRecord]] = field(default_factory=list)
+
+
+def open_source(path: str | Path) -> ReplaySource:
+    """A campaign folder (every test) or one test file (with its campaign, if any)."""
+    from workbench.campaign import find_campaign_of, load_test, open_campaign
+
+    path = Path(path)
+    if not path.exists():
+        raise WorkbenchError(path, "no such file or folder")
+    if path.is_dir():
+        camp = open_campaign(path)
+        if not camp.entries:
+            raise WorkbenchError(path / "campaign.toml", "the campaign lists no test")
+        facts = _campaign_facts(camp)
+
+        def loader(tid: str) -> Callable[[], TestRecord]:
+            return lambda: camp.load(tid)
+
+        tests = [(e.id, loader(e.id), e.file) for e in camp.entries]
+        nominal = [loader(e.id) for e in camp.entries if e.nominal]
+        return ReplaySource(camp.name, tests, facts, nominal_loaders=nominal)
+    found = find_campaign_of(path)
+    if found is None:
+        return ReplaySource(
+            path.stem,
+            [(path.stem, lambda: _with_id(load_test(path), path.stem), path.name)],
+            {"name": path.stem, "source": str(path)},
+            single_test=path.stem,
+        )
+    camp, entry = found
+    nominal = [(lambda e=e: camp.load(e.id)) for e in camp.entries if e.nominal]
+    return ReplaySource(
+        camp.name,
+        [(entry.id, lambda: camp.load(entry.id), entry.file)],
+        _campaign_facts(camp),
+        single_test=entry.id,
+        nominal_loaders=nominal,
+    )
+
+
+def _with_id(record: TestRecord, test_id: str) -> TestRecord:
+    return record if record.meta.test_id else record.with_meta(test_id=test_id)
+
+
+def _campaign_facts(camp: Any) -> dict[str, object]:
+    info = camp.info
+    return {
+        "name": info.name,
+        "bench": info.bench,
+        "date": str(info.date or ""),
+        "description": info.description,
+        "folder": str(camp.root),
+        "tests": len(info.tests),
+    }
+
+
+def default_output(source: ReplaySource, folder: str | Path = "recordings") -> Path:
+    """``recordings/<campaign>.rrd``, or ``recordings/<campaign>_<test>.rrd`` for one test."""
+    name = source.name
+    if source.single_test and source.single_test != source.name:
+        name = f"{source.name}_{source.single_test}"
+    return Path(folder) / f"{layout.part(name)}.rrd"
+
+
+def _sections_of(record: TestRecord) -> list[str]:
+    return [s for s in SECTIONS if any(c.startswith(f"{s}.") for c in record.channels)]
+
+
+def _truth_text(record: TestRecord) -> str:
+    m = record.meta
+    if m.faults:
+        return ", ".join(f"{f.kind} {f.section} at {f.onset_s:+.3f} s" for f in m.faults)
+    return {True: "nominal", False: "anomalous", None: "not annotated"}[m.nominal]
+
+
+def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) -> bp.TestView:
+    first = next(iter(traces_by_label.values()), [])
+    sections = list(dict.fromkeys(_sections_of(record) + [tr.section for tr in first]))
+    branches = []
+    for section in sections:
+        views = []
+        for tr in first:
+            if tr.section != section:
+                continue
+            has_meas = tr.measured_channel is not None and tr.measured_channel in record
+            views.append(
+                bp.DiagView(
+                    diagnoser=tr.diagnoser,
+                    measured_channel=tr.measured_channel if has_meas else None,
+                    estimate=bool(np.isfinite(tr.estimate).any()),
+                    residual=bool(np.isfinite(tr.residual).any()),
+                    cusum=bool(np.isfinite(tr.s1).any() or np.isfinite(tr.s2).any()),
+                )
+            )
+        branches.append(bp.BranchView(section, tuple(views)))
+    overview = (
+        "chamber.Pc"
+        if "chamber.Pc" in record
+        else (record.channels[0] if record.channels else None)
+    )
+    fault_sections = [f.section for f in record.meta.faults if f.section in sections]
+    extra = {"fault_section": fault_sections[0]} if fault_sections else {}
+    return bp.TestView(
+        record.meta.test_id,
+        float(record.t[0]),
+        float(record.t[-1]),
+        tuple(branches),
+        overview,
+        extra,
+    )
+
+
+def _summaries(traces: Sequence[Trace]) -> list[TraceSummary]:
+    return [
+        TraceSummary(
+            tr.key,
+            sum(1 for _, _, lv in logger.alarm_events(tr) if lv == "WARN"),
+            tr.first_alarm_s,
+            tr.flagged_share,
+        )
+        for tr in traces
+    ]
+
+
+def write_replay(
+    output: Path,
+    source: ReplaySource,
+    runs: Sequence[SettingsRun],
+    diagnose: Diagnose,
+    *,
+    precision: logger.Precision = "float32",
+    progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
+) -> ReplayResult:
+    """Log every test of ``source`` with every settings run into ``output`` (atomically)."""
+    import rerun as rr
+
+    start = time.perf_counter()
+    labels = [r.label for r in runs]
+    summaries: list[TestSummary] = []
+    entities: list[logger.LoggedEntity] = []
+    views: list[bp.TestView] = []
+    rec_id = source.name if not source.single_test else f"{source.name}_{source.single_test}"
+    with atomic_output(output) as tmp:
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=rec_id)
+        rec.set_log_time_enabled(False)
+        rec.save(tmp)
+        rec.send_recording_name(
+            f"{source.name}"
+            + (f" {source.single_test}" if source.single_test else "")
+            + (" - " + " vs ".join(r.title for r in runs))
+        )
+        properties.log_campaign(rec, source.facts)
+        properties.log_provenance(rec, {r.label: r.digest for r in runs})
+        for r in runs:
+            properties.log_settings(rec, r.label, r.source, r.digest, r.text)
+        order = range(len(source.tests))
+        for k in progress(iter(order), len(order)) if progress else order:
+            test_id, load, file = source.tests[k]
+            record = _with_id(load(), test_id)
+            properties.log_test(rec, record, file)
+            entities += logger.log_record(rec, record)
+            entities += logger.log_faults(rec, record, _sections_of(record))
+            summary = TestSummary(record.meta.test_id, _truth_text(record))
+            by_label: dict[str, Sequence[Trace]] = {}
+            for r in runs:
+                traces = list(diagnose(record, r.settings))
+                by_label[r.label] = traces
+                for tr in traces:
+                    entities += logger.log_trace(
+                        rec, tr, record.meta.test_id, r.label, precision=precision
+                    )
+                entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
+                summary.traces[r.label] = _summaries(traces)
+            views.append(_test_view(record, by_label))
+            summaries.append(summary)
+            del by_label, record
+        rec.send_blueprint(
+            bp.build_blueprint(views, labels, [r.title for r in runs]),
+            make_active=True,
+            make_default=True,
+        )
+        rec.flush()
+        rec.disconnect()
+    return ReplayResult(
+        output, labels, summaries, time.perf_counter() - start, output.stat().st_size, entities
+    )
+
+
+def replay(
+    path: str | Path,
+    settings_files: Sequence[str | Path] = (),
+    output: str | Path | None = None,
+    *,
+    force: bool = False,
+    precision: logger.Precision = "float32",
+    progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
+) -> ReplayResult:
+    """The whole command: open, resolve settings, refuse to clobber, write."""
+    from workbench.replay import settings as wsettings
+
+    if len(settings_files) > 2:
+        raise WorkbenchError(None, "at most two --settings files (A and B) can be compared")
+    source = open_source(path)
+    out = Path(output) if output is not None else default_output(source)
+    if out.suffix != ".rrd":
+        raise WorkbenchError(out, "the output must be an .rrd file")
+    refuse_overwrite(out, force)
+    if output is None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    runs = wsettings.resolve(settings_files, source)
+    return write_replay(
+        out, source, runs, wsettings.diagnose, precision=precision, progress=progress
+    )

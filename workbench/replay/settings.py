@@ -1,0 +1,76 @@
+"""Which diagnoser settings a replay uses, and the call that runs the diagnosers.
+
+With ``--settings`` files, each file is one run (``A``, then ``B``). Without, the settings are
+calibrated on the campaign's nominal tests (``nominal = true`` in ``campaign.toml``); with no
+nominal test the defaults are used (each diagnoser still identifies its reference on the test's
+own early steady-state interval, as the paper does).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from workbench.diag.base import Trace
+from workbench.record import TestRecord
+
+if TYPE_CHECKING:
+    from workbench.replay.run import ReplaySource, SettingsRun
+
+__all__ = ["resolve", "diagnose", "settings_text"]
+
+LABELS = ("A", "B")
+
+
+def settings_text(settings: Any) -> str:
+    """The settings as TOML text (for the recording's settings document)."""
+    from workbench import diag
+
+    for name in ("settings_toml", "dumps_settings", "settings_to_toml"):
+        fn = getattr(diag, name, None)
+        if fn is not None:
+            return str(fn(settings))
+    for name in ("to_toml", "dumps"):
+        fn = getattr(settings, name, None)
+        if fn is not None:
+            return str(fn())
+    return repr(settings)
+
+
+def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[SettingsRun]:
+    """One :class:`SettingsRun` per file, or one calibrated (or default) run."""
+    from workbench import diag
+    from workbench.replay.run import SettingsRun
+
+    runs = []
+    if settings_files:
+        for label, path in zip(LABELS, settings_files, strict=False):
+            settings = diag.load_settings(Path(path))
+            runs.append(
+                SettingsRun(
+                    label,
+                    Path(path).name,
+                    settings,
+                    diag.settings_hash(settings),
+                    settings_text(settings),
+                )
+            )
+        return runs
+    if source.nominal_loaders:
+        records = [load() for load in source.nominal_loaders]
+        settings = diag.calibrate(records)
+        origin = f"calibrated on {len(records)} nominal test" + ("s" if len(records) > 1 else "")
+    else:
+        settings = diag.default_settings()
+        origin = "defaults"
+    return [
+        SettingsRun("A", origin, settings, diag.settings_hash(settings), settings_text(settings))
+    ]
+
+
+def diagnose(record: TestRecord, settings: Any) -> list[Trace]:
+    """Every diagnoser on every branch of ``record``."""
+    from workbench import diag
+
+    return list(diag.run_diagnosers(record, settings))
