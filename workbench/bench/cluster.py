@@ -14,14 +14,15 @@ results are the same, in the same order, whichever way they run.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["default_workers", "check_scheduler_address", "run_jobs"]
+__all__ = ["default_workers", "check_scheduler_address", "job_runner", "run_jobs"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -55,15 +56,12 @@ def _run_on_client(client: Any, fn: Callable[[T], R], items: Sequence[T]) -> lis
     return list(client.gather(futures))
 
 
-def run_jobs(
-    fn: Callable[[T], R],
-    items: Sequence[T],
-    *,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    timeout_s: float = 10.0,
-) -> list[R]:
-    """``[fn(item) for item in items]``, serially or on Dask (see the module docstring)."""
+@contextlib.contextmanager
+def job_runner(
+    *, workers: int | None = None, scheduler: str | None = None, timeout_s: float = 10.0
+) -> Iterator[Callable[[Callable[[T], R], Sequence[T]], list[R]]]:
+    """A ``map(fn, items) -> list`` usable several times on one cluster (see the module
+    docstring); the cluster (if any) is closed when the block ends."""
     if scheduler is not None:
         check_scheduler_address(scheduler)
         from distributed import Client
@@ -73,12 +71,14 @@ def run_jobs(
         except (OSError, TimeoutError) as e:
             raise WorkbenchError(None, f"--scheduler {scheduler}: cannot connect ({e})") from None
         with client:
-            return _run_on_client(client, fn, items)
+            yield lambda fn, items: _run_on_client(client, fn, items)
+        return
     n_workers = default_workers() if workers is None else workers
     if n_workers < 0:
         raise WorkbenchError(None, f"--workers must be >= 0, got {n_workers}")
-    if n_workers == 0 or not items:
-        return _run_serial(fn, items)
+    if n_workers == 0:
+        yield _run_serial
+        return
     from distributed import Client, LocalCluster
 
     with (
@@ -91,4 +91,19 @@ def run_jobs(
         ) as cluster,
         Client(cluster) as client,
     ):
-        return _run_on_client(client, fn, items)
+        yield lambda fn, items: _run_on_client(client, fn, items)
+
+
+def run_jobs(
+    fn: Callable[[T], R],
+    items: Sequence[T],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    timeout_s: float = 10.0,
+) -> list[R]:
+    """``[fn(item) for item in items]``, serially or on Dask (see the module docstring)."""
+    if not items and scheduler is None:
+        return []
+    with job_runner(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as run:
+        return run(fn, items)
