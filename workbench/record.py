@@ -59,8 +59,12 @@ class Fault:
         return self.kind in SENSOR_FAULTS
 
     def shifted(self, dt_s: float) -> Fault:
-        """The same fault with its onset moved by ``dt_s`` seconds (time-base conversion)."""
-        return replace(self, onset_s=self.onset_s + dt_s)
+        """The same fault with its onset moved by ``dt_s`` seconds (time-base conversion).
+
+        The result is rounded to 1 ns so that test time -> file time -> test time gives back
+        the same float (``0.7 + 2.0 - 2.0`` would otherwise be ``0.7000000000000002``).
+        """
+        return replace(self, onset_s=round(self.onset_s + dt_s, 9))
 
 
 @dataclass(frozen=True)

@@ -8,3 +8,7 @@ from typing import Any
 COMMANDS: dict[str, Callable[..., Any]] = {}
 
 # Each command module is imported here, one line each, in the order shown by --help.
+from workbench.cli.info import info  # noqa: E402, I001
+COMMANDS["info"] = info
+from workbench.cli.convert import convert  # noqa: E402, I001
+COMMANDS["convert"] = convert

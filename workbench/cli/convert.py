@@ -1,0 +1,33 @@
+"""``workbench convert IN OUT``: a test file to another format, or a campaign folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def convert(
+    src: Annotated[Path, typer.Argument(metavar="IN", help="A test file or a campaign folder.")],
+    dst: Annotated[
+        Path,
+        typer.Argument(metavar="OUT", help="Output file (format from its extension) or folder."),
+    ],
+    to: Annotated[
+        str, typer.Option("--to", help="Format of a converted campaign's test files.")
+    ] = "mcap",
+    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it exists.")] = False,
+) -> None:
+    """Convert between MCAP, Parquet, CSV and TDMS (atomic; never overwrites without --force)."""
+    from workbench.errors import WorkbenchError
+    from workbench.io.convert import convert_campaign, convert_file
+
+    if not src.exists():
+        raise WorkbenchError(src, "no such file or folder")
+    if src.is_dir():
+        out = convert_campaign(src, dst, fmt=to, force=force)
+        typer.echo(f"converted campaign {src} -> {out} ({to})")
+    else:
+        out = convert_file(src, dst, force=force)
+        typer.echo(f"converted {src} -> {out}")

@@ -1,0 +1,91 @@
+"""Rich tables for ``workbench info`` (formatting only; the numbers come from the library)."""
+
+from __future__ import annotations
+
+import math
+
+from rich.console import Console
+from rich.table import Table
+
+from workbench.io.info import Description
+from workbench.io.summary import ChannelSummary, TestSummary, describe_fault, merge_channels
+
+
+def _nominal(value: bool | None) -> str:
+    return {True: "yes", False: "no", None: "unknown"}[value]
+
+
+def _num(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.6g}"
+
+
+def _channels_table(title: str, channels: tuple[ChannelSummary, ...]) -> Table:
+    table = Table(title=title, title_justify="left")
+    for name, justify in (
+        ("channel", "left"),
+        ("unit", "left"),
+        ("min", "right"),
+        ("max", "right"),
+        ("missing %", "right"),
+    ):
+        table.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
+    for c in channels:
+        table.add_row(c.name, c.unit or "-", _num(c.min), _num(c.max), f"{c.missing_pct:.2f}")
+    return table
+
+
+def _truth(s: TestSummary) -> str:
+    return "; ".join(describe_fault(f) for f in s.faults) or "none"
+
+
+def campaign_view(console: Console, d: Description) -> None:
+    info = d.campaign
+    assert info is not None
+    date = f", {info.date.isoformat()}" if info.date else ""
+    console.print(f"campaign {info.name} ({info.bench}{date}): {len(d.tests)} tests at {d.path}")
+    if info.description:
+        console.print(info.description)
+    tests = Table(title="tests", title_justify="left")
+    for name in (
+        "test",
+        "file",
+        "duration s",
+        "rate Hz",
+        "channels",
+        "nominal",
+        "operating point",
+        "ground truth (test time)",
+    ):
+        tests.add_column(name, no_wrap=name not in ("ground truth (test time)",))
+    for file, s in zip(d.files, d.tests, strict=True):
+        tests.add_row(
+            s.test_id,
+            file,
+            f"{s.duration_s:.3f}",
+            f"{s.rate_hz:.6g}",
+            str(len(s.channels)),
+            _nominal(s.nominal),
+            s.operating_point or "-",
+            _truth(s),
+        )
+    console.print(tests)
+    console.print(
+        _channels_table("channels (over all tests, SI units)", merge_channels(list(d.tests)))
+    )
+
+
+def test_view(console: Console, d: Description) -> None:
+    s = d.tests[0]
+    console.print(f"test {s.test_id} in {d.path}")
+    if d.in_campaign:
+        console.print(f"campaign: {d.in_campaign}")
+    console.print(
+        f"time: {s.t_start_s:.3f} s to {s.t_stop_s:.3f} s after ignition "
+        f"(duration {s.duration_s:.3f} s, {s.n_samples} samples, {s.rate_hz:.6g} Hz)"
+    )
+    console.print(
+        f"nominal: {_nominal(s.nominal)}"
+        + (f"; operating point: {s.operating_point}" if s.operating_point else "")
+    )
+    console.print(f"ground truth: {_truth(s)}")
+    console.print(_channels_table(f"channels ({len(s.channels)}, SI units)", s.channels))

@@ -1,0 +1,53 @@
+"""What ``workbench info`` reports: a campaign folder or a single test file, summarised."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from workbench.campaign import CAMPAIGN_FILE, CampaignInfo, find_campaign_of, open_campaign
+from workbench.campaign import load_test as _load_test
+from workbench.errors import WorkbenchError
+from workbench.io.summary import TestSummary, summarise
+
+__all__ = ["Description", "describe"]
+
+
+@dataclass(frozen=True)
+class Description:
+    """``campaign`` is set for a campaign folder (and for a file its campaign lists)."""
+
+    path: Path
+    campaign: CampaignInfo | None
+    files: tuple[str, ...]
+    tests: tuple[TestSummary, ...]
+    in_campaign: str = ""
+
+
+def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
+    """Summarise a campaign folder (every test) or one test file."""
+    path = Path(path)
+    required = tuple(required)
+    if not path.exists():
+        raise WorkbenchError(path, "no such file or folder")
+    if path.is_dir():
+        campaign = open_campaign(path)
+        summaries = tuple(
+            summarise(campaign.load(e.id, required=required)) for e in campaign.entries
+        )
+        return Description(
+            path=path,
+            campaign=campaign.info,
+            files=tuple(e.file for e in campaign.entries),
+            tests=summaries,
+        )
+    record = _load_test(path, required=required)
+    found = find_campaign_of(path)
+    return Description(
+        path=path,
+        campaign=None,
+        files=(path.name,),
+        tests=(summarise(record),),
+        in_campaign="" if found is None else f"{found[0].name} ({path.parent / CAMPAIGN_FILE})",
+    )
