@@ -1,0 +1,273 @@
+"""The stiff-safe integrator: fixed-step BDF2 (backward Euler start), Newton with analytic Jacobian.
+
+Each output sample is split into ``n_sub`` equal sub-steps ``h``. One step solves::
+
+    x_{n+1} - (4/3) x_n + (1/3) x_{n-1} = (2/3) h f(x_{n+1}, t_{n+1})        BDF2
+    x_1 - x_0 = h f(x_1, t_1)                                                  BE, first step
+
+The combustion block (two feed lines, chamber) is linear in its states once the mixture ratio is
+known, so its implicit step is solved in closed form; it drives the walls one way (the water does
+not act on the gas). Each water branch (5 states) is solved by Newton on
+``(I - g h J) dx = -(x - hist - g h f)`` with ``J`` from :func:`~workbench.sim.water.branch_rhs`.
+BDF2 is A-stable and L-stable enough that hydraulic modes with time constants far below ``h``
+are damped, not amplified.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from workbench.sim.combustion import (
+    C_STAR_TABLE_M_S,
+    MR_TABLE,
+    T_AD_TABLE_K,
+    chamber_rate_constant,
+    interp_clamped,
+)
+from workbench.sim.sequence import supply_pressure_pa, valve_opening
+from workbench.sim.thermal import gas_ha
+from workbench.sim.water import N_BRANCH_AUX, N_BRANCH_STATES, Q_NOM, branch_rhs
+
+__all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT", "G"]
+
+# indices of the global parameter vector
+G_SUPPLY, G_DRAIN, G_TIN, G_WATER_RAMP, G_IGN, G_IGN_RAMP, G_SHUT, G_SHUT_RAMP = range(8)
+G_AMB, G_PC_REF, G_VC, G_AT, G_WALL_FRAC = range(8, 13)
+# per feed line (GOX at 13, GH2 at 18): RT/V, G_reg, k_valve = A Gamma / sqrt(RT), P_set, spare
+G_LINE0 = 13
+G_LEN = 23
+G = {"len": G_LEN}
+
+N_TRUTH_PER_BRANCH = 6  # P1, P2, Q (inlet), T_in, T_out (= T2), T_wall
+N_COMB_OUT = 6  # Pc, MR, GH2.Q, GOX.Q, GH2.P, GOX.P
+N_COMB_AUX = 3  # T_ad core, c*, T_gas at the wall
+
+# fault codes of the kernel's fault table rows [code, branch, onset_file_s, transient_s, intensity]
+CODE_L1, CODE_L2, CODE_L3 = 1.0, 2.0, 3.0
+
+
+@njit(cache=True)
+def _ramp(t_s: float, onset_s: float, transient_s: float) -> float:
+    if t_s <= onset_s:
+        return 0.0
+    if transient_s <= 0.0 or t_s >= onset_s + transient_s:
+        return 1.0
+    return (t_s - onset_s) / transient_s
+
+
+@njit(cache=True)
+def _solve_small(a, b):
+    """Solve ``a x = b`` in place (Gaussian elimination, partial pivoting); ``b`` becomes ``x``."""
+    n = b.size
+    for k in range(n):
+        piv = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                piv = i
+        if piv != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[piv, j]
+                a[piv, j] = tmp
+            tmp = b[k]
+            b[k] = b[piv]
+            b[piv] = tmp
+        for i in range(k + 1, n):
+            m = a[i, k] / a[k, k]
+            if m != 0.0:
+                for j in range(k, n):
+                    a[i, j] -= m * a[k, j]
+                b[i] -= m * b[k]
+    for k in range(n - 1, -1, -1):
+        s = b[k]
+        for j in range(k + 1, n):
+            s -= a[k, j] * b[j]
+        b[k] = s / a[k, k]
+
+
+@njit(cache=True)
+def _fault_shares(t_s, faults, n_branch, leak, out_share):
+    """Fault profiles at file time ``t_s``: per-branch leak share and outlet section share,
+    and the GH2 valve section share (returned)."""
+    fuel_share = 1.0
+    for b in range(n_branch):
+        leak[b] = 0.0
+        out_share[b] = 1.0
+    for i in range(faults.shape[0]):
+        code = faults[i, 0]
+        b = int(faults[i, 1])
+        r = _ramp(t_s, faults[i, 2], faults[i, 3]) * faults[i, 4]
+        if code == CODE_L1:
+            fuel_share *= 1.0 - r
+        elif code == CODE_L2:
+            out_share[b] *= 1.0 - r
+        elif code == CODE_L3:
+            leak[b] += r
+    return fuel_share
+
+
+@njit(cache=True)
+def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, truth, aux_out):
+    """Integrate the bench from rest; fill ``truth`` and ``aux_out`` sample by sample.
+
+    ``truth`` rows: per branch [P1, P2, Q, T_in, T_out, T_wall], then [Pc, MR, GH2.Q, GOX.Q,
+    GH2.P, GOX.P]. ``aux_out`` rows: per branch [q_orifice, q_leak, q_out, Q_w, Q_g], then
+    [T_ad, c*, T_gas_wall]. Returns the number of Newton solves that hit ``max_newton``.
+    """
+    nb = bp.shape[0]
+    ns = N_BRANCH_STATES
+    h = dt_s / n_sub
+    x = np.empty((nb, ns))
+    x_prev = np.empty((nb, ns))
+    for b in range(nb):
+        x[b, 0] = g[G_DRAIN]
+        x[b, 1] = 0.0
+        x[b, 2] = g[G_DRAIN]
+        x[b, 3] = g[G_TIN]
+        x[b, 4] = g[G_TIN]
+    # combustion block: line pressures start at their set pressures (valves closed), Pc ambient
+    comb = np.empty(3)
+    comb_prev = np.empty(3)
+    comb[0] = g[G_LINE0 + 3]
+    comb[1] = g[G_LINE0 + 5 + 3]
+    comb[2] = g[G_AMB]
+    x_prev[:, :] = x
+    comb_prev[:] = comb
+
+    leak = np.empty(nb)
+    out_share = np.empty(nb)
+    f = np.empty(ns)
+    jac = np.empty((ns, ns))
+    mat = np.empty((ns, ns))
+    rhs = np.empty(ns)
+    aux = np.empty(N_BRANCH_AUX)
+    hist = np.empty(ns)
+    xn = np.empty(ns)
+    scale = np.empty(ns)
+    failures = 0
+    first = True
+    m_ox = 0.0
+    m_f = 0.0
+    mr = 0.0
+    t_gas = g[G_TIN]
+
+    for k in range(n_samples):
+        t_s = k * dt_s
+        if k > 0:
+            for _sub in range(n_sub):
+                t_s = ((k - 1) * n_sub + _sub + 1) * h
+                if first:
+                    gam, c_n, c_p = 1.0, 1.0, 0.0
+                else:
+                    gam, c_n, c_p = 2.0 / 3.0, 4.0 / 3.0, -1.0 / 3.0
+                fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
+                opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
+                # --- combustion block, closed form -----------------------------------------
+                new = np.empty(3)
+                for j in range(2):
+                    o = G_LINE0 + 5 * j
+                    share = opening * (fuel_share if j == 1 else 1.0)
+                    hst = c_n * comb[j] + c_p * comb_prev[j]
+                    # P' = RT/V (G (P_set - P) - share k_v P)
+                    new[j] = (hst + gam * h * g[o] * g[o + 1] * g[o + 3]) / (
+                        1.0 + gam * h * g[o] * (g[o + 1] + share * g[o + 2])
+                    )
+                m_ox = opening * g[G_LINE0 + 2] * new[0]
+                m_f = opening * fuel_share * g[G_LINE0 + 5 + 2] * new[1]
+                mr = m_ox / m_f if m_f > 1.0e-9 else 0.0
+                c_star = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
+                kc = chamber_rate_constant(mr, g[G_VC])
+                hst = c_n * comb[2] + c_p * comb_prev[2]
+                # Pc' = K (m_in - A_t (Pc - P_amb) / c*)
+                new[2] = (hst + gam * h * kc * (m_ox + m_f + g[G_AT] * g[G_AMB] / c_star)) / (
+                    1.0 + gam * h * kc * g[G_AT] / c_star
+                )
+                comb_prev[:] = comb
+                comb[:] = new
+                t_gas = interp_clamped(g[G_WALL_FRAC] * mr, MR_TABLE, T_AD_TABLE_K)
+                ps = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
+                # --- water branches, Newton --------------------------------------------------
+                for b in range(nb):
+                    p = bp[b]
+                    ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
+                    scale[0] = 1.0e5
+                    scale[1] = p[Q_NOM]
+                    scale[2] = 1.0e5
+                    scale[3] = 1.0
+                    scale[4] = 1.0
+                    for i in range(ns):
+                        xn[i] = x[b, i]
+                        hist[i] = c_n * x[b, i] + c_p * x_prev[b, i]
+                    xi = xn.copy()
+                    converged = False
+                    for _it in range(max_newton):
+                        branch_rhs(
+                            xi,
+                            p,
+                            ps,
+                            g[G_DRAIN],
+                            g[G_TIN],
+                            leak[b],
+                            out_share[b],
+                            ha,
+                            t_gas,
+                            f,
+                            jac,
+                            aux,
+                        )
+                        for i in range(ns):
+                            rhs[i] = -(xi[i] - hist[i] - gam * h * f[i])
+                            for j in range(ns):
+                                mat[i, j] = -gam * h * jac[i, j]
+                            mat[i, i] += 1.0
+                        _solve_small(mat, rhs)
+                        converged = True
+                        for i in range(ns):
+                            xi[i] += rhs[i]
+                            if abs(rhs[i]) > newton_tol * (abs(xi[i]) + scale[i]):
+                                converged = False
+                        if converged:
+                            break
+                    if not converged:
+                        failures += 1
+                    for i in range(ns):
+                        x_prev[b, i] = xn[i]
+                        x[b, i] = xi[i]
+                first = False
+        # --- sample -----------------------------------------------------------------------
+        _fault_shares(t_s, faults, nb, leak, out_share)
+        ps = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
+        for b in range(nb):
+            p = bp[b]
+            ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
+            branch_rhs(
+                x[b], p, ps, g[G_DRAIN], g[G_TIN], leak[b], out_share[b], ha, t_gas, f, jac, aux
+            )
+            r0 = b * N_TRUTH_PER_BRANCH
+            truth[r0 + 0, k] = x[b, 0]
+            truth[r0 + 1, k] = x[b, 2]
+            truth[r0 + 2, k] = aux[0]
+            truth[r0 + 3, k] = g[G_TIN]
+            truth[r0 + 4, k] = x[b, 3]
+            truth[r0 + 5, k] = x[b, 4]
+            a0 = b * N_BRANCH_AUX
+            aux_out[a0 + 0, k] = x[b, 1]
+            aux_out[a0 + 1, k] = aux[1]
+            aux_out[a0 + 2, k] = aux[2]
+            aux_out[a0 + 3, k] = aux[3]
+            aux_out[a0 + 4, k] = aux[4]
+        r0 = nb * N_TRUTH_PER_BRANCH
+        truth[r0 + 0, k] = comb[2]
+        truth[r0 + 1, k] = mr
+        truth[r0 + 2, k] = m_f
+        truth[r0 + 3, k] = m_ox
+        truth[r0 + 4, k] = comb[1]
+        truth[r0 + 5, k] = comb[0]
+        a0 = nb * N_BRANCH_AUX
+        aux_out[a0 + 0, k] = interp_clamped(mr, MR_TABLE, T_AD_TABLE_K)
+        aux_out[a0 + 1, k] = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
+        aux_out[a0 + 2, k] = t_gas
+    return failures

@@ -1,0 +1,246 @@
+"""The top-level simulator: :class:`SimSpec` in, :class:`SimResult` (sensor record + truth) out.
+
+Time bases: the record starts at file time 0 (water on) and ends at ``ignition_s + duration_s``;
+``duration_s`` is the test time after ignition. Samples are at ``k / rate_hz`` in file time, so
+test time ``t = k / rate_hz - ignition_s`` (negative before ignition).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workbench.channels import ALL_CHANNELS, BRANCH_SIGNALS, SECTIONS, branch_channel
+from workbench.errors import WorkbenchError
+from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord
+from workbench.sim.combustion import regulator_setpoints_pa
+from workbench.sim.failures import check_faults, fault_table
+from workbench.sim.integrate import (
+    G_AMB,
+    G_AT,
+    G_DRAIN,
+    G_IGN,
+    G_IGN_RAMP,
+    G_LEN,
+    G_LINE0,
+    G_PC_REF,
+    G_SHUT,
+    G_SHUT_RAMP,
+    G_SUPPLY,
+    G_TIN,
+    G_VC,
+    G_WALL_FRAC,
+    G_WATER_RAMP,
+    run_kernel,
+)
+from workbench.sim.params import BenchParams, default_bench
+from workbench.sim.sensors import apply_sensor_fault, first_order_lag, lag_tau_s, noise_sigma
+from workbench.sim.water import N_BRANCH_AUX, pack_branch
+
+__all__ = ["SimSpec", "SimResult", "simulate", "INTERNAL_SIGNALS", "truth_channels"]
+
+#: internal (unmeasured) signals of :attr:`SimResult.internal`, per branch
+INTERNAL_SIGNALS: tuple[str, ...] = ("q_orifice", "q_leak", "q_out", "heat_water_W", "heat_gas_W")
+_COMBUSTION_INTERNAL = ("chamber.T_ad", "chamber.c_star", "chamber.T_gas_wall")
+_TRUTH_COMBUSTION = ("chamber.Pc", "chamber.MR", "GH2.Q", "GOX.Q", "GH2.P", "GOX.P")
+
+
+def truth_channels() -> tuple[str, ...]:
+    """Channel order of the kernel's truth rows (the record uses :data:`ALL_CHANNELS`)."""
+    return (
+        tuple(branch_channel(s, sig) for s in SECTIONS for sig in BRANCH_SIGNALS)
+        + _TRUTH_COMBUSTION
+    )
+
+
+@dataclass(frozen=True)
+class SimSpec:
+    """One simulated test. Fault onsets in test time (s after ignition).
+
+    ``duration_s`` is the test time after ignition; the record covers file time
+    ``[0, ignition_s + duration_s]``. ``max_step_s`` bounds the integrator sub-step
+    (each sample is split into ``ceil(1 / (rate_hz max_step_s))`` sub-steps).
+    """
+
+    test_id: str = "T01"
+    duration_s: float = 30.0
+    rate_hz: float = 1000.0
+    seed: int = 0
+    operating_point: OperatingPoint = field(default_factory=lambda: OperatingPoint(30.0, 4.5))
+    faults: tuple[Fault, ...] = ()
+    ignition_s: float = 2.0
+    campaign: str = "sim"
+    description: str = ""
+    max_step_s: float = 5.0e-4
+    newton_tol: float = 1.0e-10
+    noise: bool = True
+
+    @property
+    def n_samples(self) -> int:
+        return int(math.floor((self.ignition_s + self.duration_s) * self.rate_hz + 1e-9)) + 1
+
+    @property
+    def substeps(self) -> int:
+        return max(1, math.ceil(1.0 / (self.rate_hz * self.max_step_s) - 1e-9))
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """A simulated test: the sensor record, the noise-free truth, internal signals.
+
+    ``record``: sensor outputs (lag, noise, sensor faults), ground truth in ``record.meta``.
+    ``truth``: the physical values of the same channels on the same time base (no lag, no
+    noise, no sensor fault; ``T_wall`` is the wall node). ``internal``: unmeasured signals
+    (per branch ``<section>.q_orifice`` ... and ``supply.Q``), for balances and plots.
+    """
+
+    spec: SimSpec
+    record: TestRecord
+    truth: TestRecord
+    internal: TestRecord
+    params: BenchParams
+    newton_failures: int
+
+
+def _check_spec(spec: SimSpec) -> None:
+    where = f"simulation {spec.test_id!r}"
+    if not (spec.rate_hz > 0 and math.isfinite(spec.rate_hz)):
+        raise WorkbenchError(None, f"{where}: sample rate {spec.rate_hz} Hz must be positive")
+    if not spec.duration_s > 0:
+        raise WorkbenchError(None, f"{where}: duration {spec.duration_s} s must be positive")
+    if spec.ignition_s < 0.5:
+        raise WorkbenchError(
+            None,
+            f"{where}: ignition at {spec.ignition_s} s leaves no time "
+            "for the water flow to establish (>= 0.5 s)",
+        )
+    op = spec.operating_point
+    if not (5.0 <= op.pc_bar <= 50.0 and 1.0 <= op.mr <= 8.0):
+        raise WorkbenchError(
+            None,
+            f"{where}: operating point Pc {op.pc_bar} bar, MR {op.mr} "
+            "outside the bench envelope (5-50 bar, MR 1-8)",
+        )
+    check_faults(spec.faults, where=where, duration_s=spec.duration_s)
+
+
+def _globals(spec: SimSpec, bench: BenchParams) -> np.ndarray:
+    g = np.zeros(G_LEN)
+    seq, comb = bench.sequence, bench.combustion
+    g[G_SUPPLY], g[G_DRAIN], g[G_TIN] = bench.supply_pa, bench.drain_pa, bench.water_in_k
+    g[G_WATER_RAMP] = seq.water_ramp_s
+    g[G_IGN], g[G_IGN_RAMP] = spec.ignition_s, seq.ignition_ramp_s
+    end_s = (spec.n_samples - 1) / spec.rate_hz
+    g[G_SHUT] = max(spec.ignition_s + seq.ignition_ramp_s, end_s - seq.shutdown_before_end_s)
+    g[G_SHUT_RAMP] = seq.shutdown_ramp_s
+    g[G_AMB], g[G_PC_REF] = comb.ambient_pa, comb.pc_ref_pa
+    g[G_VC], g[G_AT], g[G_WALL_FRAC] = (
+        comb.chamber_volume_m3,
+        comb.throat_area_m2,
+        comb.wall_mixture_fraction,
+    )
+    setpoints = regulator_setpoints_pa(spec.operating_point, comb)
+    for j, (line, p_set) in enumerate(zip((comb.gox, comb.gh2), setpoints, strict=True)):
+        o = G_LINE0 + 5 * j
+        rt = line.gas_constant_j_kg_k * line.temperature_k
+        g[o] = rt / line.volume_m3
+        g[o + 1] = line.regulator_conductance_s_m
+        g[o + 2] = line.valve_area_m2 * _big_gamma(line.gamma) / math.sqrt(rt)
+        g[o + 3] = p_set
+    return g
+
+
+def _big_gamma(gamma: float) -> float:
+    return math.sqrt(gamma) * (2.0 / (gamma + 1.0)) ** ((gamma + 1.0) / (2.0 * (gamma - 1.0)))
+
+
+def _feed_nominal(spec: SimSpec, bench: BenchParams) -> dict[str, float]:
+    from workbench.sim.combustion import c_star_m_s
+
+    comb, op = bench.combustion, spec.operating_point
+    m_tot = comb.throat_area_m2 * (op.pc_bar * 1e5 - comb.ambient_pa) / c_star_m_s(op.mr)
+    return {"GOX": m_tot * op.mr / (1 + op.mr), "GH2": m_tot / (1 + op.mr)}
+
+
+def integrate_truth(spec: SimSpec, bench: BenchParams) -> tuple[np.ndarray, np.ndarray, int]:
+    """Run the compiled integrator: (truth rows in :func:`truth_channels` order, internal rows,
+    Newton failures)."""
+    bp = np.stack([pack_branch(b, bench) for b in bench.branches])
+    n = spec.n_samples
+    truth = np.empty((len(truth_channels()), n))
+    aux = np.empty((len(SECTIONS) * N_BRANCH_AUX + len(_COMBUSTION_INTERNAL), n))
+    failures = run_kernel(
+        bp,
+        _globals(spec, bench),
+        fault_table(spec.faults, spec.ignition_s),
+        n,
+        1.0 / spec.rate_hz,
+        spec.substeps,
+        spec.newton_tol,
+        30,
+        truth,
+        aux,
+    )
+    return truth, aux, int(failures)
+
+
+def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
+    """Simulate one test (see :class:`SimSpec`); deterministic for a given spec and seed."""
+    _check_spec(spec)
+    bench = bench or default_bench()
+    truth_rows, aux_rows, failures = integrate_truth(spec, bench)
+    order = truth_channels()
+    index = {c: i for i, c in enumerate(order)}
+    truth_data = truth_rows[[index[c] for c in ALL_CHANNELS]]
+    n = spec.n_samples
+    t = np.arange(n) / spec.rate_hz - spec.ignition_s
+    meta = TestMeta(
+        campaign=spec.campaign,
+        test_id=spec.test_id,
+        ignition_s=spec.ignition_s,
+        nominal=not spec.faults,
+        operating_point=spec.operating_point,
+        faults=spec.faults,
+        extra={"generator": "workbench.sim", "seed": spec.seed, "rate_hz": spec.rate_hz},
+    )
+    truth = TestRecord(t, truth_data, ALL_CHANNELS, meta)
+    measured = _measure(spec, bench, t, truth)
+    internal_names = (
+        tuple(f"{s}.{sig}" for s in SECTIONS for sig in INTERNAL_SIGNALS)
+        + _COMBUSTION_INTERNAL
+        + ("supply.Q",)
+    )
+    supply_q = truth_rows[[index[branch_channel(s, "Q")] for s in SECTIONS]].sum(axis=0)
+    internal = TestRecord(t, np.vstack([aux_rows, supply_q]), internal_names, meta)
+    return SimResult(
+        spec, TestRecord(t, measured, ALL_CHANNELS, meta), truth, internal, bench, failures
+    )
+
+
+def _measure(spec: SimSpec, bench: BenchParams, t: np.ndarray, truth: TestRecord) -> np.ndarray:
+    """Sensor outputs: lag, noise (seeded, channel by channel), MR from the measured flows,
+    then the sensor faults."""
+    rng = np.random.default_rng(spec.seed)
+    fault_rng = np.random.default_rng([spec.seed, 1])
+    dt_s = 1.0 / spec.rate_hz
+    feed_nom = _feed_nominal(spec, bench)
+    out = np.empty_like(truth.data)
+    for i, name in enumerate(ALL_CHANNELS):
+        y = first_order_lag(truth.data[i], dt_s, lag_tau_s(name, bench))
+        sigma = noise_sigma(name, bench, feed_nom)
+        if spec.noise and sigma > 0:
+            y = y + rng.normal(0.0, sigma, y.size)
+        out[i] = y
+    i_mr = ALL_CHANNELS.index("chamber.MR")
+    q_ox = out[ALL_CHANNELS.index("GOX.Q")]
+    q_f = out[ALL_CHANNELS.index("GH2.Q")]
+    burning = q_f > bench.sensors.mr_min_flow_frac * feed_nom["GH2"]
+    out[i_mr] = np.where(burning, q_ox / np.where(burning, q_f, 1.0), 0.0)
+    for f in spec.faults:
+        if f.is_sensor_fault:
+            assert f.channel is not None
+            i = ALL_CHANNELS.index(f.channel)
+            out[i] = apply_sensor_fault(out[i], t, f, fault_rng)
+    return out
