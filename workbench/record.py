@@ -71,6 +71,8 @@ class Fault:
 class TestMeta:
     """Metadata of one test. ``nominal`` is True (ran without anomaly), False, or None (unknown)."""
 
+    __test__ = False  # not a pytest test class despite the name
+
     campaign: str = ""
     test_id: str = ""
     ignition_s: float = 0.0

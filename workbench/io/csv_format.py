@@ -99,7 +99,7 @@ class CsvAdapter:
         units = si_units_of(record.channels)
         header = ["t"] + [f"{c} [{units[c]}]" if c in units else c for c in record.channels]
         for cell, c in zip(header[1:], record.channels, strict=True):
-            if parse_header_cell(cell)[0] != c or "," in c or '"' in c:
+            if c == "t" or parse_header_cell(cell)[0] != c or "," in c or '"' in c:
                 raise ValueError(f"channel name {c!r} cannot be written to a CSV header")
         columns = [pa.array(record.file_time)]
         columns += [

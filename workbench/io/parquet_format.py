@@ -65,6 +65,8 @@ class ParquetAdapter:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
+        if "t" in record.channels:
+            raise ValueError("a channel named 't' would collide with the time column")
         units = si_units_of(record.channels)
         fields = [pa.field("t", pa.float64(), nullable=False, metadata={"unit": "s"})]
         columns = [pa.array(record.file_time)]

@@ -97,6 +97,9 @@ class TdmsAdapter:
     def write(self, record: TestRecord, path: Path) -> None:
         from nptdms import ChannelObject, GroupObject, RootObject, TdmsWriter
 
+        reserved = [c for c in record.channels if c in TIME_CHANNELS]
+        if reserved:
+            raise ValueError(f"channel {reserved[0]!r} would be read as the time channel")
         units = si_units_of(record.channels)
         t_file = record.file_time
         dt_s = float(np.median(np.diff(t_file))) if t_file.size > 1 else 1.0
