@@ -8,6 +8,8 @@ from typing import Any
 COMMANDS: dict[str, Callable[..., Any]] = {}
 
 # Each command module is imported here, one line each, in the order shown by --help.
+from workbench.cli.simulate import simulate  # noqa: E402, I001
+COMMANDS["simulate"] = simulate
 from workbench.cli.info import info  # noqa: E402, I001
 COMMANDS["info"] = info
 from workbench.cli.convert import convert  # noqa: E402, I001

@@ -1,0 +1,105 @@
+"""``workbench simulate`` through typer's CliRunner: campaign folder, ground truth, bad input."""
+
+from __future__ import annotations
+
+import pytest
+from typer.testing import CliRunner
+
+from workbench.campaign import open_campaign
+from workbench.cli.main import app
+from workbench.record import Fault
+from workbench.sim.failures import parse_fault_spec
+
+runner = CliRunner()
+
+
+def test_simulate_writes_a_campaign_with_ground_truth(tmp_path):
+    out = tmp_path / "camp"
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            str(out),
+            "--tests",
+            "2",
+            "--duration",
+            "6",
+            "--rate",
+            "200",
+            "--seed",
+            "5",
+            "--fault",
+            "L3:V2:max:quick@3",
+            "--format",
+            "parquet",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "wrote 2 tests" in res.output
+    camp = open_campaign(out)
+    assert camp.test_ids == ("T01", "T02")
+    e = camp.entry("T02")
+    assert e.seed == 6 and e.nominal is False
+    assert e.faults == (Fault("L3", "V2", 5.0, 0.01, 0.5),)  # file time = 3 s + ignition 2 s
+    rec = camp.load("T01")
+    assert rec.meta.faults == (Fault("L3", "V2", 3.0, 0.01, 0.5),)
+    assert rec.sample_rate_hz == pytest.approx(200.0)
+    assert rec.t[-1] == pytest.approx(6.0)
+    assert camp.info.reference["V2"]["volume2_m3"] == pytest.approx(3e-4)
+
+
+def test_simulate_refuses_to_overwrite_without_force(tmp_path):
+    args = ["simulate", str(tmp_path / "c"), "--duration", "1", "--rate", "50", "--format", "csv"]
+    assert runner.invoke(app, args).exit_code == 0
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2
+    assert "already exists; pass --force" in res.output
+    assert runner.invoke(app, [*args, "--force"]).exit_code == 0
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("L3:V9:max:quick@18", "unknown section 'V9'"),
+        ("L3:V2:max:quick", "missing '@ONSET'"),
+        ("L3:V2:huge:quick@18", "intensity 'huge' is not a number"),
+        ("L3:V2:max@18", "expected 4 fields"),
+        ("L7:V2:max:quick@18", "unknown fault kind 'L7'"),
+        ("bias:V2.P9:100:quick@18", "unknown channel 'V2.P9'"),
+        ("L2:V2:1.5:quick@18", "must be in [0, 1)"),
+    ],
+)
+def test_bad_fault_spec_is_one_line_exit_2(tmp_path, spec, message):
+    res = runner.invoke(app, ["simulate", str(tmp_path / "x"), "--fault", spec])
+    assert res.exit_code == 2
+    assert res.output.startswith("workbench: error: ")
+    assert message in res.output
+    assert res.output.count("\n") == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_onset_after_the_end_is_refused(tmp_path):
+    res = runner.invoke(
+        app, ["simulate", str(tmp_path / "x"), "--duration", "5", "--fault", "L1:GH2:low:slow@8"]
+    )
+    assert res.exit_code == 2
+    assert "not before the test's end" in res.output
+
+
+def test_fault_grammar_names_and_numbers():
+    assert parse_fault_spec("L3:V2:max:quick@18") == Fault("L3", "V2", 18.0, 0.01, 0.5)
+    assert parse_fault_spec("L1:GH2:low:slow@40") == Fault("L1", "GH2", 40.0, 2.0, 0.1)
+    assert parse_fault_spec("L2:V2:0.25:0.5@12.5") == Fault("L2", "V2", 12.5, 0.5, 0.25)
+    assert parse_fault_spec("drift:V3.T_out:0.05:0@30") == Fault(
+        "drift", "V3", 30.0, 0.0, 0.05, channel="V3.T_out"
+    )
+
+
+def test_preset_rejects_test_options(tmp_path):
+    res = runner.invoke(
+        app, ["simulate", str(tmp_path / "p"), "--preset", "campaign_2014", "--tests", "3"]
+    )
+    assert res.exit_code == 2
+    assert "--preset fixes its tests" in res.output
+    res = runner.invoke(app, ["simulate", str(tmp_path / "p"), "--preset", "nope"])
+    assert res.exit_code == 2 and "unknown preset 'nope'" in res.output

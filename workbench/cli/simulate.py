@@ -1,0 +1,71 @@
+"""``workbench simulate OUT_DIR``: simulate firing tests and write a campaign folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def simulate(
+    out_dir: Annotated[Path, typer.Argument(help="Campaign folder to write (created).")],
+    tests: Annotated[int, typer.Option("--tests", "-n", help="Number of tests.", min=1)] = 1,
+    duration: Annotated[
+        float, typer.Option("--duration", help="Test time after ignition [s].")
+    ] = 30.0,
+    rate: Annotated[float | None, typer.Option("--rate", help="Sample rate [Hz].")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Base random seed.")] = None,
+    fault: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--fault",
+            help="KIND:SECTION:INTENSITY:TRANSIENT@ONSET, e.g. L3:V2:max:quick@18 or "
+            "bias:V2.P2:5000:quick@20 (repeatable; every test carries it).",
+        ),
+    ] = None,
+    fmt: Annotated[str, typer.Option("--format", help="mcap, parquet or csv.")] = "mcap",
+    preset: Annotated[
+        str | None, typer.Option("--preset", help="A ready-made campaign (campaign_2014).")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace existing files.")] = False,
+) -> None:
+    """Simulate tests (water circuit, feed lines, chamber, failures, sensors) into OUT_DIR."""
+    from workbench.errors import WorkbenchError
+    from workbench.sim.campaign import simulate_campaign
+    from workbench.sim.failures import parse_fault_spec
+    from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
+
+    faults = tuple(parse_fault_spec(text) for text in fault or ())
+    if preset is not None:
+        if faults or tests != 1 or duration != 30.0:
+            raise WorkbenchError(
+                None,
+                "--preset fixes its tests: --tests, --duration and "
+                "--fault cannot be combined with it",
+            )
+        specs = preset_specs(preset, rate_hz=rate, seed=seed)
+        description, date = PRESET_INFO[preset]
+        name = preset
+    else:
+        name = out_dir.name
+        specs = default_specs(
+            tests,
+            duration,
+            1000.0 if rate is None else rate,
+            0 if seed is None else seed,
+            faults,
+            name,
+        )
+        description, date = "simulated tests (workbench simulate)", None
+    toml_path = simulate_campaign(
+        out_dir, name, specs, fmt, force=force, description=description, date=date
+    )
+    for s in specs:
+        kinds = ", ".join(f"{f.kind} {f.channel or f.section}@{f.onset_s:g}s" for f in s.faults)
+        typer.echo(
+            f"{s.test_id}: {s.duration_s:g} s at {s.rate_hz:g} Hz, Pc "
+            f"{s.operating_point.pc_bar:g} bar, MR {s.operating_point.mr:g}, "
+            f"{kinds or 'nominal'}"
+        )
+    typer.echo(f"wrote {len(specs)} tests and {toml_path}")
