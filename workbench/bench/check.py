@@ -250,3 +250,18 @@ def check(
     current = (settings_from_file("CURRENT", against) if against is not None
                else settings_for_campaign("CURRENT", campaign))  # fmt: skip
     return check_campaign(campaign, new, current, workers=workers, scheduler=scheduler)
+
+
+def write_check_rrd(campaign_dir: str | Path, report: CheckReport, output: Path) -> Path:
+    """Both settings side by side in one recording (NEW as ``A``, CURRENT as ``B``), written
+    by the replay engine (:func:`workbench.replay.run.write_replay`)."""
+    from workbench.replay import settings as replay_settings
+    from workbench.replay.run import SettingsRun, open_source, write_replay
+
+    runs = [
+        SettingsRun(label, f"{s.label}: {s.source}", s.settings, s.digest,
+                    replay_settings.settings_text(s.settings))
+        for label, s in (("A", report.new), ("B", report.current))
+    ]  # fmt: skip
+    write_replay(output, open_source(campaign_dir), runs, replay_settings.diagnose)
+    return output

@@ -41,6 +41,8 @@ __all__ = [
 
 #: Length of the paper's steady-state scoring windows [s].
 WINDOW_S = 10.0
+#: Tolerance on onset times [s] (campaign time-base conversions round to 1 ns).
+ONSET_TOL_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -192,7 +194,7 @@ def sanity_check(
             raise WorkbenchError(
                 source, f"a {f.kind} failure is in the truth but no failure window was given"
             )
-        if windows.failure[0] != f.onset_s:
+        if abs(windows.failure[0] - f.onset_s) > ONSET_TOL_S:
             raise WorkbenchError(
                 source,
                 f"failure window starts at {windows.failure[0]:g} s, "

@@ -42,7 +42,7 @@ RESULT_COLUMNS: tuple[str, ...] = (
 )  # fmt: skip
 #: Columns of ``tradeoff.csv`` (one row per threshold of the sweep).
 TRADEOFF_COLUMNS: tuple[str, ...] = (
-    "failure", "transient", "intensity", "seed", "diagnoser", "section", "lambda",
+    "failure", "transient", "intensity", "seed", "diagnoser", "section", "scale",
     "gd", "fd", "fa_events", "fa_firing", "delay_s",
 )  # fmt: skip
 #: Diagnosers in display order.
@@ -62,7 +62,7 @@ def scored_section(failure: str) -> str:
 def results_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:
     """Rows as a DataFrame with exactly ``columns``, sorted for a stable file."""
     df = pd.DataFrame(list(rows), columns=list(columns))
-    keys = [c for c in ("setting", "failure", "transient", "intensity", "lambda", "seed",
+    keys = [c for c in ("setting", "failure", "transient", "intensity", "scale", "seed",
                         "diagnoser", "section") if c in df.columns]  # fmt: skip
     return df.sort_values(keys, kind="stable").reset_index(drop=True)
 
@@ -221,30 +221,44 @@ def summary_markdown(
         ]
         out += _isolation_table(df, sections) + [""]
     if tradeoff is not None and not tradeoff.empty:
-        out += ["## Trade-off when lambda varies (calibrated delta)", ""]
+        out += [
+            "## Trade-off when the threshold varies",
+            "",
+            "Every CUSUM threshold lambda * delta of the calibrated setting multiplied by a "
+            "scale (1 = calibrated); gd over the L2 and L3 cells on V2, false alarms on the "
+            "nominal runs (any branch).",
+            "",
+        ]
         out += _tradeoff_table(tradeoff) + [""]
     return "\n".join(out)
 
 
 def _tradeoff_summary(tradeoff: pd.DataFrame) -> pd.DataFrame:
-    """Per (diagnoser, lambda): mean gd over the L2/L3 cells on V2, false alarm events per
-    nominal firing and fd on the nominal runs (any branch)."""
+    """Per (diagnoser, threshold scale): mean gd over the L2/L3 cells on V2, false alarm events
+    per nominal firing and fd on the nominal runs (any branch)."""
     faulty = tradeoff[tradeoff.failure.isin(["L2", "L3"]) & (tradeoff.section == "V2")]
     nominal = tradeoff[(tradeoff.failure == NOMINAL) & (tradeoff.section == ANY_SECTION)]
-    gd = faulty.groupby(["diagnoser", "lambda"]).gd.mean()
-    fa = nominal.groupby(["diagnoser", "lambda"]).fa_firing.mean()
-    fd = nominal.groupby(["diagnoser", "lambda"]).fd.mean()
+    gd = faulty.groupby(["diagnoser", "scale"]).gd.mean()
+    fa = nominal.groupby(["diagnoser", "scale"]).fa_firing.mean()
+    fd = nominal.groupby(["diagnoser", "scale"]).fd.mean()
     return pd.DataFrame({"gd": gd, "fa_firing": fa, "fd": fd}).reset_index()
 
 
 def _tradeoff_table(tradeoff: pd.DataFrame) -> list[str]:
     s = _tradeoff_summary(tradeoff)
     rows = [
-        [r.diagnoser, f"{r['lambda']:g}", _fmt(r.gd), _fmt(r.fd, 2), _fmt(r.fa_firing, 2)]
+        [r.diagnoser, f"{r.scale:g}", _fmt(r.gd), _fmt(r.fd, 2), _fmt(r.fa_firing, 2)]
         for _, r in s.iterrows()
     ]
     return _md_table(
-        ["diagnoser", "lambda", "gd % (L2+L3 on V2)", "fd % (nominal)", "alarms per firing"], rows
+        [
+            "diagnoser",
+            "threshold scale",
+            "gd % (L2+L3 on V2)",
+            "fd % (nominal)",
+            "alarms per firing",
+        ],
+        rows,
     )
 
 
@@ -302,24 +316,24 @@ def plot_heatmap(results: pd.DataFrame, setting: str, path: Path) -> Path:
 
 
 def plot_tradeoff(tradeoff: pd.DataFrame, path: Path) -> Path:
-    """Mean gd (L2, L3 on V2) against false alarm events per nominal firing, lambda varying."""
+    """Mean gd (L2, L3 on V2) against false alarm events per nominal firing, threshold scaled."""
     plt = _pyplot()
     s = _tradeoff_summary(tradeoff)
     fig, ax = plt.subplots(figsize=(7.0, 4.8))
     for diag in [d for d in DIAGNOSERS if (s.diagnoser == d).any()]:
-        d = s[s.diagnoser == diag].sort_values("lambda")
+        d = s[s.diagnoser == diag].sort_values("scale")
         x = d.fa_firing.to_numpy() + 0.01  # log axis: zero alarms shown at 0.01
         ax.plot(x, d.gd, marker="o", label=diag)
-        for xv, yv, lam in zip(x, d.gd, d["lambda"], strict=True):
-            ax.annotate(f"{lam:g}", (xv, yv), textcoords="offset points", xytext=(4, 3),
+        for xv, yv, k in zip(x, d.gd, d.scale, strict=True):
+            ax.annotate(f"x{k:g}", (xv, yv), textcoords="offset points", xytext=(4, 3),
                         fontsize=7)  # fmt: skip
     ax.set_xscale("log")
     ax.set_xlabel("false alarm events per nominal firing (+0.01, log scale)")
     ax.set_ylabel("gd % (mean over L2, L3 cells, branch V2)")
     ax.set_ylim(-2, 102)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(title="diagnoser (labels: lambda)")
-    ax.set_title("Detection against false alarms as the CUSUM threshold lambda varies")
+    ax.legend(title="diagnoser (labels: threshold scale)")
+    ax.set_title("Detection against false alarms as the CUSUM thresholds are scaled")
     fig.tight_layout()
     try:
         return _save(fig, path)

@@ -128,11 +128,12 @@ def parse_cells(specs: Iterable[str]) -> tuple[Cell, ...]:
 class BenchConfig:
     """Timing of the benchmark's simulated tests.
 
-    ``duration_s`` is the file's length [s] with ignition at ``ignition_s`` (file time), so test
-    time runs from ``-ignition_s`` to ``duration_s - ignition_s``. The failure starts at
-    ``onset_s`` (test time); the windows are ``window_s`` long either side of it. The default
-    onset leaves the nominal window inside the steady state (from ``steady_from_s``, test time)
-    and the failure window clear of the shutdown (the last ``shutdown_margin_s`` of the test).
+    ``duration_s`` is the test time after ignition [s] (as in :class:`workbench.sim.SimSpec`):
+    the file runs from 0 to ``ignition_s + duration_s``, test time from ``-ignition_s`` to
+    ``duration_s``. The failure starts at ``onset_s`` (test time); the windows are
+    ``window_s`` long either side of it. The default onset leaves the nominal window inside the
+    steady state (from ``steady_from_s``, test time) and the failure window clear of the
+    shutdown (the last ``shutdown_margin_s`` of the test).
     """
 
     duration_s: float = 30.0
@@ -155,10 +156,10 @@ class BenchConfig:
     def validate(self) -> BenchConfig:
         """Check that the windows fit in the test; a :class:`WorkbenchError` says how long it
         must be otherwise."""
-        end_s = self.duration_s - self.ignition_s - self.shutdown_margin_s
+        end_s = self.duration_s - self.shutdown_margin_s
         w = self.windows
         if w.nominal[0] < self.steady_from_s or w.failure is None or w.failure[1] > end_s:
-            need_s = self.onset + self.window_s + self.shutdown_margin_s + self.ignition_s
+            need_s = self.onset + self.window_s + self.shutdown_margin_s
             raise WorkbenchError(
                 None,
                 f"--duration {self.duration_s:g} s is too short for {self.window_s:g} s windows "

@@ -152,3 +152,49 @@ def plot_sweep(summary: pd.DataFrame, path: Path, diagnoser: str = ALL) -> Path:
     finally:
         plt.close(fig)
     return path
+
+
+def format_summary(summary: pd.DataFrame) -> str:
+    """Plain-text table of :func:`summarise` (one line per diagnoser and grid point)."""
+    head = (f"{'diagnoser':<9} {'lambda':>7} {'delta':>6} {'alarms/firing':>13} "
+            f"{'nominal alarmed':>15} {'detected %':>10} {'median delay s':>14}")  # fmt: skip
+    lines = [head]
+    for r in summary.itertuples(index=False):
+        lines.append(
+            f"{r.diagnoser:<9} {r[1]:>7g} {r.delta_sigma:>6g} "
+            f"{r.alarms_per_nominal_firing:>13.2f} "
+            f"{f'{r.nominal_tests_alarmed}/{r.nominal_tests}':>15} {r.detected_pct:>10.1f} "
+            f"{r.median_delay_s:>14.3f}"
+        )
+    return "\n".join(lines)
+
+
+def run_sweep(
+    campaign_dir: str | Path,
+    settings_file: str | Path | None,
+    lambdas: Sequence[float],
+    delta_sigmas: Sequence[float],
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+) -> tuple[str, list[Path]]:
+    """The library side of ``workbench sweep``: returns the printed table and the files."""
+    from workbench.bench.settings_source import settings_for_campaign, settings_from_file
+
+    campaign = open_campaign(campaign_dir)
+    base = (settings_from_file("base", settings_file) if settings_file is not None
+            else settings_for_campaign("base", campaign))  # fmt: skip
+    rows = sweep_campaign(campaign, base, lambdas, delta_sigmas, workers=workers,
+                          scheduler=scheduler)  # fmt: skip
+    summary = summarise(rows)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, df in (("sweep.csv", rows), ("sweep_summary.csv", summary)):
+        with atomic_output(out / name) as tmp:
+            df.to_csv(tmp, index=False, float_format="%.6g")
+        paths.append(out / name)
+    paths.append(plot_sweep(summary, out / "sweep.png"))
+    text = f"base settings: {base.source} [{base.digest}]\n" + format_summary(summary)
+    return text, paths

@@ -14,3 +14,9 @@ from workbench.cli.info import info  # noqa: E402, I001
 COMMANDS["info"] = info
 from workbench.cli.convert import convert  # noqa: E402, I001
 COMMANDS["convert"] = convert
+from workbench.cli.benchmark import benchmark  # noqa: E402, I001
+COMMANDS["benchmark"] = benchmark
+from workbench.cli.check import check  # noqa: E402, I001
+COMMANDS["check"] = check
+from workbench.cli.sweep import sweep  # noqa: E402, I001
+COMMANDS["sweep"] = sweep

@@ -1,0 +1,212 @@
+"""One benchmark job: simulate one test, run every diagnoser under every setting, score it.
+
+A job is pure: its rows depend only on the :class:`~workbench.bench.scenarios.Job` and the
+settings, so a Dask run gives the same rows as a serial one. Rows follow
+:data:`~workbench.bench.report.RESULT_COLUMNS` (and ``TRADEOFF_COLUMNS`` for the threshold
+sweep); see ``docs/benchmark.md`` for every definition.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from workbench.bench.metrics import (
+    Windows,
+    alarm_events,
+    any_flag,
+    detection_delay,
+    false_detection_rate,
+    flag_share,
+    good_detection_rate,
+    lead_time,
+    sanity_check,
+)
+from workbench.bench.report import ANY_SECTION, scored_section
+from workbench.bench.scenarios import BenchConfig, Job
+from workbench.record import TestRecord
+
+__all__ = ["JobInput", "JobOutput", "simulate_job", "simulate_nominal", "score_traces", "run_job"]
+
+REDLINE = "redline"
+
+
+@dataclass(frozen=True)
+class JobInput:
+    """A job with the settings it runs: ``settings`` maps a setting name (``paper``,
+    ``calibrated``) to diagnoser settings; the trade-off scales every CUSUM threshold of the
+    setting named ``tradeoff_setting`` by each of ``threshold_scales``."""
+
+    job: Job
+    settings: Mapping[str, Any]
+    threshold_scales: tuple[float, ...] = ()
+    tradeoff_setting: str = "calibrated"
+
+
+@dataclass(frozen=True)
+class JobOutput:
+    rows: list[dict[str, Any]]
+    tradeoff: list[dict[str, Any]]
+
+
+def simulate_job(job: Job) -> TestRecord:
+    """The job's simulated test (ground truth in ``record.meta.faults``, test time)."""
+    from workbench.sim import SimSpec, simulate
+
+    c = job.config
+    fault = job.fault
+    spec = SimSpec(
+        test_id=job.test_id,
+        duration_s=c.duration_s,
+        rate_hz=c.rate_hz,
+        seed=job.sim_seed,
+        faults=() if fault is None else (fault,),
+        ignition_s=c.ignition_s,
+        campaign="benchmark",
+    )
+    return simulate(spec).record
+
+
+def _flag_sets(traces: Sequence[Any]) -> dict[tuple[str, str], np.ndarray]:
+    """(diagnoser, section) -> flags, plus (diagnoser, "any") = OR over the branches."""
+    out: dict[tuple[str, str], np.ndarray] = {}
+    by_diag: dict[str, list[np.ndarray]] = {}
+    for tr in traces:
+        flags = np.asarray(tr.flag, dtype=bool)
+        out[(tr.diagnoser, tr.section)] = flags
+        by_diag.setdefault(tr.diagnoser, []).append(flags)
+    for name, flags in by_diag.items():
+        out[(name, ANY_SECTION)] = any_flag(flags)
+    return out
+
+
+def _cell_fields(job: Job) -> dict[str, Any]:
+    c = job.cell
+    return {"failure": c.failure, "transient": c.transient, "intensity": c.intensity,
+            "seed": job.seed}  # fmt: skip
+
+
+def _steady_window(config: BenchConfig) -> tuple[float, float]:
+    """The whole armed steady state of a firing [s, test time] (for alarms per firing)."""
+    return (config.steady_from_s, config.duration_s - config.shutdown_margin_s)
+
+
+def score_traces(
+    traces: Sequence[Any], t: np.ndarray, job: Job, windows: Windows, setting: str
+) -> list[dict[str, Any]]:
+    """Result rows of one setting's traces on one test."""
+    flag_sets = _flag_sets(traces)
+    onset = windows.onset_s
+    assert onset is not None
+    faulty = not job.cell.is_nominal
+    redline_keys = [k for k in flag_sets if k[0] == REDLINE and k[1] != ANY_SECTION]
+    redline_delay = math.nan
+    if faulty and redline_keys:
+        redline_delay = detection_delay(flag_sets[(REDLINE, ANY_SECTION)], t, onset)
+    steady = _steady_window(job.config)
+    rows = []
+    for (diag_name, section), flags in flag_sets.items():
+        delay = detection_delay(flags, t, onset) if faulty else math.nan
+        raised = np.flatnonzero(flags)
+        assert windows.failure is not None
+        rows.append({
+            **_cell_fields(job), "diagnoser": diag_name, "section": section,
+            "gd": good_detection_rate(flags, t, windows) if faulty else math.nan,
+            "fd": false_detection_rate(flags, t, windows),
+            "delay_s": delay, "lead_s": lead_time(delay, redline_delay), "setting": setting,
+            "redline_delay_s": redline_delay,
+            "fa_events": alarm_events(flags, t, windows.nominal),
+            "fa_firing": math.nan if faulty else alarm_events(flags, t, steady),
+            "flagged": bool(flag_share(flags, t, windows.failure) > 0.0),
+            "first_alarm_s": float(t[raised[0]]) if raised.size else math.nan,
+        })  # fmt: skip
+    return rows
+
+
+def flags_at_scale(trace: Any, scale: float) -> np.ndarray:
+    """The flags the trace's CUSUM would give with its threshold ``lambda * delta`` multiplied
+    by ``scale`` (paper Eq. 12 decision on the recorded sums S1, S2, which do not depend on
+    lambda), with the trace's persistence. Samples that did not advance the CUSUM (warm-up:
+    sums at zero; missing: sums held) keep the behaviour of the diagnoser's kernel.
+    """
+    h = scale * float(trace.threshold)
+    above = np.maximum(np.nan_to_num(trace.s1), np.nan_to_num(trace.s2)) > h
+    persist_s = float(trace.info.get("persist_s", 0.0))
+    if persist_s <= 0.0:
+        return above
+    dt_s = float(np.median(np.diff(trace.t)))
+    # length of the current run of "above" samples, in samples
+    idx = np.arange(above.size)
+    last_below = np.maximum.accumulate(np.where(above, -1, idx))
+    run_n = idx - last_below
+    return above & (run_n * dt_s >= persist_s - 1e-12)
+
+
+def _scaled_traces(traces: Sequence[Any], scale: float) -> list[Any]:
+    """Traces with their flags re-decided at ``scale`` (redlines dropped: no CUSUM)."""
+    return [replace(tr, flag=flags_at_scale(tr, scale)) for tr in traces
+            if tr.diagnoser != REDLINE]  # fmt: skip
+
+
+def _tradeoff_rows(
+    traces: Sequence[Any], t: np.ndarray, job: Job, windows: Windows, scale: float
+) -> list[dict[str, Any]]:
+    """Trade-off rows: the cell's scored section and ``any`` (nominal runs: ``any`` only)."""
+    flag_sets = _flag_sets(traces)
+    faulty = not job.cell.is_nominal
+    keep = {scored_section(job.cell.failure), ANY_SECTION}
+    steady = _steady_window(job.config)
+    onset = windows.onset_s
+    assert onset is not None
+    return [
+        {
+            **_cell_fields(job),
+            "diagnoser": diag_name,
+            "section": section,
+            "scale": scale,
+            "gd": good_detection_rate(flags, t, windows) if faulty else math.nan,
+            "fd": false_detection_rate(flags, t, windows),
+            "fa_events": alarm_events(flags, t, windows.nominal),
+            "fa_firing": math.nan if faulty else alarm_events(flags, t, steady),
+            "delay_s": detection_delay(flags, t, onset) if faulty else math.nan,
+        }  # fmt: skip
+        for (diag_name, section), flags in flag_sets.items()
+        if section in keep
+    ]
+
+
+def run_job(inp: JobInput) -> JobOutput:
+    """Simulate, check the truth, diagnose under every setting and score (one Dask task)."""
+    from workbench.diag import run_diagnosers
+
+    job = inp.job
+    record = simulate_job(job)
+    windows = job.config.windows
+    truth = record.meta.faults
+    sanity_check(truth, record.t, windows if truth else Windows(windows.nominal),
+                 source=job.test_id, steady_from_s=job.config.steady_from_s)  # fmt: skip
+    if job.fault is not None and abs(truth[0].onset_s - job.fault.onset_s) > 1e-6:
+        raise AssertionError(f"{job.test_id}: simulator moved the onset to {truth[0].onset_s}")
+    rows: list[dict[str, Any]] = []
+    tradeoff: list[dict[str, Any]] = []
+    for name, settings in inp.settings.items():
+        traces = run_diagnosers(record, settings)
+        rows += score_traces(traces, record.t, job, windows, name)
+        if name != inp.tradeoff_setting or not inp.threshold_scales:
+            continue
+        for tr in traces:  # the re-decision must reproduce the kernel's own flags
+            if tr.diagnoser != REDLINE and not np.array_equal(flags_at_scale(tr, 1.0), tr.flag):
+                raise AssertionError(f"{job.test_id}: {tr.key} flags not reproduced at scale 1")
+        for scale in inp.threshold_scales:
+            scaled = _scaled_traces(traces, scale)
+            tradeoff += _tradeoff_rows(scaled, record.t, job, windows, scale)
+    return JobOutput(rows, tradeoff)
+
+
+def simulate_nominal(job: Job) -> TestRecord:
+    """A calibration run (a nominal job's record; runs on a worker)."""
+    return simulate_job(job)

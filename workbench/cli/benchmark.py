@@ -1,0 +1,67 @@
+"""``workbench benchmark``: the diagnostic benchmark of the paper's Table 1 over the matrix."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def benchmark(
+    seeds: Annotated[int, typer.Option(help="Seeds (simulated tests) per cell.")] = 10,
+    settings: Annotated[
+        Path | None,
+        typer.Option(help="Diagnoser settings TOML used instead of calibrating on nominal runs."),
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("benchmark"),
+    duration: Annotated[float, typer.Option(help="Length of each simulated test [s].")] = 30.0,
+    rate: Annotated[float, typer.Option(help="Sample rate [Hz].")] = 1000.0,
+    window: Annotated[
+        float, typer.Option(help="Scoring window either side of the onset [s].")
+    ] = 10.0,
+    cells: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Cells to run, e.g. L3/quick/max, L3/*/max or nominal (repeatable; "
+            "default: the whole matrix and the nominal runs)."
+        ),
+    ] = None,
+    calibration_runs: Annotated[
+        int, typer.Option(help="Nominal runs (disjoint seeds) to calibrate on.")
+    ] = 3,
+    workers: Annotated[
+        int | None,
+        typer.Option(help="Local Dask worker processes (default: one per core; 0: serial)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Use an existing Dask cluster at tcp://HOST:PORT.")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing results.csv in OUT.")] = False,
+) -> None:
+    """Simulate L1-L3 x quick/slow x low/mid/max (+ nominal) x seeds, run every diagnoser, and
+    write results.csv, tradeoff.csv, summary.md and PNG plots into OUT."""
+    from workbench.bench.run import run_benchmark, write_benchmark
+    from workbench.bench.scenarios import BenchConfig, parse_cells
+    from workbench.errors import WorkbenchError
+    from workbench.io.atomic import refuse_overwrite
+
+    if settings is not None and not settings.is_file():
+        raise WorkbenchError(settings, "no such settings file")
+    if calibration_runs < 1:
+        raise WorkbenchError(None, f"--calibration-runs must be >= 1, got {calibration_runs}")
+    refuse_overwrite(out / "results.csv", force)
+    config = BenchConfig(duration_s=duration, rate_hz=rate, window_s=window).validate()
+    chosen = parse_cells(cells) if cells else None
+    result = run_benchmark(
+        cells=chosen,
+        seeds=seeds,
+        config=config,
+        settings_file=settings,
+        n_calibration=calibration_runs,
+        workers=workers,
+        scheduler=scheduler,
+    )
+    for path in write_benchmark(out, result):
+        typer.echo(f"wrote {path}")
+    typer.echo(f"{result.info['simulated tests']} tests in {result.wall_s:.1f} s")

@@ -1,0 +1,45 @@
+"""``workbench sweep``: detection against false alarms per firing over a CUSUM grid."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def sweep(
+    campaign: Annotated[Path, typer.Argument(help="Campaign folder (campaign.toml + tests).")],
+    settings: Annotated[
+        Path | None,
+        typer.Option(help="Base settings TOML (default: calibrated on the nominal tests)."),
+    ] = None,
+    lambdas: Annotated[
+        str, typer.Option("--lambda", help="CUSUM thresholds lambda, comma-separated.")
+    ] = "2,5,10,20,50,100",
+    deltas: Annotated[
+        str, typer.Option("--delta", help="CUSUM drifts delta in noise sigmas, comma-separated.")
+    ] = "0.5,1,2",
+    out: Annotated[Path, typer.Option(help="Output folder (sweep.csv, summary, plot).")] = Path(
+        "sweep"
+    ),
+    workers: Annotated[
+        int | None,
+        typer.Option(help="Local Dask worker processes (default: one per core; 0: serial)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Use an existing Dask cluster at tcp://HOST:PORT.")
+    ] = None,
+) -> None:
+    """Run every test of CAMPAIGN at each (lambda, delta) and tabulate annotated faults
+    detected against alarm events per nominal firing."""
+    from workbench.bench.sweep import parse_grid, run_sweep
+
+    grid_l = parse_grid(lambdas, "lambda")
+    grid_d = parse_grid(deltas, "delta")
+    summary, paths = run_sweep(
+        campaign, settings, grid_l, grid_d, out, workers=workers, scheduler=scheduler
+    )
+    typer.echo(summary)
+    for p in paths:
+        typer.echo(f"wrote {p}")
