@@ -96,10 +96,15 @@ class Trace:
     def step(self, i: int) -> Step:
         """The :class:`Step` of sample ``i``."""
         return Step(
-            estimate=float(self.estimate[i]), variance=float(self.variance[i]),
-            residual=float(self.residual[i]), normalised=float(self.normalised[i]),
-            s1=float(self.s1[i]), s2=float(self.s2[i]), threshold=self.threshold,
-            flag=bool(self.flag[i]), status=Status(int(self.status[i])),
+            estimate=float(self.estimate[i]),
+            variance=float(self.variance[i]),
+            residual=float(self.residual[i]),
+            normalised=float(self.normalised[i]),
+            s1=float(self.s1[i]),
+            s2=float(self.s2[i]),
+            threshold=self.threshold,
+            flag=bool(self.flag[i]),
+            status=Status(int(self.status[i])),
         )
 
 

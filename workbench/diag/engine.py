@@ -1,0 +1,149 @@
+"""Shared machinery of the kernel-backed diagnosers (PI, KF-P, KF-T).
+
+A diagnoser is built from its settings only (hyperparameters); its learned state is a private
+float64 vector rebuilt by :meth:`KernelDiagnoser.reset`. :meth:`update` calls the compiled
+``*_step`` kernel on one sample, :meth:`run` the compiled ``*_run`` loop over the whole test,
+which calls the same step: the numbers are identical either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from workbench.channels import branch_channel
+from workbench.diag import kernels as k
+from workbench.diag.base import Status, Step, Trace
+from workbench.diag.settings import General
+from workbench.errors import WorkbenchError
+from workbench.record import TestRecord
+
+__all__ = ["KernelDiagnoser", "armed_seconds"]
+
+
+def armed_seconds(t: np.ndarray, general: General) -> float:
+    """Duration [s] of the test inside the arming window."""
+    if t.size < 2:
+        return 0.0
+    lo = max(float(t[0]), general.start_s)
+    hi = min(float(t[-1]), general.stop_s)
+    return max(hi - lo, 0.0)
+
+
+class KernelDiagnoser:
+    """Base of PI, KF-P, KF-T: subclasses name their kernel, signals and parameter vector."""
+
+    name: ClassVar[str]
+    signals: ClassVar[tuple[str, ...]]  # branch signals in the kernel's argument order
+    measured_signal: ClassVar[str | None]
+    estimate_name: ClassVar[str]
+    estimate_unit: ClassVar[str]
+    extra_names: ClassVar[tuple[str, str]]
+    n_state: ClassVar[int]
+    step_kernel: ClassVar[Callable[..., None]]
+    run_kernel: ClassVar[Callable[..., None]]
+
+    def __init__(self, section: str, settings: Any, general: General | None = None) -> None:
+        self.section = section
+        self.settings = settings
+        self.general = general if general is not None else General()
+        self._prm = self.parameters()
+        self._state = np.zeros(self.n_state)
+        self._out = np.zeros(k.N_OUT)
+        self.reset()
+
+    # --- to be provided by subclasses ---------------------------------------------------
+    def parameters(self) -> np.ndarray:
+        """The kernel's parameter vector (CUSUM block first, see :mod:`kernels`)."""
+        s, g = self.settings, self.general
+        prm = np.zeros(self.n_params())
+        prm[k.P_MU0], prm[k.P_DELTA], prm[k.P_LAM] = s.mu0, s.delta, s.lambda_
+        prm[k.P_PERSIST], prm[k.P_START], prm[k.P_STOP] = s.persist_s, g.start_s, g.stop_s
+        prm[k.P_SIGMA] = s.sigma
+        return prm
+
+    def n_params(self) -> int:
+        raise NotImplementedError
+
+    def _init_state(self) -> None:
+        k.kf_init(self._state)
+
+    # --- protocol -----------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget all learned state: the next update behaves as the first."""
+        self._init_state()
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        return tuple(branch_channel(self.section, s) for s in self.signals)
+
+    @property
+    def threshold(self) -> float:
+        return float(self.settings.lambda_ * self.settings.delta)
+
+    def update(self, t_s: float, sample: Mapping[str, float]) -> Step:
+        """One sample (channel -> SI value; absent or NaN = missing) in, one step out."""
+        nan = float("nan")
+        values = [float(sample.get(c, nan)) for c in self.channels]
+        out = self._out
+        type(self).step_kernel(self._state, self._prm, float(t_s), *values, out)
+        return Step(
+            estimate=float(out[k.OUT_EST]),
+            variance=float(out[k.OUT_VAR]),
+            residual=float(out[k.OUT_RES]),
+            normalised=float(out[k.OUT_NORM]),
+            s1=float(out[k.OUT_S1]),
+            s2=float(out[k.OUT_S2]),
+            threshold=self.threshold,
+            flag=bool(out[k.OUT_FLAG]),
+            status=Status(int(out[k.OUT_STATUS])),
+        )
+
+    def run(self, record: TestRecord) -> Trace:
+        """The whole test (from the current state; call :meth:`reset` first for a fresh run)."""
+        missing = [c for c in self.channels if c not in record]
+        if missing:
+            raise WorkbenchError(
+                None, f"{self.name}/{self.section}: the test has no channel {', '.join(missing)}"
+            )
+        out = np.empty((k.N_OUT, record.n_samples))
+        inputs = [record[c] for c in self.channels]
+        type(self).run_kernel(self._state, self._prm, record.t, *inputs, out)
+        return self._trace(record.t, out)
+
+    def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
+        s, g = self.settings, self.general
+        rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else g.rate_hz
+        info: dict[str, float | str] = {
+            key: float(getattr(s, key)) for key in s.__dataclass_fields__
+        }
+        info["rate_hz"] = rate
+        info["armed_s"] = armed_seconds(t, g)
+        info["expected_false_alarms"] = s.expected_false_alarms(rate, info["armed_s"])
+        status = out[k.OUT_STATUS].astype(np.int8)
+        info["n_missing"] = float(np.count_nonzero(status == Status.MISSING))
+        info["n_no_root"] = float(np.count_nonzero(status == Status.NO_ROOT))
+        measured = (
+            branch_channel(self.section, self.measured_signal) if self.measured_signal else None
+        )
+        return Trace(
+            diagnoser=self.name,
+            section=self.section,
+            t=t,
+            estimate=out[k.OUT_EST],
+            variance=out[k.OUT_VAR],
+            residual=out[k.OUT_RES],
+            normalised=out[k.OUT_NORM],
+            s1=out[k.OUT_S1],
+            s2=out[k.OUT_S2],
+            threshold=self.threshold,
+            flag=out[k.OUT_FLAG] > 0.5,
+            status=status,
+            estimate_name=self.estimate_name,
+            estimate_unit=self.estimate_unit,
+            measured_channel=measured,
+            extra={self.extra_names[0]: out[k.OUT_X1], self.extra_names[1]: out[k.OUT_X1VAR]},
+            info=info,
+        )

@@ -1,0 +1,528 @@
+"""Compiled per-sample kernels of the diagnosers, shared by the streaming and the batch paths.
+
+Each diagnoser has one ``*_step`` function (one sample in; the state vector updated in place;
+one output row written) and one ``*_run`` loop that calls the same step over a whole test and
+stores each output row as a column of an ``(N_OUT, n)`` array, so streaming and batch give
+bit-identical numbers. Parameters and state are flat float64 vectors
+whose layouts are the index constants below (``P_*`` parameters, ``X_*`` state).
+
+Output row (``OUT_*``): estimate, its variance, residual, normalised residual, S1, S2, flag,
+status, and two diagnoser-specific extras (KF-P: d and its variance; KF-T: H and its variance;
+PI: the regressor h and the measured y).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from workbench.diag.cusum import cusum_update
+
+# --- output row --------------------------------------------------------------------------
+OUT_EST, OUT_VAR, OUT_RES, OUT_NORM, OUT_S1, OUT_S2, OUT_FLAG, OUT_STATUS = range(8)
+OUT_X1, OUT_X1VAR = 8, 9
+N_OUT = 10
+
+# Status codes (same values as workbench.diag.base.Status)
+OK, MISSING, NO_ROOT, WARMUP = 0.0, 1.0, 2.0, 3.0
+
+#: Smallest pressure drop used inside the orifice law [Pa] (keeps the Jacobian finite).
+DP_MIN_PA = 100.0
+
+# --- common CUSUM parameter block (same offsets in every parameter vector) ---------------
+P_MU0, P_DELTA, P_LAM, P_PERSIST, P_START, P_STOP, P_SIGMA = range(7)
+N_CUSUM_P = 7
+
+
+@njit(cache=True)
+def _hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
+    """Output for a sample that does not advance the CUSUM: sums and flag held."""
+    out[OUT_S1] = state[kc]
+    out[OUT_S2] = state[kc + 1]
+    out[OUT_FLAG] = state[kc + 3]
+    out[OUT_STATUS] = status
+
+
+@njit(cache=True)
+def _warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
+    """Output before arming: sums at zero, no flag."""
+    for j in range(4):
+        state[kc + j] = 0.0
+    out[OUT_S1] = 0.0
+    out[OUT_S2] = 0.0
+    out[OUT_FLAG] = 0.0
+    out[OUT_STATUS] = WARMUP
+
+
+@njit(cache=True)
+def _cusum_out(
+    out: np.ndarray, state: np.ndarray, kc: int, prm: np.ndarray, r: float, dt: float
+) -> None:
+    flag = cusum_update(state, kc, r, prm[P_MU0], prm[P_DELTA], prm[P_LAM], prm[P_PERSIST], dt)
+    out[OUT_S1] = state[kc]
+    out[OUT_S2] = state[kc + 1]
+    out[OUT_FLAG] = 1.0 if flag else 0.0
+    out[OUT_STATUS] = OK
+
+
+# =========================================================================================
+# PI: recursive least squares of c in y = h c (paper section VI.A)
+# =========================================================================================
+P_C0, P_V0, P_MEM, P_R, P_CREF = 7, 8, 9, 10, 11
+N_PI_P = 12
+X_C, X_V, X_TLAST, X_STARTED = 0, 1, 2, 3
+X_PI_CUSUM = 4
+N_PI_X = 8
+
+
+@njit(cache=True)
+def pi_init(state: np.ndarray, prm: np.ndarray) -> None:
+    state[:] = 0.0
+    state[X_C] = prm[P_C0]
+    state[X_V] = prm[P_V0]
+    state[X_TLAST] = np.nan
+
+
+@njit(cache=True)
+def pi_step(
+    state: np.ndarray, prm: np.ndarray, t: float, q: float, p1: float, p2: float, out: np.ndarray
+) -> None:
+    """One RLS step. Inputs: test time t [s], flow q [kg/s], pressures p1, p2 [Pa]."""
+    dt = 0.0 if math.isnan(state[X_TLAST]) else t - state[X_TLAST]
+    state[X_TLAST] = t
+    armed = prm[P_START] <= t < prm[P_STOP]
+    out[OUT_X1] = np.nan
+    out[OUT_X1VAR] = q
+    if not armed:
+        _warm(out, state, X_PI_CUSUM)
+    elif math.isnan(q) or math.isnan(p1) or math.isnan(p2):
+        _hold(out, state, X_PI_CUSUM, MISSING)
+    elif p1 <= p2:
+        _hold(out, state, X_PI_CUSUM, NO_ROOT)
+    else:
+        y = q
+        h = math.sqrt(math.sqrt(math.sqrt(max(q, 0.0)))) * math.sqrt(p1 - p2)  # q^0.125
+        c = state[X_C]
+        # forgetting factor from the memory time: lambda_f = exp(-dt / tau)
+        lam_f = math.exp(-dt / prm[P_MEM]) if state[X_STARTED] > 0.0 else 1.0
+        v = state[X_V] / lam_f  # v- = v / lambda_f
+        s = h * v * h + prm[P_R]  # S = h v h + r
+        k = v * h / s  # K = v h / S
+        c = c + k * (y - h * c)  # c = c + K (y - h c)
+        v = (1.0 - k * h) * v  # v = (1 - K h) v-
+        state[X_C] = c
+        state[X_V] = v
+        state[X_STARTED] = 1.0
+        out[OUT_X1] = h
+        r = c - prm[P_CREF]
+        _cusum_out(out, state, X_PI_CUSUM, prm, r, dt)
+    out[OUT_EST] = state[X_C]
+    out[OUT_VAR] = state[X_V]
+    out[OUT_RES] = state[X_C] - prm[P_CREF]
+    out[OUT_NORM] = out[OUT_RES] / prm[P_SIGMA]
+
+
+@njit(cache=True)
+def pi_run(
+    state: np.ndarray,
+    prm: np.ndarray,
+    t: np.ndarray,
+    q: np.ndarray,
+    p1: np.ndarray,
+    p2: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    buf = np.empty(N_OUT)
+    for i in range(t.size):
+        pi_step(state, prm, t[i], q[i], p1[i], p2[i], buf)
+        out[:, i] = buf
+
+
+# =========================================================================================
+# KF-P: EKF on dP2/dt = -b q + d q^0.125 sqrt(P1 - P2), dd/dt = 0 (paper Eq. 10)
+# =========================================================================================
+P_B, P_D0, P_VARD0, P_QD, P_SIGQ, P_SIGP1, P_RP2 = 7, 8, 9, 10, 11, 12, 13
+N_KFP_P = 14
+# state: x = [P2, d], P (symmetric 2x2: P00, P01, P11), held inputs
+X_X0, X_X1, X_P00, X_P01, X_P11, X_T, X_INIT, X_U0, X_U1, X_U2 = range(10)
+X_KF_CUSUM = 10
+N_KF_X = 14
+
+
+@njit(cache=True)
+def kf_init(state: np.ndarray) -> None:
+    state[:] = 0.0
+    state[X_T] = np.nan
+    state[X_U0] = np.nan
+    state[X_U1] = np.nan
+    state[X_U2] = np.nan
+
+
+@njit(cache=True)
+def phi1(a: float, dt: float) -> float:
+    """(exp(a dt) - 1) / a, with its series near a dt = 0 [s]."""
+    z = a * dt
+    if abs(z) < 1e-8:
+        return dt * (1.0 + 0.5 * z)
+    return math.expm1(z) / a
+
+
+@njit(cache=True)
+def kfp_predict(
+    p2: float, d: float, q: float, p1: float, b: float, dt: float
+) -> tuple[float, float, float, float, float]:
+    """Exponential-Euler prediction of P2 over dt with q, p1 held (zero-order hold).
+
+    Linearising f(P2) = -b q + d q^0.125 sqrt(P1 - P2) at the current P2, the step is exact
+    for the linearisation: P2+ = P2 + phi1(A, dt) f, A = df/dP2 = -d q^0.125 / (2 sqrt(P1-P2)),
+    stable for any dt (A <= 0) and exact at equilibrium. Returns P2+ and the Jacobians
+    dP2+/dP2, dP2+/dd, dP2+/dq, dP2+/dP1.
+    """
+    qq = max(q, 0.0)
+    q8 = math.sqrt(math.sqrt(math.sqrt(qq)))  # q^0.125
+    su = math.sqrt(max(p1 - p2, DP_MIN_PA))
+    g = d * q8
+    f = -b * qq + g * su
+    a = -g / (2.0 * su)
+    e = math.exp(a * dt)
+    ph = phi1(a, dt)
+    dfdq = -b + (0.125 * d * su * q8 / qq if qq > 0.0 else 0.0)  # 0.125 d q^-0.875 sqrt
+    # dP2+/dP2 (A frozen), dP2+/dd, dP2+/dq, dP2+/dP1 = 1 - exp(A dt)
+    return p2 + ph * f, e, ph * q8 * su, ph * dfdq, ph * (-a)
+
+
+@njit(cache=True)
+def _kf_update(state: np.ndarray, z: float, r_meas: float) -> tuple[float, float]:
+    """Scalar measurement update with H = [1, 0], Joseph form; returns (y, S)."""
+    p00, p01, p11 = state[X_P00], state[X_P01], state[X_P11]
+    y = z - state[X_X0]  # y = z - H x
+    s = p00 + r_meas  # S = H P H' + R
+    k0 = p00 / s  # K = P H' / S
+    k1 = p01 / s
+    state[X_X0] += k0 * y  # x = x + K y
+    state[X_X1] += k1 * y
+    # P = (I - K H) P (I - K H)' + K R K'   (Joseph form, as filterpy)
+    a00, a10 = 1.0 - k0, -k1
+    n00 = a00 * a00 * p00 + k0 * k0 * r_meas
+    n01 = a00 * (a10 * p00 + p01) + k0 * k1 * r_meas
+    n11 = a10 * a10 * p00 + 2.0 * a10 * p01 + p11 + k1 * k1 * r_meas
+    state[X_P00], state[X_P01], state[X_P11] = n00, n01, n11
+    return y, s
+
+
+@njit(cache=True)
+def _kf_propagate(
+    state: np.ndarray, x0_new: float, f00: float, f01: float, q00: float, q11: float
+) -> None:
+    """x = f(x); P = F P F' + Q with F = [[f00, f01], [0, 1]]."""
+    p00, p01, p11 = state[X_P00], state[X_P01], state[X_P11]
+    state[X_P00] = f00 * f00 * p00 + 2.0 * f00 * f01 * p01 + f01 * f01 * p11 + q00
+    state[X_P01] = f00 * p01 + f01 * p11
+    state[X_P11] = p11 + q11
+    state[X_X0] = x0_new
+
+
+@njit(cache=True)
+def _held(state: np.ndarray, j: int, v: float) -> tuple[float, bool]:
+    """Zero-order hold of input j: (value to use, was it missing)."""
+    if math.isnan(v):
+        return state[j], True
+    state[j] = v
+    return v, False
+
+
+@njit(cache=True)
+def kfp_step(
+    state: np.ndarray, prm: np.ndarray, t: float, q: float, p1: float, p2: float, out: np.ndarray
+) -> None:
+    """One KF-P step. Inputs q [kg/s], P1 [Pa]; measurement P2 [Pa]; test time t [s]."""
+    r_meas = prm[P_RP2]
+    armed = prm[P_START] <= t < prm[P_STOP]
+    status = OK
+    y, s = np.nan, np.nan
+    if state[X_INIT] == 0.0:
+        if math.isnan(p2):
+            status = MISSING
+        else:
+            state[X_X0], state[X_X1] = p2, prm[P_D0]
+            state[X_P00], state[X_P01], state[X_P11] = r_meas, 0.0, prm[P_VARD0]
+            state[X_INIT] = 1.0
+            state[X_T] = t
+        dt = 0.0
+        qq, p1u = q, p1
+    else:
+        dt = t - state[X_T]
+        state[X_T] = t
+        qq, miss_q = _held(state, X_U0, q)
+        p1u, miss_p1 = _held(state, X_U1, p1)
+        if miss_q or miss_p1:
+            status = MISSING
+        if not (math.isnan(qq) or math.isnan(p1u)):
+            x0_new, f00, f01, g_q, g_p1 = kfp_predict(
+                state[X_X0], state[X_X1], qq, p1u, prm[P_B], dt
+            )
+            # Q = G diag(sq^2, sp1^2) G' (input noise through the step) + diag(0, qd dt)
+            q00 = (g_q * prm[P_SIGQ]) ** 2 + (g_p1 * prm[P_SIGP1]) ** 2
+            _kf_propagate(state, x0_new, f00, f01, q00, prm[P_QD] * dt)
+        else:
+            status = MISSING
+        if math.isnan(p2):
+            status = MISSING
+        elif status == OK and p1u <= p2:
+            status = NO_ROOT
+        if status == OK:
+            out[OUT_EST] = state[X_X0]
+            out[OUT_VAR] = state[X_P00]
+            y, s = _kf_update(state, p2, r_meas)
+    if status != OK:
+        out[OUT_EST] = state[X_X0]
+        out[OUT_VAR] = state[X_P00]
+    _kf_finish(state, prm, out, y, s, status, armed, dt)
+
+
+@njit(cache=True)
+def _kf_finish(
+    state: np.ndarray,
+    prm: np.ndarray,
+    out: np.ndarray,
+    y: float,
+    s: float,
+    status: float,
+    armed: bool,
+    dt: float,
+) -> None:
+    out[OUT_RES] = y
+    out[OUT_NORM] = y / math.sqrt(s) if status == OK else np.nan
+    out[OUT_X1] = state[X_X1]
+    out[OUT_X1VAR] = state[X_P11]
+    if not armed:
+        _warm(out, state, X_KF_CUSUM)
+    elif status != OK:
+        _hold(out, state, X_KF_CUSUM, status)
+    else:
+        _cusum_out(out, state, X_KF_CUSUM, prm, y, dt)
+
+
+@njit(cache=True)
+def kfp_run(
+    state: np.ndarray,
+    prm: np.ndarray,
+    t: np.ndarray,
+    q: np.ndarray,
+    p1: np.ndarray,
+    p2: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    buf = np.empty(N_OUT)
+    for i in range(t.size):
+        kfp_step(state, prm, t[i], q[i], p1[i], p2[i], buf)
+        out[:, i] = buf
+
+
+# =========================================================================================
+# KF-T: EKF on dT2/dt = q (T_in - T2)/(rho V2) + H (T_wall - T2), dH/dt = 0 (paper Eq. 11)
+# =========================================================================================
+P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT = range(7, 16)
+N_KFT_P = 16
+
+
+@njit(cache=True)
+def kft_predict(
+    t2: float, h: float, q: float, t_in: float, t_wall: float, rho_v: float, dt: float
+) -> tuple[float, float, float, float, float, float]:
+    """Exact step of the linear T2 equation with inputs and H held over dt.
+
+    With a = q/(rho V2) and l = a + H: T2+ = e T2 + phi (a T_in + H T_wall), e = exp(-l dt),
+    phi = (1 - e)/l. Returns T2+ and dT2+/dT2, dT2+/dH, dT2+/dq, dT2+/dT_in, dT2+/dT_wall.
+    """
+    a = max(q, 0.0) / rho_v
+    lam = a + h
+    e = math.exp(-lam * dt)
+    ph = phi1(-lam, dt)
+    src = a * t_in + h * t_wall
+    # d phi / d l = (dt e - phi) / l, with its series near l dt = 0
+    if abs(lam * dt) < 1e-6:
+        dph = -0.5 * dt * dt
+    else:
+        dph = (dt * e - ph) / lam
+    common = -dt * e * t2 + dph * src
+    return (
+        e * t2 + ph * src,
+        e,
+        common + ph * t_wall,
+        (common + ph * t_in) / rho_v,
+        ph * a,
+        ph * h,
+    )
+
+
+@njit(cache=True)
+def kft_step(
+    state: np.ndarray,
+    prm: np.ndarray,
+    t: float,
+    q: float,
+    t_in: float,
+    t_wall: float,
+    t_out: float,
+    out: np.ndarray,
+) -> None:
+    """One KF-T step. Inputs q [kg/s], T_in, T_wall [K]; measurement T_out [K]."""
+    r_meas = prm[P_RTOUT]
+    armed = prm[P_START] <= t < prm[P_STOP]
+    status = OK
+    y, s = np.nan, np.nan
+    if state[X_INIT] == 0.0:
+        if math.isnan(t_out):
+            status = MISSING
+        else:
+            state[X_X0], state[X_X1] = t_out, prm[P_H0]
+            state[X_P00], state[X_P01], state[X_P11] = r_meas, 0.0, prm[P_VARH0]
+            state[X_INIT] = 1.0
+            state[X_T] = t
+        dt = 0.0
+    else:
+        dt = t - state[X_T]
+        state[X_T] = t
+        qq, m0 = _held(state, X_U0, q)
+        ti, m1 = _held(state, X_U1, t_in)
+        tw, m2 = _held(state, X_U2, t_wall)
+        if m0 or m1 or m2:
+            status = MISSING
+        if not (math.isnan(qq) or math.isnan(ti) or math.isnan(tw)):
+            x0_new, f00, f01, g_q, g_ti, g_tw = kft_predict(
+                state[X_X0], state[X_X1], qq, ti, tw, prm[P_RHOV], dt
+            )
+            # Q = G diag(sq^2, sTin^2, sTw^2) G' + diag(qT dt, qH dt)
+            q00 = (
+                (g_q * prm[P_SIGQT]) ** 2
+                + (g_ti * prm[P_SIGTIN]) ** 2
+                + (g_tw * prm[P_SIGTW]) ** 2
+                + prm[P_QT] * dt
+            )
+            _kf_propagate(state, x0_new, f00, f01, q00, prm[P_QH] * dt)
+        else:
+            status = MISSING
+        if math.isnan(t_out):
+            status = MISSING
+        if status == OK:
+            out[OUT_EST] = state[X_X0]
+            out[OUT_VAR] = state[X_P00]
+            y, s = _kf_update(state, t_out, r_meas)
+    if status != OK:
+        out[OUT_EST] = state[X_X0]
+        out[OUT_VAR] = state[X_P00]
+    _kf_finish(state, prm, out, y, s, status, armed, dt)
+
+
+@njit(cache=True)
+def kft_run(
+    state: np.ndarray,
+    prm: np.ndarray,
+    t: np.ndarray,
+    q: np.ndarray,
+    t_in: np.ndarray,
+    t_wall: np.ndarray,
+    t_out: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    buf = np.empty(N_OUT)
+    for i in range(t.size):
+        kft_step(state, prm, t[i], q[i], t_in[i], t_wall[i], t_out[i], buf)
+        out[:, i] = buf
+
+
+# =========================================================================================
+# Redlines: min/max per channel, tripped after min_time_s outside the band
+# =========================================================================================
+R_MIN_TIME, R_START, R_STOP = 0, 1, 2
+
+
+@njit(cache=True)
+def redline_channel(
+    time_out_s: float, v: float, lo: float, hi: float, dt: float, min_time_s: float
+) -> tuple[float, float]:
+    """One channel, one sample: (time outside the band [s], trip 0/1). NaN holds the timer."""
+    if math.isnan(v):
+        return time_out_s, 1.0 if time_out_s >= min_time_s and time_out_s > 0.0 else 0.0
+    if v < lo or v > hi:
+        time_out_s += dt
+        return time_out_s, 1.0 if time_out_s >= min_time_s else 0.0
+    return 0.0, 0.0
+
+
+@njit(cache=True)
+def redline_step(
+    state: np.ndarray,
+    prm: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    t: float,
+    values: np.ndarray,
+    trips: np.ndarray,
+) -> float:
+    """Advance every channel's timer (``state = [t_last, time outside per channel...]``);
+    writes each channel's trip to ``trips``; returns the status (OK; MISSING when a value is
+    NaN, that channel's trip held; WARMUP outside the arming window)."""
+    dt = 0.0 if math.isnan(state[0]) else t - state[0]
+    state[0] = t
+    n = values.size
+    if not (prm[R_START] <= t < prm[R_STOP]):
+        for j in range(n):
+            state[1 + j] = 0.0
+            trips[j] = 0.0
+        return WARMUP
+    status = OK
+    for j in range(n):
+        if math.isnan(values[j]):
+            status = MISSING
+        state[1 + j], trips[j] = redline_channel(
+            state[1 + j], values[j], lo[j], hi[j], dt, prm[R_MIN_TIME]
+        )
+    return status
+
+
+@njit(cache=True)
+def redline_run(
+    state: np.ndarray,
+    prm: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    t: np.ndarray,
+    values: np.ndarray,
+    trips: np.ndarray,
+    flag: np.ndarray,
+    status: np.ndarray,
+) -> None:
+    """``values`` and ``trips`` are (n_channels, n_samples); ``flag``: any channel tripped.
+
+    Channels are independent, so the loop runs channel by channel over
+    :func:`redline_channel` (the same function :func:`redline_step` calls) and ends in the
+    state a sample-by-sample run would leave."""
+    n_ch, n = values.shape
+    t_prev = state[0]
+    for i in range(n):
+        flag[i] = 0.0
+        status[i] = OK
+    for j in range(n_ch):
+        time_out = state[1 + j]
+        tl = t_prev
+        for i in range(n):
+            dt = 0.0 if math.isnan(tl) else t[i] - tl
+            tl = t[i]
+            if not (prm[R_START] <= t[i] < prm[R_STOP]):
+                time_out = 0.0
+                trips[j, i] = 0.0
+                status[i] = WARMUP
+                continue
+            v = values[j, i]
+            if math.isnan(v) and status[i] == OK:
+                status[i] = MISSING
+            time_out, trips[j, i] = redline_channel(time_out, v, lo[j], hi[j], dt, prm[R_MIN_TIME])
+            if trips[j, i] > 0.5:
+                flag[i] = 1.0
+        state[1 + j] = time_out
+    if n:
+        state[0] = t[n - 1]
