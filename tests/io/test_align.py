@@ -53,8 +53,8 @@ def test_never_uses_a_value_from_the_future(fast_n: int, slow_every: int, offset
     t_fast = np.arange(fast_n) * 1e-3
     t_slow = offset + np.arange(0, fast_n, slow_every) * 1e-3
     v_slow = np.arange(t_slow.size, dtype=float)
-    _, data, _ = align_streams({"f": (t_fast, t_fast), "s": (t_slow, v_slow)})
-    for i, ti in enumerate(t_fast):
+    t, data, _ = align_streams({"f": (t_fast, t_fast), "s": (t_slow, v_slow)})
+    for i, ti in enumerate(t):  # the base is the fastest channel's (either, at equal rates)
         before = np.flatnonzero(t_slow <= ti)
         if before.size == 0:
             assert np.isnan(data[1, i])
