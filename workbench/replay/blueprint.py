@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import rerun as rr
 import rerun.blueprint as rrb
 
+from workbench.errors import WorkbenchError
 from workbench.replay import layout
 
 __all__ = ["DiagView", "BranchView", "TestView", "full_axis", "build_blueprint"]
@@ -77,13 +78,13 @@ def _diag_row(test: TestView, section: str, label: str, title: str, d: DiagView)
             what = f"{d.measured_channel} measured vs estimate"
         views.append(
             rrb.TimeSeriesView(
-                name=f"{title} {d.diagnoser}: {what}", origin="/", contents=contents, axis_x=axis
+                name=f"{title}{d.diagnoser}: {what}", origin="/", contents=contents, axis_x=axis
             )
         )
     if d.residual:
         views.append(
             rrb.TimeSeriesView(
-                name=f"{title} {d.diagnoser}: residual",
+                name=f"{title}{d.diagnoser}: residual",
                 origin="/",
                 contents=[layout.residual_path(test.test_id, label, section, d.diagnoser)],
                 axis_x=axis,
@@ -93,10 +94,17 @@ def _diag_row(test: TestView, section: str, label: str, title: str, d: DiagView)
         root = layout.diag_root(test.test_id, label, section, d.diagnoser)
         views.append(
             rrb.TimeSeriesView(
-                name=f"{title} {d.diagnoser}: CUSUM S1, S2, λδ", origin=f"{root}/cusum", axis_x=axis
+                name=f"{title}{d.diagnoser}: CUSUM S1, S2, λδ", origin=f"{root}/cusum", axis_x=axis
             )
         )
-    return rrb.Horizontal(*views, name=f"{title} {d.diagnoser}")
+    return rrb.Horizontal(*views, name=f"{label} {d.diagnoser}")
+
+
+def _prefix(row: int, label: str, title: str, n_labels: int) -> str:
+    """View-name prefix: the full settings title on the first row, then the label (A/B)."""
+    if row == 0:
+        return f"{title} · "
+    return f"{label} · " if n_labels > 1 else ""
 
 
 def _branch_tab(
@@ -106,7 +114,11 @@ def _branch_tab(
     plotted = [d for d in branch.diagnosers if d.has_plots]
     columns = [
         rrb.Vertical(
-            *[_diag_row(test, branch.section, label, title, d) for d in plotted], name=title
+            *[
+                _diag_row(test, branch.section, label, _prefix(k, label, title, len(labels)), d)
+                for k, d in enumerate(plotted)
+            ],
+            name=title,
         )
         for label, title in zip(labels, titles, strict=True)
     ]
@@ -127,7 +139,7 @@ def _branch_tab(
             time_view=axis,
         )
     )
-    shares = [max(len(plotted), 1) * 3.0, 1.0 + 0.25 * len(lanes)] if plotted else [1.0]
+    shares = [max(len(plotted), 1) * 3.0, 1.0 + 0.6 * len(lanes)] if plotted else [1.0]
     return rrb.Vertical(*parts, row_shares=shares, name=branch.section)
 
 
@@ -182,10 +194,18 @@ def build_blueprint(
     for k, test in enumerate(tests, start=1):
         branch_tabs = [_branch_tab(test, b, labels, titles) for b in test.branches]
         chosen = None
+        if active == test.test_id:
+            active_test = k
         if active and active.startswith(f"{test.test_id}/"):
             chosen = active.split("/", 1)[1]
             active_test = k
-        elif test.extra.get("fault_section"):
+        if chosen is not None and chosen not in [b.section for b in test.branches]:
+            raise WorkbenchError(
+                None,
+                f"--open {active}: test {test.test_id} has no branch "
+                f"{chosen!r} (has: {', '.join(b.section for b in test.branches)})",
+            )
+        if chosen is None and test.extra.get("fault_section"):
             chosen = test.extra["fault_section"]
         names = [b.section for b in test.branches]
         test_tabs.append(
@@ -194,6 +214,13 @@ def build_blueprint(
                 name=test.test_id,
                 active_tab=names.index(chosen) if chosen in names else 0,
             )
+        )
+    known = {"overview"} | {t.test_id for t in tests}
+    if active is not None and active_test == 0 and active not in known:
+        raise WorkbenchError(
+            None,
+            f"--open {active}: no such tab (overview, a test id, or "
+            f"<test>/<branch>; tests: {', '.join(t.test_id for t in tests)})",
         )
     if len(tests) == 1 and active is None:
         active_test = 1

@@ -242,7 +242,8 @@ def log_trace(
         )
         logged.append(LoggedEntity(path, "Scalars", n))
 
-    if _finite_any(trace.s1) or _finite_any(trace.s2):
+    # a CUSUM runs on a residual: without one (redlines) its sums are not shown
+    if _finite_any(trace.residual) and (_finite_any(trace.s1) or _finite_any(trace.s2)):
         path = layout.cusum_path(test_id, label, s, d)
         _series_style(path, [f"{d} S1", f"{d} S2"], [_S1_COLOR, _S2_COLOR], [1.2, 1.2], rec)
         s12 = np.column_stack(

@@ -9,6 +9,7 @@ file is kept unless ``force``.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -202,7 +203,10 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
                     measured_channel=tr.measured_channel if has_meas else None,
                     estimate=bool(np.isfinite(tr.estimate).any()),
                     residual=bool(np.isfinite(tr.residual).any()),
-                    cusum=bool(np.isfinite(tr.s1).any() or np.isfinite(tr.s2).any()),
+                    cusum=bool(
+                        np.isfinite(tr.residual).any()
+                        and (np.isfinite(tr.s1).any() or np.isfinite(tr.s2).any())
+                    ),
                 )
             )
         branches.append(bp.BranchView(section, tuple(views)))
@@ -221,6 +225,14 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
         overview,
         extra,
     )
+
+
+def _shareable(path: Path) -> None:
+    """Give the file the usual permissions (the temporary file is created owner-only): a
+    recording is made to be shared."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
 
 
 def _summaries(traces: Sequence[Trace]) -> list[TraceSummary]:
@@ -243,6 +255,7 @@ def write_replay(
     *,
     precision: logger.Precision = "float32",
     progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
+    active: str | None = None,
 ) -> ReplayResult:
     """Log every test of ``source`` with every settings run into ``output`` (atomically)."""
     import rerun as rr
@@ -288,12 +301,13 @@ def write_replay(
             summaries.append(summary)
             del by_label, record
         rec.send_blueprint(
-            bp.build_blueprint(views, labels, [r.title for r in runs]),
+            bp.build_blueprint(views, labels, [r.title for r in runs], active=active),
             make_active=True,
             make_default=True,
         )
         rec.flush()
         rec.disconnect()
+        _shareable(tmp)
     return ReplayResult(
         output, labels, summaries, time.perf_counter() - start, output.stat().st_size, entities
     )
@@ -307,6 +321,7 @@ def replay(
     force: bool = False,
     precision: logger.Precision = "float32",
     progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
+    active: str | None = None,
 ) -> ReplayResult:
     """The whole command: open, resolve settings, refuse to clobber, write."""
     from workbench.replay import settings as wsettings
@@ -322,5 +337,5 @@ def replay(
         out.parent.mkdir(parents=True, exist_ok=True)
     runs = wsettings.resolve(settings_files, source)
     return write_replay(
-        out, source, runs, wsettings.diagnose, precision=precision, progress=progress
+        out, source, runs, wsettings.diagnose, precision=precision, progress=progress, active=active
     )

@@ -25,17 +25,9 @@ LABELS = ("A", "B")
 
 def settings_text(settings: Any) -> str:
     """The settings as TOML text (for the recording's settings document)."""
-    from workbench import diag
+    from workbench.diag.settings import settings_text as toml_text
 
-    for name in ("settings_toml", "dumps_settings", "settings_to_toml"):
-        fn = getattr(diag, name, None)
-        if fn is not None:
-            return str(fn(settings))
-    for name in ("to_toml", "dumps"):
-        fn = getattr(settings, name, None)
-        if fn is not None:
-            return str(fn())
-    return repr(settings)
+    return str(toml_text(settings))
 
 
 def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[SettingsRun]:
