@@ -14,6 +14,8 @@ from workbench.cli.info import info  # noqa: E402, I001
 COMMANDS["info"] = info
 from workbench.cli.convert import convert  # noqa: E402, I001
 COMMANDS["convert"] = convert
+from workbench.cli.replay import replay  # noqa: E402, I001
+COMMANDS["replay"] = replay
 from workbench.cli.benchmark import benchmark  # noqa: E402, I001
 COMMANDS["benchmark"] = benchmark
 from workbench.cli.check import check  # noqa: E402, I001
