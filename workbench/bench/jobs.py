@@ -139,11 +139,21 @@ def flags_at_scale(trace: Any, scale: float) -> np.ndarray:
     if persist_s <= 0.0:
         return above
     dt_s = float(np.median(np.diff(trace.t)))
-    # length of the current run of "above" samples, in samples
+    # time the rule has held: dt added once per consecutive "above" sample, as the kernel does
     idx = np.arange(above.size)
     last_below = np.maximum.accumulate(np.where(above, -1, idx))
     run_n = idx - last_below
-    return above & (run_n * dt_s >= persist_s - 1e-12)
+    held_s = np.concatenate(([0.0], np.cumsum(np.full(int(run_n.max(initial=0)), dt_s))))
+    return above & (held_s[run_n] >= persist_s)
+
+
+def scaled_settings(settings: Any, scale: float) -> Any:
+    """``settings`` with every CUSUM's ``lambda`` multiplied by ``scale``."""
+    out = settings
+    for name in ("PI", "KF-P", "KF-T"):
+        for section, s in settings.table(name).items():
+            out = out.with_section(name, section, lambda_=s.lambda_ * scale)
+    return out
 
 
 def _scaled_traces(traces: Sequence[Any], scale: float) -> list[Any]:
@@ -198,11 +208,14 @@ def run_job(inp: JobInput) -> JobOutput:
         rows += score_traces(traces, record.t, job, windows, name)
         if name != inp.tradeoff_setting or not inp.threshold_scales:
             continue
-        for tr in traces:  # the re-decision must reproduce the kernel's own flags
-            if tr.diagnoser != REDLINE and not np.array_equal(flags_at_scale(tr, 1.0), tr.flag):
-                raise AssertionError(f"{job.test_id}: {tr.key} flags not reproduced at scale 1")
+        # Re-deciding on the recorded sums is exact when it reproduces the kernel's own flags;
+        # otherwise (never seen so far) the diagnosers are re-run with scaled thresholds.
+        exact = all(np.array_equal(flags_at_scale(tr, 1.0), tr.flag) for tr in traces
+                    if tr.diagnoser != REDLINE)  # fmt: skip
         for scale in inp.threshold_scales:
-            scaled = _scaled_traces(traces, scale)
+            scaled = (_scaled_traces(traces, scale) if exact else
+                      [tr for tr in run_diagnosers(record, scaled_settings(settings, scale))
+                       if tr.diagnoser != REDLINE])  # fmt: skip
             tradeoff += _tradeoff_rows(scaled, record.t, job, windows, scale)
     return JobOutput(rows, tradeoff)
 
