@@ -22,3 +22,7 @@ from workbench.cli.check import check  # noqa: E402, I001
 COMMANDS["check"] = check
 from workbench.cli.sweep import sweep  # noqa: E402, I001
 COMMANDS["sweep"] = sweep
+from workbench.cli.calibrate import calibrate  # noqa: E402, I001
+COMMANDS["calibrate"] = calibrate
+from workbench.cli.diagnose import diagnose  # noqa: E402, I001
+COMMANDS["diagnose"] = diagnose

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,7 +31,7 @@ from workbench.diag.settings import Settings, default_settings
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
-__all__ = ["calibrate", "calibration_report", "noise_sigma"]
+__all__ = ["calibrate", "calibrate_campaign", "calibration_report", "noise_sigma"]
 
 _TEMPERATURES = ("T_in", "T_out", "T_wall")
 
@@ -230,3 +231,16 @@ def calibration_report(records: Iterable[TestRecord], settings: Settings) -> lis
             }
         )
     return out
+
+
+def calibrate_campaign(folder: str | Path, **options: Any) -> tuple[Settings, list[str]]:
+    """Settings calibrated on a campaign's nominal tests (``nominal = true``) with its
+    ``[reference.<section>]`` tables; returns the settings and the ids of the tests used."""
+    from workbench.campaign import open_campaign
+
+    campaign = open_campaign(folder)
+    ids = [e.id for e in campaign.entries if e.nominal is True]
+    if not ids:
+        raise WorkbenchError(Path(folder), "no test marked nominal = true to calibrate on")
+    records = [campaign.load(i) for i in ids]
+    return calibrate(records, reference=campaign.info.reference, **options), ids

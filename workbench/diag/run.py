@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from workbench.channels import SECTIONS
 from workbench.diag.base import Trace
@@ -14,7 +19,7 @@ from workbench.diag.settings import Settings, default_settings
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
-__all__ = ["DIAGNOSERS", "build", "run_diagnosers"]
+__all__ = ["DIAGNOSERS", "DiagnoseResult", "build", "diagnose_path", "run_diagnosers"]
 
 #: Registry: diagnoser name -> class (constructor ``(section, settings, general)``).
 DIAGNOSERS: dict[str, type] = {"PI": PI, "KF-P": KFP, "KF-T": KFT, "redline": Redline}
@@ -65,3 +70,62 @@ def run_diagnosers(
                 continue
             traces.append(d.run(record))
     return traces
+
+
+@dataclass
+class DiagnoseResult:
+    """What :func:`diagnose_path` found: the settings used, per-test summaries and the full
+    output columns of every test (see :mod:`workbench.diag.output`)."""
+
+    settings: Settings
+    settings_source: str
+    settings_hash: str
+    summaries: list[tuple[str, list[dict[str, Any]]]] = field(default_factory=list)
+    tables: list[dict[str, np.ndarray]] = field(default_factory=list)
+
+
+def _settings_for(path: Path, settings_file: Path | None) -> tuple[Settings, str]:
+    from workbench.campaign import find_campaign_of
+    from workbench.diag.calibrate import calibrate_campaign
+    from workbench.diag.settings import load_settings
+
+    if settings_file is not None:
+        return load_settings(settings_file), str(settings_file)
+    folder: Path | None = None
+    if path.is_dir():
+        folder = path
+    else:
+        found = find_campaign_of(path)
+        folder = found[0].root if found is not None else None
+    if folder is not None:
+        from workbench.campaign import open_campaign
+
+        if any(e.nominal is True for e in open_campaign(folder).entries):
+            settings, ids = calibrate_campaign(folder)
+            return settings, f"calibrated on nominal test(s) {', '.join(ids)}"
+    return default_settings(), "defaults (uncalibrated)"
+
+
+def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> DiagnoseResult:
+    """Run every diagnoser on a test file or on every test of a campaign folder."""
+    from workbench.campaign import load_test, open_campaign
+    from workbench.diag.output import summary_rows, traces_columns
+    from workbench.diag.settings import settings_hash
+
+    path = Path(path)
+    if not path.exists():
+        raise WorkbenchError(path, "no such file or folder")
+    settings, source = _settings_for(path, Path(settings_file) if settings_file else None)
+    result = DiagnoseResult(settings, source, settings_hash(settings))
+    if path.is_dir():
+        campaign = open_campaign(path)
+        records = ((e.id, lambda e=e: campaign.load(e.id)) for e in campaign.entries)
+    else:
+        records = iter([(path.stem, lambda: load_test(path))])
+    for test_id, load in records:
+        record = load()
+        test_id = record.meta.test_id or test_id
+        traces = run_diagnosers(record, settings)
+        result.summaries.append((test_id, summary_rows(traces)))
+        result.tables.append(traces_columns(test_id, traces))
+    return result

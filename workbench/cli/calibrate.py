@@ -1,0 +1,43 @@
+"""``workbench calibrate CAMPAIGN -o settings.toml``: diagnoser settings from nominal tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def calibrate(
+    campaign: Annotated[Path, typer.Argument(help="A campaign folder with nominal tests.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Settings TOML file to write.")],
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing file.")] = False,
+    target: Annotated[
+        float | None,
+        typer.Option(help="Expected false alarms per firing per residual (design goal)."),
+    ] = None,
+) -> None:
+    """Identify c0, noise sigmas, mu0, delta, lambda and redline bands on the nominal tests."""
+    from workbench.diag.calibrate import calibrate_campaign, calibration_report
+    from workbench.diag.settings import default_settings, save_settings, settings_hash
+    from workbench.io.atomic import refuse_overwrite
+
+    refuse_overwrite(out, force)
+    base = default_settings()
+    if target is not None:
+        base = base.with_general(target_false_alarms=target)
+    settings, ids = calibrate_campaign(campaign, base=base)
+    save_settings(settings, out)
+    typer.echo(f"calibrated on {len(ids)} nominal test(s): {', '.join(ids)}")
+    typer.echo(f"wrote {out} (settings {settings_hash(settings)})")
+    from workbench.campaign import open_campaign
+
+    c = open_campaign(campaign)
+    report = calibration_report([c.load(i) for i in ids], settings)
+    typer.echo(f"{'residual':<12} {'lambda':>9} {'expected FA/firing':>19} {'observed':>9}")
+    for row in report:
+        if row["key"].startswith("redline"):
+            continue
+        name, sec = row["key"].split("/")
+        lam = settings.get(name, sec).lambda_
+        typer.echo(f"{row['key']:<12} {lam:>9.3g} {row['expected']:>19.3g} {row['observed']:>9.3g}")
