@@ -1,0 +1,72 @@
+"""``workbench check`` on a small campaign with a known nominal test and a known anomaly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from workbench.bench.check import check
+from workbench.cli.main import app
+
+runner = CliRunner()
+
+
+def run_cli(*args: str):
+    return runner.invoke(app, ["check", *args, "--workers", "0"])
+
+
+def test_calibrated_settings_pass(small_campaign: Path, settings_files: dict) -> None:
+    r = run_cli(str(small_campaign), "--settings", str(settings_files["calibrated"]),
+                "--against", str(settings_files["paper"]))  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "PASS" in r.output
+    assert "N01: nominal" in r.output and "A01: anomaly L3 V2 at 8.000 s" in r.output
+    a01 = r.output.split("A01:")[1]
+    assert "L3 detected after" in a01.splitlines()[1]  # the NEW line
+    assert "NEW     false alarms on 0/2 nominal tests; missed 0/1 annotated anomalies" in r.output
+    # the paper's lambda = 2 at 1 kHz alarms on the nominal tests: lost when moving to NEW
+    assert "CURRENT false alarms on 2/2 nominal tests" in r.output
+    n01 = r.output.split("N01:")[1].split("N02:")[0]
+    assert "lost: -" not in n01
+
+
+def test_paper_setting_fails_on_nominal_tests(small_campaign: Path, settings_files: dict) -> None:
+    r = run_cli(str(small_campaign), "--settings", str(settings_files["paper"]))
+    assert r.exit_code == 1, r.output
+    assert "FAIL: NEW raises alarms on nominal tests" in r.output
+    assert "FALSE ALARM" in r.output
+
+
+def test_blind_setting_misses_the_anomaly(small_campaign: Path, settings_files: dict) -> None:
+    r = run_cli(str(small_campaign), "--settings", str(settings_files["blind"]),
+                "--against", str(settings_files["calibrated"]))  # fmt: skip
+    assert r.exit_code == 1, r.output
+    assert "FAIL: NEW misses annotated anomalies" in r.output
+    assert "missed 1/1 annotated anomalies (A01)" in r.output
+    a01 = r.output.split("A01:")[1].splitlines()
+    assert a01[1].strip().startswith("NEW     L3 missed | no alarm")
+    assert "lost: " in a01[3] and "KF-P/V2" in a01[3]
+
+
+def test_report_object_and_dask_equal_serial(small_campaign: Path, settings_files: dict) -> None:
+    serial = check(small_campaign, settings_files["calibrated"], settings_files["paper"],
+                   workers=0)  # fmt: skip
+    dask = check(small_campaign, settings_files["calibrated"], settings_files["paper"],
+                 workers=2)  # fmt: skip
+    assert [t.runs for t in serial.tests] == [t.runs for t in dask.tests]
+    a01 = next(t for t in serial.tests if t.test_id == "A01")
+    delay, key = a01.runs["NEW"].detection(0)
+    assert 0.0 <= delay < 1.0 and key.endswith("/V2")
+
+
+def test_bad_inputs_exit_2(small_campaign: Path, settings_files: dict, tmp_path: Path) -> None:
+    r = run_cli(str(tmp_path / "nowhere"), "--settings", str(settings_files["calibrated"]))
+    assert r.exit_code == 2
+    assert "workbench: error:" in r.output and "no such file or folder" in r.output
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[PI.V2]\nlambdaa = 3.0\n")
+    r = run_cli(str(small_campaign), "--settings", str(bad))
+    assert r.exit_code == 2
+    assert "bad.toml" in r.output and "unknown key 'lambdaa'" in r.output
+    assert "Traceback" not in r.output
