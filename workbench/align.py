@@ -51,13 +51,14 @@ def align_streams(
         t0 = min(float(np.asarray(streams[n][0])[0]) for n in names)
         t1 = max(float(np.asarray(streams[n][0])[-1]) for n in names)
         base = t0 + np.arange(int(np.floor((t1 - t0) * rate_hz + 1e-9)) + 1) / rate_hz
-    data = np.full((len(names), base.size), np.nan)
+    data = np.empty((len(names), base.size))  # every row is written below (one pass)
     for k, name in enumerate(names):
         ts = np.asarray(streams[name][0], dtype=np.float64)
-        vs = np.asarray(streams[name][1], dtype=np.float64)
+        vs = np.asarray(streams[name][1])  # float32 or float64; cast on assignment
         if ts is base or (ts.size == base.size and np.array_equal(ts, base)):
             data[k] = vs
             continue
+        data[k] = np.nan
         idx = np.searchsorted(ts, base, side="right") - 1  # latest sample at or before
         ok = idx >= 0
         held = np.where(ok, base - ts[np.clip(idx, 0, None)], np.inf)

@@ -82,7 +82,7 @@ class CsvAdapter:
         streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         units: dict[str, str] = {}
         for key, (name, unit) in zip(keys[1:], parsed[1:], strict=True):
-            values = table.column(key).to_numpy(zero_copy_only=False).astype(np.float64)
+            values = table.column(key).to_numpy(zero_copy_only=False)  # float32
             streams[name] = (t, values)
             if unit is not None:
                 if unit not in UNITS:

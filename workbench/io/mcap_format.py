@@ -78,7 +78,7 @@ class McapAdapter:
                         f"channel {channel!r} on topic {topic!r} has {values.size} samples "
                         f"for {t.size} time stamps",
                     )
-                streams[channel] = (t, values.astype(np.float64))
+                streams[channel] = (t, values)  # float32, widened once by the alignment
                 if unit:
                     units.setdefault(channel, unit)
         if not streams:

@@ -87,9 +87,7 @@ def _column(table: object, name: str, path: Path) -> np.ndarray:
     if not (pa.types.is_floating(col.type) or pa.types.is_integer(col.type)):
         raise WorkbenchError(path, f"column {name!r} is not numeric ({col.type})")
     dtype = np.float32 if pa.types.is_float32(col.type) else np.float64
-    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=dtype).astype(
-        np.float64, copy=False
-    )
+    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=dtype)
 
 
 ADAPTER = ParquetAdapter()
