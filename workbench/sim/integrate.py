@@ -115,7 +115,7 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
 
     ``truth`` rows: per branch [P1, P2, Q, T_in, T_out, T_wall], then [Pc, MR, GH2.Q, GOX.Q,
     GH2.P, GOX.P]. ``aux_out`` rows: per branch [q_orifice, q_leak, q_out, Q_w, Q_g], then
-    [T_ad, c*, T_gas_wall]. Returns the number of Newton solves that hit ``max_newton``.
+    [T_ad, c*, T_gas_wall]. Returns (Newton solves that hit ``max_newton``, Newton iterations).
     """
     nb = bp.shape[0]
     ns = N_BRANCH_STATES
@@ -131,6 +131,8 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
     # combustion block: line pressures start at their set pressures (valves closed), Pc ambient
     comb = np.empty(3)
     comb_prev = np.empty(3)
+    new = np.empty(3)
+    xi = np.empty(ns)
     comb[0] = g[G_LINE0 + 3]
     comb[1] = g[G_LINE0 + 5 + 3]
     comb[2] = g[G_AMB]
@@ -148,6 +150,7 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
     xn = np.empty(ns)
     scale = np.empty(ns)
     failures = 0
+    iterations = 0
     first = True
     m_ox = 0.0
     m_f = 0.0
@@ -166,7 +169,6 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
                 fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
                 opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
                 # --- combustion block, closed form -----------------------------------------
-                new = np.empty(3)
                 for j in range(2):
                     o = G_LINE0 + 5 * j
                     share = opening * (fuel_share if j == 1 else 1.0)
@@ -201,9 +203,11 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
                     for i in range(ns):
                         xn[i] = x[b, i]
                         hist[i] = c_n * x[b, i] + c_p * x_prev[b, i]
-                    xi = xn.copy()
+                        # predictor: linear extrapolation (BE start: the last state)
+                        xi[i] = x[b, i] if first else 2.0 * x[b, i] - x_prev[b, i]
                     converged = False
                     for _it in range(max_newton):
+                        iterations += 1
                         branch_rhs(
                             xi,
                             p,
@@ -270,4 +274,4 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
         aux_out[a0 + 0, k] = interp_clamped(mr, MR_TABLE, T_AD_TABLE_K)
         aux_out[a0 + 1, k] = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
         aux_out[a0 + 2, k] = t_gas
-    return failures
+    return failures, iterations

@@ -102,6 +102,7 @@ class SimResult:
     internal: TestRecord
     params: BenchParams
     newton_failures: int
+    newton_iterations: int = 0
 
 
 def _check_spec(spec: SimSpec) -> None:
@@ -164,14 +165,14 @@ def _feed_nominal(spec: SimSpec, bench: BenchParams) -> dict[str, float]:
     return {"GOX": m_tot * op.mr / (1 + op.mr), "GH2": m_tot / (1 + op.mr)}
 
 
-def integrate_truth(spec: SimSpec, bench: BenchParams) -> tuple[np.ndarray, np.ndarray, int]:
+def integrate_truth(spec: SimSpec, bench: BenchParams) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Run the compiled integrator: (truth rows in :func:`truth_channels` order, internal rows,
-    Newton failures)."""
+    Newton solves that did not converge, Newton iterations in all)."""
     bp = np.stack([pack_branch(b, bench) for b in bench.branches])
     n = spec.n_samples
     truth = np.empty((len(truth_channels()), n))
     aux = np.empty((len(SECTIONS) * N_BRANCH_AUX + len(_COMBUSTION_INTERNAL), n))
-    failures = run_kernel(
+    failures, iterations = run_kernel(
         bp,
         _globals(spec, bench),
         fault_table(spec.faults, spec.ignition_s),
@@ -183,14 +184,14 @@ def integrate_truth(spec: SimSpec, bench: BenchParams) -> tuple[np.ndarray, np.n
         truth,
         aux,
     )
-    return truth, aux, int(failures)
+    return truth, aux, int(failures), int(iterations)
 
 
 def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     """Simulate one test (see :class:`SimSpec`); deterministic for a given spec and seed."""
     _check_spec(spec)
     bench = bench or default_bench()
-    truth_rows, aux_rows, failures = integrate_truth(spec, bench)
+    truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench)
     order = truth_channels()
     index = {c: i for i, c in enumerate(order)}
     truth_data = truth_rows[[index[c] for c in ALL_CHANNELS]]
@@ -215,7 +216,13 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     supply_q = truth_rows[[index[branch_channel(s, "Q")] for s in SECTIONS]].sum(axis=0)
     internal = TestRecord(t, np.vstack([aux_rows, supply_q]), internal_names, meta)
     return SimResult(
-        spec, TestRecord(t, measured, ALL_CHANNELS, meta), truth, internal, bench, failures
+        spec,
+        TestRecord(t, measured, ALL_CHANNELS, meta),
+        truth,
+        internal,
+        bench,
+        failures,
+        iterations,
     )
 
 
