@@ -70,3 +70,24 @@ def test_bad_inputs_exit_2(small_campaign: Path, settings_files: dict, tmp_path:
     assert r.exit_code == 2
     assert "bad.toml" in r.output and "unknown key 'lambdaa'" in r.output
     assert "Traceback" not in r.output
+
+
+def test_rrd_holds_both_settings_side_by_side(small_campaign: Path, settings_files: dict,
+                                               tmp_path: Path) -> None:  # fmt: skip
+    from workbench.replay.layout import flag_path
+    from workbench.replay.readback import read_properties, read_rrd
+
+    rrd = tmp_path / "check.rrd"
+    r = run_cli(str(small_campaign), "--settings", str(settings_files["calibrated"]),
+                "--against", str(settings_files["paper"]), "--rrd", str(rrd))  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert f"wrote {rrd}" in r.output
+    entities = read_rrd(rrd)
+    for label in ("A", "B"):  # A = NEW, B = CURRENT
+        assert flag_path("A01", label, "V2", "KF-P") in entities
+    props = str(read_properties(rrd))
+    assert "calibrated.toml" in props and "paper.toml" in props
+    r = run_cli(
+        str(small_campaign), "--settings", str(settings_files["calibrated"]), "--rrd", str(rrd)
+    )
+    assert r.exit_code == 2 and "already exists" in r.output  # never clobbered silently
