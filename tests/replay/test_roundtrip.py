@@ -34,47 +34,48 @@ def test_every_measured_channel_is_there_bit_identical(written) -> None:
     out, _, records, data = written
     for tid, rec in records.items():
         t_ns = logger.test_time_ns(rec.t)
-        for ch in rec.channels:
-            ent = data[layout.meas_path(tid, ch)]
+        groups = layout.meas_groups(rec.channels)
+        assert set(groups) == {"V1", "V2", "chamber"}
+        for members in groups.values():
+            ent = data[layout.meas_path(tid, members[0])]
             assert ent.rows == rec.n_samples
             np.testing.assert_array_equal(ent.timelines["test_time"], t_ns)
             np.testing.assert_array_equal(ent.timelines["sample"], np.arange(rec.n_samples))
-            np.testing.assert_array_equal(ent.values("Scalars:scalars"), rec[ch])
+            values = ent.values("Scalars:scalars").reshape(rec.n_samples, len(members))
+            for k, ch in enumerate(members):
+                np.testing.assert_array_equal(values[:, k], rec[ch])
 
 
 def test_diagnoser_outputs_identical_at_logging_precision(written) -> None:
     _, _, records, data = written
+    f32 = logger.logged_values
     for tid, rec in records.items():
         for label, scale in (("A", 1.0), ("B", 3.0)):
             for tr in fake_diagnose(rec, scale):
                 d, s = tr.diagnoser, tr.section
                 t_ns = logger.test_time_ns(tr.t)
+                root = layout.diag_root(tid, label, s, d)
                 if d == "KF-P":
-                    est = data[layout.estimate_path(tid, label, s, d)]
-                    np.testing.assert_array_equal(est.timelines["test_time"], t_ns)
+                    ent = data[root]
+                    assert ent.rows == rec.n_samples
+                    np.testing.assert_array_equal(ent.timelines["test_time"], t_ns)
                     np.testing.assert_array_equal(
-                        est.values("Measurements:values"),
-                        logger.logged_values(tr.estimate, "float32"),
+                        ent.values("Measurements:values"), f32(tr.estimate, "float32")
                     )
                     np.testing.assert_array_equal(
-                        est.values("Measurements:variances"),
-                        logger.logged_values(tr.variance, "float32"),
+                        ent.values("Measurements:variances"), f32(tr.variance, "float32")
                     )
-                    res = data[layout.residual_path(tid, label, s, d)]
-                    np.testing.assert_array_equal(
-                        res.values("Scalars:scalars"), logger.logged_values(tr.residual, "float32")
-                    )
-                    cus = data[layout.cusum_path(tid, label, s, d)].values("Scalars:scalars")
-                    assert cus.shape == (rec.n_samples, 2)
-                    np.testing.assert_array_equal(cus[:, 0], logger.logged_values(tr.s1, "float32"))
-                    np.testing.assert_array_equal(cus[:, 1], logger.logged_values(tr.s2, "float32"))
-                    np.testing.assert_allclose(cus[:, 0], tr.s1, rtol=6e-8)
+                    series = ent.values("Scalars:scalars")
+                    assert series.shape == (rec.n_samples, 3)
+                    for k, x in enumerate((tr.residual, tr.s1, tr.s2)):
+                        np.testing.assert_array_equal(series[:, k], f32(x, "float32"))
+                        np.testing.assert_allclose(series[:, k], x, rtol=6e-8, atol=1e-300)
                     thr = data[layout.threshold_path(tid, label, s, d)]
                     np.testing.assert_array_equal(thr.values("Scalars:scalars"), [tr.threshold] * 2)
                     np.testing.assert_array_equal(thr.timelines["test_time"], t_ns[[0, -1]])
-                else:  # all-NaN series are not logged
-                    assert layout.estimate_path(tid, label, s, d) not in data
-                    assert layout.cusum_path(tid, label, s, d) not in data
+                else:  # all-NaN series are not logged: the redline has its flag lane only
+                    assert root not in data
+                    assert layout.threshold_path(tid, label, s, d) not in data
                 # the flag lane, expanded back to samples, equals the flag
                 lane = data[layout.flag_path(tid, label, s, d)]
                 idx = lane.timelines["sample"]
@@ -137,3 +138,21 @@ def test_properties_blueprint_and_verify(written) -> None:
     cmd = [str(rerun_cli)] if rerun_cli.exists() else ["rerun"]
     done = subprocess.run(cmd + ["rrd", "verify", str(out)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_test_level_lanes(written) -> None:
+    _, _, records, data = written
+    rec = records["T02"]
+    traces = fake_diagnose(rec, 1.0)
+    lane = data[layout.alarms_path("T02", "A")]
+    idx = lane.timelines["sample"]
+    states = np.asarray(lane.strings("StateChange:state"))
+    per_sample = states[np.searchsorted(idx, np.arange(rec.n_samples), "right") - 1]
+    any_flag = np.any([tr.flag for tr in traces], axis=0)
+    np.testing.assert_array_equal(per_sample != "ok", any_flag)
+    first = int(np.flatnonzero(any_flag)[0])
+    expected = ", ".join(f"{tr.diagnoser} {tr.section}" for tr in traces if tr.flag[first])
+    assert per_sample[first] == expected
+    truth = data[layout.truth_summary_path("T02")]
+    assert truth.strings("StateChange:state") == ["nominal", "V2 L3 50 % quick"]
+    assert data[layout.truth_summary_path("T01")].strings("StateChange:state") == ["nominal"]

@@ -12,12 +12,27 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import rerun as rr
 import rerun.blueprint as rrb
 
 from workbench.errors import WorkbenchError
 from workbench.replay import layout
+
+#: Line colours of the tests in the overview (RGB).
+_PALETTE = [
+    [30, 136, 229],
+    [239, 83, 80],
+    [67, 160, 71],
+    [255, 179, 0],
+    [142, 36, 170],
+    [0, 172, 193],
+    [216, 27, 96],
+    [124, 179, 66],
+    [94, 53, 177],
+    [255, 112, 67],
+]
 
 __all__ = ["DiagView", "BranchView", "TestView", "full_axis", "build_blueprint"]
 
@@ -53,6 +68,7 @@ class TestView:
     start_s: float
     stop_s: float
     branches: tuple[BranchView, ...] = ()
+    channels: tuple[str, ...] = ()
     overview_channel: str | None = None
     extra: dict[str, str] = field(default_factory=dict)
 
@@ -67,18 +83,39 @@ def full_axis(start_s: float, stop_s: float) -> rrb.TimeAxis:
     )
 
 
+def _only(test: TestView, channel: str, **style: Any) -> tuple[str, rr.blueprint.Visualizer]:
+    """The measurement entity of ``channel`` and a visualizer showing only that series."""
+    members = layout.meas_groups(test.channels)[layout.channel_parts(channel)[0]]
+    visible = [c == channel for c in members]
+    path = layout.meas_path(test.test_id, channel)
+    return path, rr.SeriesLines(visible_series=visible, **style).visualizer()
+
+
+def _scalars(*shown: str) -> rr.blueprint.Visualizer:
+    """The diagnoser entity's series lines, only ``shown`` of :data:`layout.DIAG_SERIES`."""
+    return rr.SeriesLines(visible_series=[n in shown for n in layout.DIAG_SERIES]).visualizer()
+
+
 def _diag_row(test: TestView, section: str, label: str, title: str, d: DiagView) -> rrb.Horizontal:
     axis = full_axis(test.start_s, test.stop_s)
+    root = layout.diag_root(test.test_id, label, section, d.diagnoser)
     views = []
     if d.estimate:
-        contents = [layout.estimate_path(test.test_id, label, section, d.diagnoser)]
+        contents = [root]
+        overrides: dict[str, Any] = {root: rr.Measurements.from_fields().visualizer()}
         what = "estimate"
         if d.measured_channel:
-            contents.insert(0, layout.meas_path(test.test_id, d.measured_channel))
+            path, visualizer = _only(test, d.measured_channel)
+            contents.insert(0, path)
+            overrides[path] = visualizer
             what = f"{d.measured_channel} measured vs estimate"
         views.append(
             rrb.TimeSeriesView(
-                name=f"{title}{d.diagnoser}: {what}", origin="/", contents=contents, axis_x=axis
+                name=f"{title}{d.diagnoser}: {what}",
+                origin="/",
+                contents=contents,
+                axis_x=axis,
+                overrides=overrides,
             )
         )
     if d.residual:
@@ -86,15 +123,20 @@ def _diag_row(test: TestView, section: str, label: str, title: str, d: DiagView)
             rrb.TimeSeriesView(
                 name=f"{title}{d.diagnoser}: residual",
                 origin="/",
-                contents=[layout.residual_path(test.test_id, label, section, d.diagnoser)],
+                contents=[root],
                 axis_x=axis,
+                overrides={root: _scalars("residual")},
             )
         )
     if d.cusum:
-        root = layout.diag_root(test.test_id, label, section, d.diagnoser)
+        threshold = layout.threshold_path(test.test_id, label, section, d.diagnoser)
         views.append(
             rrb.TimeSeriesView(
-                name=f"{title}{d.diagnoser}: CUSUM S1, S2, λδ", origin=f"{root}/cusum", axis_x=axis
+                name=f"{title}{d.diagnoser}: CUSUM S1, S2, λδ",
+                origin="/",
+                contents=[root, threshold],
+                axis_x=axis,
+                overrides={root: _scalars("S1", "S2")},
             )
         )
     return rrb.Horizontal(*views, name=f"{label} {d.diagnoser}")
@@ -148,32 +190,45 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
     stop = max(t.stop_s for t in tests)
     axis = full_axis(start, stop)
     parts: list[rrb.View] = []
-    overview = [
-        layout.meas_path(t.test_id, t.overview_channel) for t in tests if t.overview_channel
-    ]
-    if overview:
+    overrides: dict[str, Any] = {}
+    for k, t in enumerate(t for t in tests if t.overview_channel):
+        assert t.overview_channel is not None
+        n = len(layout.meas_groups(t.channels)[layout.channel_parts(t.overview_channel)[0]])
+        path, visualizer = _only(
+            t,
+            t.overview_channel,
+            names=[f"{t.test_id} {t.overview_channel}"] * n,
+            colors=[_PALETTE[k % len(_PALETTE)]] * n,
+        )
+        overrides[path] = visualizer
+    if overrides:
+        channel = next(t.overview_channel for t in tests if t.overview_channel)
         parts.append(
             rrb.TimeSeriesView(
-                name="all tests aligned on ignition", origin="/", contents=overview, axis_x=axis
+                name=f"{channel}, all tests aligned on ignition",
+                origin="/",
+                contents=list(overrides),
+                axis_x=axis,
+                overrides=overrides,
             )
         )
     lanes = []
     for t in tests:
-        lanes.append(f"{layout.test_root(t.test_id)}/truth/**")
-        lanes += [f"{layout.settings_root(t.test_id, label)}/**/flag" for label in labels]
+        lanes.append(layout.truth_summary_path(t.test_id))
+        lanes += [layout.alarms_path(t.test_id, label) for label in labels]
     parts.append(
         rrb.StateTimelineView(
-            name="fault lanes and flags, all tests", origin="/", contents=lanes, time_view=axis
+            name="truth and alarms per test", origin="/", contents=lanes, time_view=axis
         )
     )
     parts.append(
         rrb.TextLogView(
             name="alarms",
             origin="/",
-            contents=[f"{layout.test_root(t.test_id)}/*/events" for t in tests],
+            contents=[layout.events_path(t.test_id, label) for t in tests for label in labels],
         )
     )
-    shares = [2.0, 3.0, 1.5] if overview else [3.0, 1.5]
+    shares = [2.0, 3.0, 1.5] if overrides else [3.0, 1.5]
     return rrb.Vertical(*parts, row_shares=shares, name="overview")
 
 

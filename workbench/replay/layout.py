@@ -3,21 +3,26 @@
 One recording holds a whole campaign; every test is a subtree named after its id, so that all
 tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
 
-    /<test>/meas/<section>/<signal>                   measured channel, SI units
-    /<test>/truth/<section>                           ground-truth / annotated fault lane
-    /<test>/<label>/<section>/<diagnoser>/estimate    estimate (±σ band where it has a variance)
-    /<test>/<label>/<section>/<diagnoser>/residual    residual
-    /<test>/<label>/<section>/<diagnoser>/cusum/s     CUSUM S1 and S2 (two series)
-    /<test>/<label>/<section>/<diagnoser>/cusum/threshold   lambda * delta (two points)
+    /<test>/meas/<section>                         measured channels of a section, one series each
+    /<test>/truth                                  test lane: nominal, or the faults in force
+    /<test>/truth/<section>                        ground-truth / annotated fault lane
+    /<test>/<label>/alarms                         test lane: ok, or the diagnosers in alarm
+    /<test>/<label>/<section>/<diagnoser>          Measurements: estimate (±σ band from variance)
+                                                   Scalars: residual, S1, S2 (three series)
+    /<test>/<label>/<section>/<diagnoser>/threshold   lambda * delta (two points)
     /<test>/<label>/<section>/<diagnoser>/flag        flag as a state lane (transitions only)
-    /<test>/<label>/events                            alarm text-log events
+    /<test>/<label>/events                         alarm text-log events
 
-``<label>`` names the diagnoser settings (``A``, and ``B`` when two are compared).
+``<label>`` names the diagnoser settings (``A``, and ``B`` when two are compared). Series of one
+entity share their rows (one row id and one time per timeline for all of them), which makes
+the file about 2.5 times smaller than one entity per signal; each view of the blueprint shows
+the series it needs (``visible_series`` overrides).
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 __all__ = [
     "part",
@@ -26,14 +31,18 @@ __all__ = [
     "truth_path",
     "settings_root",
     "diag_root",
-    "estimate_path",
-    "residual_path",
-    "cusum_path",
+    "meas_groups",
+    "truth_summary_path",
+    "alarms_path",
+    "DIAG_SERIES",
     "threshold_path",
     "flag_path",
     "events_path",
     "channel_parts",
 ]
+
+#: Series of a diagnoser entity's ``Scalars``, in order.
+DIAG_SERIES: tuple[str, ...] = ("residual", "S1", "S2")
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
@@ -57,12 +66,31 @@ def test_root(test_id: str) -> str:
 
 
 def meas_path(test_id: str, channel: str) -> str:
-    group, signal = channel_parts(channel)
-    return f"{test_root(test_id)}/meas/{group}/{signal}"
+    """The entity holding ``channel``: its section's (group's) measurement entity."""
+    group, _ = channel_parts(channel)
+    return f"{test_root(test_id)}/meas/{group}"
+
+
+def meas_groups(channels: Sequence[str]) -> dict[str, list[str]]:
+    """Channels by measurement entity part (``"V2"`` -> ``["V2.P1", ...]``), in record order."""
+    groups: dict[str, list[str]] = {}
+    for channel in channels:
+        groups.setdefault(channel_parts(channel)[0], []).append(channel)
+    return groups
 
 
 def truth_path(test_id: str, section: str) -> str:
     return f"{test_root(test_id)}/truth/{part(section)}"
+
+
+def truth_summary_path(test_id: str) -> str:
+    """One lane per test: nominal, or the faults in force."""
+    return f"{test_root(test_id)}/truth"
+
+
+def alarms_path(test_id: str, label: str) -> str:
+    """One lane per test and settings run: ok, or the diagnosers in alarm."""
+    return f"{settings_root(test_id, label)}/alarms"
 
 
 def settings_root(test_id: str, label: str) -> str:
@@ -73,20 +101,8 @@ def diag_root(test_id: str, label: str, section: str, diagnoser: str) -> str:
     return f"{settings_root(test_id, label)}/{part(section)}/{part(diagnoser)}"
 
 
-def estimate_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
-    return f"{diag_root(test_id, label, section, diagnoser)}/estimate"
-
-
-def residual_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
-    return f"{diag_root(test_id, label, section, diagnoser)}/residual"
-
-
-def cusum_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
-    return f"{diag_root(test_id, label, section, diagnoser)}/cusum/s"
-
-
 def threshold_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
-    return f"{diag_root(test_id, label, section, diagnoser)}/cusum/threshold"
+    return f"{diag_root(test_id, label, section, diagnoser)}/threshold"
 
 
 def flag_path(test_id: str, label: str, section: str, diagnoser: str) -> str:

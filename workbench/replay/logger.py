@@ -14,11 +14,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import rerun as rr
 
+from workbench.channels import si_unit
 from workbench.diag.base import Status, Trace
 from workbench.record import Fault, TestRecord
 from workbench.replay import layout
@@ -37,6 +38,8 @@ __all__ = [
     "log_faults",
     "log_trace",
     "log_events",
+    "alarm_lane",
+    "log_alarm_lane",
     "LoggedEntity",
 ]
 
@@ -63,6 +66,7 @@ class LoggedEntity:
     path: str
     archetype: str
     rows: int
+    series: tuple[str, ...] = ()
 
 
 def logged_values(x: np.ndarray, precision: Precision) -> np.ndarray:
@@ -139,18 +143,20 @@ def _finite_any(x: np.ndarray) -> bool:
 def log_record(
     rec: rr.RecordingStream, record: TestRecord, channels: Iterable[str] | None = None
 ) -> list[LoggedEntity]:
-    """Log the measured channels of ``record`` (all by default), one entity per channel."""
+    """Log the measured channels of ``record`` (all by default): one entity per section, one
+    series per channel, in record order (see :func:`layout.meas_groups`)."""
     test_id = record.meta.test_id or "test"
     sample = np.arange(record.n_samples, dtype=np.int64)
     indexes = time_indexes(record.t, sample)
     logged = []
-    for channel in channels if channels is not None else record.channels:
-        path = layout.meas_path(test_id, channel)
-        _series_style(path, [f"{channel} measured"], [_MEAS_COLOR], [1.0], rec)
-        rec.send_columns(
-            path, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(record[channel]))
-        )
-        logged.append(LoggedEntity(path, "Scalars", record.n_samples))
+    chosen = list(channels) if channels is not None else list(record.channels)
+    for members in layout.meas_groups(chosen).values():
+        path = layout.meas_path(test_id, members[0])
+        names = [f"{c} [{si_unit(c) or '?'}]" for c in members]
+        _series_style(path, names, [_MEAS_COLOR] * len(members), [1.0] * len(members), rec)
+        values = np.column_stack([np.asarray(record[c]) for c in members])
+        rec.send_columns(path, indexes=indexes, columns=rr.Scalars.columns(scalars=values))
+        logged.append(LoggedEntity(path, "Scalars", record.n_samples, tuple(members)))
     return logged
 
 
@@ -186,7 +192,66 @@ def log_faults(
             columns=rr.StateChange.columns(state=labels),
         )
         logged.append(LoggedEntity(path, "StateChange", len(labels)))
+    # the test's own lane: every fault in force, by onset
+    faults = sorted(meta.faults, key=lambda f: f.onset_s)
+    labels, onsets = [base], [float(t[0])]
+    for k, f in enumerate(faults):
+        labels.append(", ".join(f"{g.section} {fault_label(g)}" for g in faults[: k + 1]))
+        onsets.append(max(f.onset_s, float(t[0])))
+    path = layout.truth_summary_path(test_id)
+    _log_lane(rec, path, t, onsets, labels, _TRUTH_COLORS, _FAULT_COLOR)
+    logged.append(LoggedEntity(path, "StateChange", len(labels)))
     return logged
+
+
+def _log_lane(
+    rec: rr.RecordingStream,
+    path: str,
+    t: np.ndarray,
+    times_s: Sequence[float],
+    labels: Sequence[str],
+    colors: dict[str, int],
+    other: int,
+) -> None:
+    """A state lane with the given transitions; colours by label, ``other`` for the rest."""
+    sample = np.searchsorted(t, times_s, side="left").clip(0, max(t.size - 1, 0))
+    values = list(dict.fromkeys(labels))
+    palette = np.array([colors.get(v, other) for v in values], dtype=np.uint32)
+    rec.log(path, rr.StateConfiguration(values=values, colors=palette), static=True)
+    rec.send_columns(
+        path,
+        indexes=time_indexes(np.asarray(times_s, dtype=np.float64), sample),
+        columns=rr.StateChange.columns(state=list(labels)),
+    )
+
+
+def alarm_lane(traces: Sequence[Trace]) -> tuple[np.ndarray, list[str]]:
+    """Transitions of a test's alarm lane: sample indices and ``ok`` / ``KF-P V2, PI V2``."""
+    if not traces:
+        return np.zeros(0, dtype=np.int64), []
+    flags = np.vstack([np.asarray(tr.flag, dtype=bool) for tr in traces])
+    change = np.flatnonzero((flags[:, 1:] != flags[:, :-1]).any(axis=0)) + 1
+    idx = np.concatenate([[0], change]).astype(np.int64)
+    names = [f"{tr.diagnoser} {tr.section}" for tr in traces]
+    labels = [
+        ", ".join(n for n, on in zip(names, flags[:, i], strict=True) if on) or "ok" for i in idx
+    ]
+    keep = np.concatenate([[True], np.array(labels[1:]) != np.array(labels[:-1])])
+    return idx[keep], [lab for lab, k in zip(labels, keep, strict=True) if k]
+
+
+def log_alarm_lane(
+    rec: rr.RecordingStream, traces: Sequence[Trace], test_id: str, label: str
+) -> LoggedEntity:
+    """The test's alarm lane for one settings run (see :func:`alarm_lane`)."""
+    path = layout.alarms_path(test_id, label)
+    idx, labels = alarm_lane(traces)
+    if idx.size:
+        t = traces[0].t
+        _log_lane(
+            rec, path, t, list(t[idx]), labels, {"ok": int(_FLAG_COLORS[1])}, int(_FLAG_COLORS[2])
+        )
+    return LoggedEntity(path, "StateChange", int(idx.size))
 
 
 # --- diagnoser outputs -------------------------------------------------------------------------
@@ -200,67 +265,63 @@ def log_trace(
     *,
     precision: Precision = "float32",
 ) -> list[LoggedEntity]:
-    """Log one diagnoser's outputs on one section; all-NaN series are left out."""
+    """Log one diagnoser's outputs on one section on one entity (all-NaN outputs left out):
+    ``Measurements`` for the estimate and its variance (the ±σ band), ``Scalars`` for the
+    residual and the CUSUM sums (:data:`layout.DIAG_SERIES`); then the threshold and the flag."""
     d, s = trace.diagnoser, trace.section
     n = trace.t.size
     sample = np.arange(n, dtype=np.int64)
     indexes = time_indexes(trace.t, sample)
     unit = f" [{trace.estimate_unit}]" if trace.estimate_unit else ""
     name = trace.estimate_name or "estimate"
+    path = layout.diag_root(test_id, label, s, d)
+    columns: list[Any] = []
     logged = []
 
     if _finite_any(trace.estimate):
-        path = layout.estimate_path(test_id, label, s, d)
-        values = logged_values(trace.estimate, precision)
-        if _finite_any(trace.variance):
-            # style only: a static ``values`` component would hide the temporal one
-            rec.log(
-                path,
-                rr.Measurements.from_fields(
-                    names=[f"{d} {name} estimate ±σ{unit}"], colors=[_EST_COLOR], widths=[1.5]
-                ),
-                static=True,
-            )
-            cols = rr.Measurements.columns(
-                values=values, variances=logged_values(trace.variance, precision)
-            )
-            archetype = "Measurements"
-        else:
-            _series_style(path, [f"{d} {name} estimate{unit}"], [_EST_COLOR], [1.5], rec)
-            cols = rr.Scalars.columns(scalars=values)
-            archetype = "Scalars"
-        rec.send_columns(path, indexes=indexes, columns=cols)
-        logged.append(LoggedEntity(path, archetype, n))
-
-    if _finite_any(trace.residual):
-        path = layout.residual_path(test_id, label, s, d)
-        _series_style(path, [f"{d} residual{unit}"], [_RESIDUAL_COLOR], [1.0], rec)
-        rec.send_columns(
+        has_variance = _finite_any(trace.variance)
+        # style only: a static ``values`` component would hide the temporal one
+        rec.log(
             path,
-            indexes=indexes,
-            columns=rr.Scalars.columns(scalars=logged_values(trace.residual, precision)),
+            rr.Measurements.from_fields(
+                names=[f"{d} {name} estimate" + (" ±σ" if has_variance else "") + unit],
+                colors=[_EST_COLOR],
+                widths=[1.5],
+            ),
+            static=True,
         )
-        logged.append(LoggedEntity(path, "Scalars", n))
+        variances = logged_values(trace.variance, precision) if has_variance else None
+        columns += rr.Measurements.columns(
+            values=logged_values(trace.estimate, precision), variances=variances
+        )
+        logged.append(LoggedEntity(path, "Measurements", n, ("estimate", "variance")))
 
     # a CUSUM runs on a residual: without one (redlines) its sums are not shown
-    if _finite_any(trace.residual) and (_finite_any(trace.s1) or _finite_any(trace.s2)):
-        path = layout.cusum_path(test_id, label, s, d)
-        _series_style(path, [f"{d} S1", f"{d} S2"], [_S1_COLOR, _S2_COLOR], [1.2, 1.2], rec)
-        s12 = np.column_stack(
-            [logged_values(trace.s1, precision), logged_values(trace.s2, precision)]
+    if _finite_any(trace.residual):
+        _series_style(
+            path,
+            [f"{d} residual{unit}", f"{d} S1", f"{d} S2"],
+            [_RESIDUAL_COLOR, _S1_COLOR, _S2_COLOR],
+            [1.0, 1.2, 1.2],
+            rec,
         )
-        rec.send_columns(path, indexes=indexes, columns=rr.Scalars.columns(scalars=s12))
-        logged.append(LoggedEntity(path, "Scalars", n))
+        series = np.column_stack(
+            [logged_values(x, precision) for x in (trace.residual, trace.s1, trace.s2)]
+        )
+        columns += rr.Scalars.columns(scalars=series)
+        logged.append(LoggedEntity(path, "Scalars", n, layout.DIAG_SERIES))
         if np.isfinite(trace.threshold) and n:
-            path = layout.threshold_path(test_id, label, s, d)
-            _series_style(path, [f"{d} threshold λδ"], [_THRESHOLD_COLOR], [1.5], rec)
+            thr_path = layout.threshold_path(test_id, label, s, d)
+            _series_style(thr_path, [f"{d} threshold λδ"], [_THRESHOLD_COLOR], [1.5], rec)
             ends = np.array([0, n - 1])
             rec.send_columns(
-                path,
+                thr_path,
                 indexes=time_indexes(trace.t[ends], ends),
                 columns=rr.Scalars.columns(scalars=np.full(2, trace.threshold)),
             )
-            logged.append(LoggedEntity(path, "Scalars", 2))
+            logged.append(LoggedEntity(thr_path, "Scalars", 2))
+    if columns:
+        rec.send_columns(path, indexes=indexes, columns=columns)
 
     path = layout.flag_path(test_id, label, s, d)
     idx, states = state_transitions(list(flag_states(trace)))

@@ -222,6 +222,7 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
         float(record.t[0]),
         float(record.t[-1]),
         tuple(branches),
+        record.channels,
         overview,
         extra,
     )
@@ -296,6 +297,7 @@ def write_replay(
                         rec, tr, record.meta.test_id, r.label, precision=precision
                     )
                 entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
+                entities.append(logger.log_alarm_lane(rec, traces, record.meta.test_id, r.label))
                 summary.traces[r.label] = _summaries(traces)
             views.append(_test_view(record, by_label))
             summaries.append(summary)
