@@ -124,9 +124,9 @@ def main() -> None:
     json_load, _, json_size = results["JSON-per-sample MCAP"]
     pandas_load = results["pandas.read_csv (same CSV)"][0]
     print(
-        f"MCAP load: {json_load / mcap_load:.0f}x faster than JSON-per-sample MCAP, "
-        f"{pandas_load / mcap_load:.1f}x faster than pandas.read_csv; "
-        f"file {json_size / mcap_size:.1f}x smaller than JSON-per-sample"
+        f"ratios: JSON-per-sample MCAP load / MCAP load = {json_load / mcap_load:.0f}, "
+        f"pandas.read_csv load / MCAP load = {pandas_load / mcap_load:.1f}, "
+        f"JSON-per-sample size / MCAP size = {json_size / mcap_size:.1f}"
     )
     print(
         f"goals: MCAP load {mcap_load:.3f} s (<= 0.3 s: {'yes' if mcap_load <= 0.3 else 'NO'}), "
