@@ -89,3 +89,22 @@ def test_operating_point_changes_the_steady_state():
     hot = simulate(SimSpec(duration_s=8.0, noise=False, operating_point=OperatingPoint(35.0, 5.5)))
     assert steady(hot.truth, "chamber.Pc", 5.0, 6.0) == pytest.approx(35e5, rel=0.002)
     assert steady(hot.truth, "chamber.MR", 5.0, 6.0) == pytest.approx(5.5, rel=0.002)
+
+
+@pytest.mark.parametrize("section", SECTIONS)
+def test_steady_state_satisfies_the_diagnoser_models(nominal, section):
+    """PI and KF-T model relations hold on the truth with the documented true parameters."""
+    ref = default_bench().diagnoser_reference(section)
+    tru, internal = nominal.truth, nominal.internal
+    q = steady(tru, f"{section}.Q")
+    dp = steady(tru, f"{section}.P1") - steady(tru, f"{section}.P2")
+    assert q == pytest.approx(ref["c"] * q**0.125 * dp**0.5, rel=1e-6)  # PI: y = h c
+    # KF-P: 0 = -b q + d q^0.125 sqrt(P1 - P2)
+    assert -ref["b"] * q + ref["d"] * q**0.125 * dp**0.5 == pytest.approx(0.0, abs=1e-3 * ref["b"])
+    # KF-T: 0 = q (T_in - T2)/(rho V2) + H (T_wall - T2)
+    t_in, t2 = steady(tru, f"{section}.T_in"), steady(tru, f"{section}.T_out")
+    t_wall = steady(tru, f"{section}.T_wall")
+    rho_v2 = ref["density_kg_m3"] * ref["volume2_m3"]
+    flow_term = q * (t_in - t2) / rho_v2
+    assert flow_term + ref["H"] * (t_wall - t2) == pytest.approx(0.0, abs=1e-3 * abs(flow_term))
+    assert steady(internal, f"{section}.q_orifice") == pytest.approx(q, rel=1e-9)

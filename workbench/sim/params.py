@@ -145,6 +145,24 @@ class BenchParams:
                 return b
         raise KeyError(section)
 
+    def diagnoser_reference(self, section: str) -> dict[str, float]:
+        """True parameters of the diagnosers' models for branch ``section`` (SI units).
+
+        ``c`` of PI (``q^0.875 = c sqrt(P1 - P2)`` in steady state), ``b = a^2/V2`` and
+        ``d = b c`` of KF-P, ``H`` of KF-T at the nominal flow (Eq. 8; it scales with the
+        flow as ``h_w`` does), and the nominal flow.
+        """
+        b = self.branch(section)
+        return {
+            "c": b.c_orifice,
+            "b": b.b_1_m_s,
+            "d": b.b_1_m_s * b.c_orifice,
+            "H": b.heat_coefficient_h_1_s(self.water),
+            "q_nom_kg_s": b.q_nom_kg_s,
+            "volume2_m3": b.volume2_m3,
+            "density_kg_m3": self.water.density_kg_m3,
+        }
+
 
 # --- sizing from the design point ---------------------------------------------------------
 
