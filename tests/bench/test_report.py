@@ -41,13 +41,13 @@ def fake_rows() -> list[dict]:
 
 def fake_tradeoff() -> pd.DataFrame:
     rows = []
-    for lam, seed, diag in itertools.product((2.0, 5.0), range(2), ("PI", "KF-P")):
+    for scale, seed, diag in itertools.product((1.0, 2.0), range(2), ("PI", "KF-P")):
         for failure, sec in (("L3", "V2"), ("nominal", "any")):
             rows.append({
                 "failure": failure, "transient": "quick" if failure == "L3" else "",
                 "intensity": "max" if failure == "L3" else "", "seed": seed, "diagnoser": diag,
-                "section": sec, "lambda": lam, "gd": 100.0 / lam, "fd": 2.0 / lam,
-                "fa_events": 1, "fa_firing": 10.0 / lam**2, "delay_s": 0.1 * lam,
+                "section": sec, "scale": scale, "gd": 100.0 / scale, "fd": 2.0 / scale,
+                "fa_events": 1, "fa_firing": 10.0 / scale**2, "delay_s": 0.1 * scale,
             })  # fmt: skip
     return results_frame(rows, TRADEOFF_COLUMNS)
 
@@ -79,7 +79,9 @@ def test_summary_has_paper_table_beside_ours() -> None:
     assert "*paper KF-T fd %*" in text
     assert "### Isolation" in text and "KF-P/V2" in text
     assert "### False alarms on nominal runs" in text
-    assert "## Trade-off when lambda varies" in text
+    assert "## Trade-off when the threshold varies" in text
+    trade = text.split("## Trade-off when the threshold varies")[1]
+    assert "| PI | 2 | 50.0 | 1.00 | 2.50 |" in trade  # gd 100/2, fd 2/2, alarms 10/2^2
 
 
 def test_write_report_files(tmp_path) -> None:

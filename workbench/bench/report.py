@@ -225,7 +225,7 @@ def summary_markdown(
             "## Trade-off when the threshold varies",
             "",
             "Every CUSUM threshold lambda * delta of the calibrated setting multiplied by a "
-            "scale (1 = calibrated); gd over the L2 and L3 cells on V2, false alarms on the "
+            "scale (1 = calibrated); gd over the six L3 cells on V2, false alarms on the "
             "nominal runs (any branch).",
             "",
         ]
@@ -234,9 +234,9 @@ def summary_markdown(
 
 
 def _tradeoff_summary(tradeoff: pd.DataFrame) -> pd.DataFrame:
-    """Per (diagnoser, threshold scale): mean gd over the L2/L3 cells on V2, false alarm events
-    per nominal firing and fd on the nominal runs (any branch)."""
-    faulty = tradeoff[tradeoff.failure.isin(["L2", "L3"]) & (tradeoff.section == "V2")]
+    """Per (diagnoser, threshold scale): mean gd over the L3 cells on V2 (the paper's Table 1
+    failure), false alarm events per nominal firing and fd on the nominal runs (any branch)."""
+    faulty = tradeoff[(tradeoff.failure == "L3") & (tradeoff.section == "V2")]
     nominal = tradeoff[(tradeoff.failure == NOMINAL) & (tradeoff.section == ANY_SECTION)]
     gd = faulty.groupby(["diagnoser", "scale"]).gd.mean()
     fa = nominal.groupby(["diagnoser", "scale"]).fa_firing.mean()
@@ -254,7 +254,7 @@ def _tradeoff_table(tradeoff: pd.DataFrame) -> list[str]:
         [
             "diagnoser",
             "threshold scale",
-            "gd % (L2+L3 on V2)",
+            "gd % (L3 on V2)",
             "fd % (nominal)",
             "alarms per firing",
         ],
@@ -316,24 +316,35 @@ def plot_heatmap(results: pd.DataFrame, setting: str, path: Path) -> Path:
 
 
 def plot_tradeoff(tradeoff: pd.DataFrame, path: Path) -> Path:
-    """Mean gd (L2, L3 on V2) against false alarm events per nominal firing, threshold scaled."""
+    """Mean gd (L3 cells on V2) against false alarms on the nominal runs, as every CUSUM
+    threshold is scaled: alarm events per firing (left) and fd % (right)."""
     plt = _pyplot()
     s = _tradeoff_summary(tradeoff)
-    fig, ax = plt.subplots(figsize=(7.0, 4.8))
-    for diag in [d for d in DIAGNOSERS if (s.diagnoser == d).any()]:
-        d = s[s.diagnoser == diag].sort_values("scale")
-        x = d.fa_firing.to_numpy() + 0.01  # log axis: zero alarms shown at 0.01
-        ax.plot(x, d.gd, marker="o", label=diag)
-        for xv, yv, k in zip(x, d.gd, d.scale, strict=True):
-            ax.annotate(f"x{k:g}", (xv, yv), textcoords="offset points", xytext=(4, 3),
-                        fontsize=7)  # fmt: skip
-    ax.set_xscale("log")
-    ax.set_xlabel("false alarm events per nominal firing (+0.01, log scale)")
-    ax.set_ylabel("gd % (mean over L2, L3 cells, branch V2)")
-    ax.set_ylim(-2, 102)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(title="diagnoser (labels: threshold scale)")
-    ax.set_title("Detection against false alarms as the CUSUM thresholds are scaled")
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6), sharey=True)
+    for ax, xcol, xlabel in (
+        (axes[0], "fa_firing", "false alarm events per nominal firing"),
+        (axes[1], "fd", "fd % on nominal runs (share of time in alarm)"),
+    ):
+        for diag in [d for d in DIAGNOSERS if (s.diagnoser == d).any()]:
+            d = s[s.diagnoser == diag].sort_values("scale")
+            ax.plot(d[xcol], d.gd, marker="o", label=diag)
+            shown: list[tuple[float, float]] = []
+            for xv, yv, k in zip(d[xcol], d.gd, d.scale, strict=True):
+                if any(abs(xv - a) <= 0.05 * max(abs(a), 1e-3) and abs(yv - b) < 4
+                       for a, b in shown):  # fmt: skip
+                    continue  # label only points that do not sit on a labelled one
+                shown.append((xv, yv))
+                ax.annotate(f"x{k:g}", (xv, yv), textcoords="offset points", xytext=(4, 3),
+                            fontsize=7)  # fmt: skip
+        ax.set_xscale("symlog", linthresh=0.1 if xcol == "fa_firing" else 0.01)
+        ax.set_xlim(left=0)
+        ax.set_xlabel(xlabel + " (symlog)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("gd % (mean over the L3 cells, branch V2)")
+    axes[0].set_ylim(-2, 102)
+    axes[0].legend(title="labels: threshold scale", fontsize=8)
+    fig.suptitle("Detection against false alarms as every CUSUM threshold is scaled "
+                 "(x1 = calibrated)")  # fmt: skip
     fig.tight_layout()
     try:
         return _save(fig, path)

@@ -34,7 +34,7 @@ from workbench.bench.scenarios import (
 __all__ = ["DEFAULT_SCALES", "BenchmarkResult", "run_benchmark", "paper_setting"]
 
 #: Factors on every calibrated CUSUM threshold for the gd-fd trade-off (1 = calibrated).
-DEFAULT_SCALES: tuple[float, ...] = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0)
+DEFAULT_SCALES: tuple[float, ...] = (0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
 
 
 @dataclass
