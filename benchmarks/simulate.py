@@ -70,13 +70,14 @@ def main() -> None:
     err = max(float(np.max(np.abs(ours[k] - v)) / np.max(np.abs(v))) for k, v in ref.items())
     print(
         f"baseline solve_ivp(BDF, rtol 1e-6) on a {args.baseline_duration:g} s test: "
-        f"{t_ref:.2f} s; ours {t_ours:.3f} s; speed-up x{t_ref / t_ours:.0f}; "
+        f"{t_ref:.2f} s; ours {t_ours:.3f} s; ratio baseline/ours {t_ref / t_ours:.2f}; "
         f"largest difference {100 * err:.3f} % of channel range"
     )
-    print(
-        f"extrapolated baseline for the {args.duration:g} s test: "
-        f"{t_ref * (args.duration + 2) / (args.baseline_duration + 2):.0f} s"
-    )
+    if args.baseline_duration != args.duration:
+        print(
+            f"extrapolated baseline for the {args.duration:g} s test: "
+            f"{t_ref * (args.duration + 2) / (args.baseline_duration + 2):.0f} s"
+        )
 
 
 if __name__ == "__main__":
