@@ -242,7 +242,8 @@ def kfp_step(
     armed = prm[P_START] <= t < prm[P_STOP]
     status = OK
     y, s = np.nan, np.nan
-    if state[X_INIT] == 0.0:
+    if state[X_INIT] == 0.0:  # first measurement: x = [z, d0], no innovation yet
+        status = WARMUP
         if math.isnan(p2):
             status = MISSING
         else:
@@ -256,7 +257,11 @@ def kfp_step(
         dt = t - state[X_T]
         state[X_T] = t
         qq, miss_q = _held(state, X_U0, q)
-        p1u, miss_p1 = _held(state, X_U1, p1)
+        no_root = p1 <= p2  # False when either is NaN
+        if no_root:  # P1 <= P2 is not a usable input: predict with the held P1
+            p1u, miss_p1 = state[X_U1], False
+        else:
+            p1u, miss_p1 = _held(state, X_U1, p1)
         if miss_q or miss_p1:
             status = MISSING
         if not (math.isnan(qq) or math.isnan(p1u)):
@@ -270,7 +275,7 @@ def kfp_step(
             status = MISSING
         if math.isnan(p2):
             status = MISSING
-        elif status == OK and p1u <= p2:
+        elif status == OK and no_root:
             status = NO_ROOT
         if status == OK:
             out[OUT_EST] = state[X_X0]
@@ -297,7 +302,7 @@ def _kf_finish(
     out[OUT_NORM] = y / math.sqrt(s) if status == OK else np.nan
     out[OUT_X1] = state[X_X1]
     out[OUT_X1VAR] = state[X_P11]
-    if not armed:
+    if not armed or status == WARMUP:
         _warm(out, state, X_KF_CUSUM)
     elif status != OK:
         _hold(out, state, X_KF_CUSUM, status)
@@ -374,7 +379,8 @@ def kft_step(
     armed = prm[P_START] <= t < prm[P_STOP]
     status = OK
     y, s = np.nan, np.nan
-    if state[X_INIT] == 0.0:
+    if state[X_INIT] == 0.0:  # first measurement: x = [z, H0], no innovation yet
+        status = WARMUP
         if math.isnan(t_out):
             status = MISSING
         else:

@@ -1,0 +1,131 @@
+"""One suite over every diagnoser: streaming equals batch, reset restores, seeded runs
+reproduce, missing and non-physical samples are handled inside update."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate
+from workbench.record import TestRecord
+
+FIELDS = ("estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status")
+
+
+@pytest.fixture(scope="module")
+def settings(make_synth):
+    s = calibrate([make_synth(seed=11)])
+    return s.with_general(start_s=3.0)
+
+
+def _streamed(d, record: TestRecord) -> dict[str, np.ndarray]:
+    out = {f: [] for f in FIELDS}
+    for i, t in enumerate(record.t):
+        step = d.update(t, {c: record.data[j, i] for j, c in enumerate(record.channels)})
+        for f in FIELDS:
+            out[f].append(getattr(step, f))
+    return {f: np.array(v) for f, v in out.items()}
+
+
+def _same(a: Trace, b: Trace) -> None:
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    for k in a.extra:
+        np.testing.assert_array_equal(a.extra[k], b.extra[k], err_msg=k)
+
+
+def _with_holes(record: TestRecord) -> TestRecord:
+    """A copy with dropouts on every channel and a few P1 <= P2 samples on V2."""
+    data = record.data.copy()
+    rng = np.random.default_rng(5)
+    n = record.n_samples
+    for j in range(len(record.channels)):
+        data[j, rng.choice(n, 20, replace=False)] = np.nan
+    p1, p2 = record.channels.index("V2.P1"), record.channels.index("V2.P2")
+    bad = np.arange(9000, 9005)
+    data[p1, bad] = data[p2, bad] - 1e4
+    return TestRecord(record.t, data, record.channels, record.meta)
+
+
+@pytest.mark.parametrize("name", list(DIAGNOSERS))
+def test_streaming_equals_batch(name, synth, settings):
+    rec = _with_holes(synth).slice_time(-2.0, 9.0)
+    batch = build(name, "V2", settings).run(rec)
+    streamed = _streamed(build(name, "V2", settings), rec)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(batch, f), streamed[f], err_msg=f)
+
+
+@pytest.mark.parametrize("name", list(DIAGNOSERS))
+def test_reset_restores_initial_behaviour(name, synth, settings):
+    d = build(name, "V1", settings)
+    first = d.run(synth)
+    d.reset()
+    _same(first, d.run(synth))
+    # without reset the state carries over (time goes backwards: a different result)
+    d.run(synth.slice_time(5.0, 6.0))
+    d.reset()
+    _same(first, d.run(synth))
+
+
+@pytest.mark.parametrize("name", list(DIAGNOSERS))
+def test_seeded_runs_reproduce(name, settings, make_synth):
+    a = build(name, "M", settings).run(make_synth(seed=3))
+    b = build(name, "M", settings).run(make_synth(seed=3))
+    c = build(name, "M", settings).run(make_synth(seed=4))
+    _same(a, b)
+    if name != "redline":
+        assert not np.array_equal(a.estimate, c.estimate, equal_nan=True)
+
+
+@pytest.mark.parametrize("name", list(DIAGNOSERS))
+def test_missing_sample_neither_raises_nor_flags(name, synth, settings):
+    holes = _with_holes(synth)
+    tr = build(name, "V2", settings).run(holes)
+    nan_any = np.zeros(synth.n_samples, bool)
+    for c in build(name, "V2", settings).channels:
+        nan_any |= np.isnan(holes[c])
+    armed = synth.t >= settings.general.start_s
+    idx = np.flatnonzero(nan_any & armed)
+    assert idx.size > 10
+    assert np.all(tr.status[idx] == Status.MISSING)
+    # the flag is held through a missing sample: it never rises there
+    assert not np.any(tr.flag[idx] & ~tr.flag[idx - 1])
+    assert not tr.flag.any()  # nominal data with calibrated settings
+    if name != "redline":
+        assert np.all(np.isfinite(tr.estimate))
+
+
+@pytest.mark.parametrize("name", ["PI", "KF-P"])
+def test_p1_below_p2_is_reported_not_propagated(name, synth, settings):
+    holes = _with_holes(synth)
+    tr = build(name, "V2", settings).run(holes)
+    bad = np.arange(9000, 9005)
+    ok = ~np.isnan(holes["V2.Q"][bad]) & ~np.isnan(holes["V2.P2"][bad])
+    assert np.all(tr.status[bad[ok]] == Status.NO_ROOT)
+    assert np.all(np.isfinite(tr.estimate)) and np.all(np.isfinite(tr.s1))
+    assert tr.info["n_no_root"] >= ok.sum()
+
+
+@pytest.mark.parametrize("name", ["PI", "KF-P", "KF-T"])
+def test_warmup_before_arming(name, synth, settings):
+    tr = build(name, "T", settings).run(synth)
+    before = synth.t < settings.general.start_s
+    assert np.all(tr.status[before] == Status.WARMUP)
+    assert not tr.flag[before].any() and np.all(tr.s1[before] == 0.0)
+    assert np.all(tr.status[~before] == Status.OK)
+
+
+def test_redline_trips_after_min_time(synth, settings):
+    s = settings.with_section(
+        "redline", "V2", p2_max=float(np.mean(synth["V2.P2"])) + 1e5, min_time_s=0.05
+    )
+    data = synth.data.copy()
+    j = synth.channels.index("V2.P2")
+    data[j, 10_000:10_200] += 5e5  # 0.2 s above the band
+    data[j, 12_000:12_030] += 5e5  # 0.03 s: shorter than the minimum time
+    tr = build("redline", "V2", s).run(TestRecord(synth.t, data, synth.channels))
+    trip = tr.extra["trip.P2"]
+    assert not trip[:10_050].any()
+    assert trip[10_050:10_200].all() and not trip[10_200:].any()
+    assert np.array_equal(trip, tr.flag)
