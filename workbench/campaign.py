@@ -247,10 +247,10 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
     tests = tuple(_parse_test(c, raw, k)
                   for k, raw in enumerate(c.typed(doc.get("test", []), list, "test")))
     seen: set[str] = set()
-    for e in tests:
-        if e.id in seen:
-            raise c.fail("test", f"duplicate test id {e.id!r}")
-        seen.add(e.id)
+    for entry in tests:
+        if entry.id in seen:
+            raise c.fail("test", f"duplicate test id {entry.id!r}")
+        seen.add(entry.id)
     return CampaignInfo(
         name=c.typed(head["name"], str, "campaign.name"),
         bench=c.typed(head.get("bench", "MASCOTTE"), str, "campaign.bench"),

@@ -278,3 +278,38 @@ def test_convert_campaign_folder(tmp: Path) -> None:
         assert back.meta.faults == rec.meta.faults
     assert sorted(p.name for p in tmp.iterdir()) == ["c", "c_mcap"]
     assert_bad_input(("convert", tmp / "c", tmp / "c_mcap"), tmp / "c_mcap", "already exists")
+
+
+def test_corrupt_tdms(tmp: Path) -> None:
+    path = tmp / "R1.tdms"
+    path.write_bytes(b"TDSm" + b"\x00" * 40)
+    assert_bad_input(("info", path), path, "truncated or corrupt TDMS file")
+
+
+def test_parquet_without_time_column(tmp: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = tmp / "T1.parquet"
+    pq.write_table(pa.table({"V2.P1": [1.0, 2.0]}), path)
+    assert_bad_input(("info", path), path, "no time column 't'")
+
+
+def test_csv_whose_first_column_is_not_time(tmp: Path) -> None:
+    path = tmp / "T1.csv"
+    path.write_text("V2.P1,t\n1,0\n2,1\n")
+    assert_bad_input(("info", path), path, "first column must be the time 't'")
+
+
+def test_empty_csv(tmp: Path) -> None:
+    path = tmp / "T1.csv"
+    path.write_text("")
+    assert_bad_input(("info", path), path, "empty CSV file")
+
+
+def test_info_never_modifies_its_inputs(tmp: Path) -> None:
+    small_campaign(tmp / "c")
+    before = {p.name: (sha(p), p.stat().st_mtime_ns) for p in (tmp / "c").iterdir()}
+    assert run("info", tmp / "c")[0] == 0
+    assert run("info", tmp / "c" / "T07.mcap")[0] == 0
+    assert {p.name: (sha(p), p.stat().st_mtime_ns) for p in (tmp / "c").iterdir()} == before

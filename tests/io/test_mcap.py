@@ -69,3 +69,35 @@ def test_codec_matches_protobuf_serialisation() -> None:
     assert np.array_equal(block.t_s, t)
     assert [(c, u) for c, u, _ in block.series] == [("V2.P1", "Pa"), ("x", "")]
     assert np.array_equal(block.series[1][2], v[::-1])
+
+
+def test_topics_at_two_rates_are_aligned(tmp: Path) -> None:
+    """A third-party MCAP may put slow channels on their own topic: zero-order hold on load."""
+    from mcap.writer import Writer
+
+    from workbench.io.mcap_schema import file_descriptor_set
+
+    path = tmp / "R1.mcap"
+    t_fast = np.arange(1000) * 1e-3
+    t_slow = np.arange(100) * 1e-2
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema(SCHEMA_NAME, "protobuf", file_descriptor_set())
+        fast = w.register_channel("/fast", "protobuf", sid)
+        slow = w.register_channel("/slow", "protobuf", sid)
+        for i0 in range(0, 1000, 250):
+            block = encode_block(t_fast[i0 : i0 + 250], [("V2.P1", "Pa", t_fast[i0 : i0 + 250])])
+            w.add_message(fast, log_time=int(t_fast[i0] * 1e9), data=block, publish_time=0)
+        w.add_message(
+            slow,
+            log_time=0,
+            publish_time=0,
+            data=encode_block(t_slow, [("V2.T_out", "K", 300.0 + np.arange(100.0))]),
+        )
+        w.finish()
+    rec = read_test_file(path)
+    assert rec.channels == ("V2.P1", "V2.T_out") and rec.n_samples == 1000
+    assert np.array_equal(rec["V2.P1"], t_fast.astype(np.float32).astype(np.float64))
+    assert np.array_equal(rec["V2.T_out"][:10], np.full(10, 300.0))
+    assert np.array_equal(rec["V2.T_out"][10:20], np.full(10, 301.0))

@@ -20,6 +20,7 @@ wire format for a length-delimited field is ``tag varint, length varint, payload
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,7 +131,7 @@ def _read_varint(buf: bytes, pos: int, end: int) -> tuple[int, int]:
             raise WireError("varint too long")
 
 
-def _fields(buf: bytes, pos: int, end: int):  # type: ignore[no-untyped-def]
+def _fields(buf: bytes, pos: int, end: int) -> Iterator[tuple[int, int, int, int]]:
     """Yield ``(field_number, wire_type, start, stop)``; non-LEN payloads are skipped over."""
     while pos < end:
         tag, pos = _read_varint(buf, pos, end)
