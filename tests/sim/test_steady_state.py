@@ -108,3 +108,27 @@ def test_steady_state_satisfies_the_diagnoser_models(nominal, section):
     flow_term = q * (t_in - t2) / rho_v2
     assert flow_term + ref["H"] * (t_wall - t2) == pytest.approx(0.0, abs=1e-3 * abs(flow_term))
     assert steady(internal, f"{section}.q_orifice") == pytest.approx(q, rel=1e-9)
+
+
+def _integral(y, t):
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def test_energy_is_conserved_through_a_transient(l2_max):
+    """Over a window holding the L2 transient: gas heat in = wall storage + heat to water, and
+    heat to water = water storage + heat carried away (trapezoid on the 1 kHz samples)."""
+    bench = default_bench()
+    cp, rho_v2 = bench.water.cp_j_kg_k, bench.water.density_kg_m3 * 0.3e-3
+    c_wall = bench.branch("V2").wall_heat_capacity_j_k
+    rec, internal = l2_max.truth, l2_max.internal
+    win = (rec.t >= 7.0) & (rec.t <= 12.0)
+    t = rec.t[win]
+    t_wall, t2 = rec["V2.T_wall"][win], rec["V2.T_out"][win]
+    q_gas = _integral(internal["V2.heat_gas_W"][win], t)
+    q_water = _integral(internal["V2.heat_water_W"][win], t)
+    wall_store = c_wall * (t_wall[-1] - t_wall[0])
+    assert abs(wall_store) > 0.05 * q_water  # the window really holds a transient
+    assert q_gas == pytest.approx(wall_store + q_water, rel=1e-3)
+    carried = _integral(internal["V2.q_orifice"][win] * cp * (t2 - rec["V2.T_in"][win]), t)
+    water_store = rho_v2 * cp * (t2[-1] - t2[0])
+    assert q_water == pytest.approx(water_store + carried, rel=1e-3)
