@@ -51,38 +51,44 @@ def test_diagnoser_outputs_identical_at_logging_precision(written) -> None:
     f32 = logger.logged_values
     for tid, rec in records.items():
         for label, scale in (("A", 1.0), ("B", 3.0)):
-            for tr in fake_diagnose(rec, scale):
-                d, s = tr.diagnoser, tr.section
-                t_ns = logger.test_time_ns(tr.t)
-                root = layout.diag_root(tid, label, s, d)
-                if d == "KF-P":
-                    ent = data[root]
-                    assert ent.rows == rec.n_samples
-                    np.testing.assert_array_equal(ent.timelines["test_time"], t_ns)
+            traces = fake_diagnose(rec, scale)
+            for section in ("V1", "V2"):
+                mine = [tr for tr in traces if tr.section == section]
+                estimates, scalars = logger.section_series(mine)
+                # the redline has neither an estimate nor a residual: only its flag lane
+                assert estimates == ("KF-P",)
+                assert scalars == ("KF-P residual", "KF-P S1", "KF-P S2")
+                ent = data[layout.section_diag_path(tid, label, section)]
+                t_ns = logger.test_time_ns(rec.t)
+                assert ent.rows == rec.n_samples
+                np.testing.assert_array_equal(ent.timelines["test_time"], t_ns)
+                np.testing.assert_array_equal(ent.timelines["sample"], np.arange(rec.n_samples))
+                kfp = mine[0]
+                np.testing.assert_array_equal(
+                    ent.values("Measurements:values"), f32(kfp.estimate, "float32")
+                )
+                np.testing.assert_array_equal(
+                    ent.values("Measurements:variances"), f32(kfp.variance, "float32")
+                )
+                series = ent.values("Scalars:scalars")
+                assert series.shape == (rec.n_samples, 3)
+                for k, x in enumerate((kfp.residual, kfp.s1, kfp.s2)):
+                    np.testing.assert_array_equal(series[:, k], f32(x, "float32"))
+                    np.testing.assert_allclose(series[:, k], x, rtol=6e-8, atol=1e-300)
+                thr = data[layout.threshold_path(tid, label, section, "KF-P")]
+                np.testing.assert_array_equal(thr.values("Scalars:scalars"), [kfp.threshold] * 2)
+                np.testing.assert_array_equal(thr.timelines["test_time"], t_ns[[0, -1]])
+                assert layout.threshold_path(tid, label, section, "redlines") not in data
+                for tr in mine:  # the flag lane, expanded back to samples, equals the flag
+                    lane = data[layout.flag_path(tid, label, section, tr.diagnoser)]
+                    idx = lane.timelines["sample"]
+                    states = np.asarray(lane.strings("StateChange:state"))
+                    at = np.searchsorted(idx, np.arange(rec.n_samples), "right") - 1
+                    np.testing.assert_array_equal(states[at] == "ALARM", tr.flag)
                     np.testing.assert_array_equal(
-                        ent.values("Measurements:values"), f32(tr.estimate, "float32")
+                        states[at] == "warm-up", ~tr.flag & (tr.status == 3)
                     )
-                    np.testing.assert_array_equal(
-                        ent.values("Measurements:variances"), f32(tr.variance, "float32")
-                    )
-                    series = ent.values("Scalars:scalars")
-                    assert series.shape == (rec.n_samples, 3)
-                    for k, x in enumerate((tr.residual, tr.s1, tr.s2)):
-                        np.testing.assert_array_equal(series[:, k], f32(x, "float32"))
-                        np.testing.assert_allclose(series[:, k], x, rtol=6e-8, atol=1e-300)
-                    thr = data[layout.threshold_path(tid, label, s, d)]
-                    np.testing.assert_array_equal(thr.values("Scalars:scalars"), [tr.threshold] * 2)
-                    np.testing.assert_array_equal(thr.timelines["test_time"], t_ns[[0, -1]])
-                else:  # all-NaN series are not logged: the redline has its flag lane only
-                    assert root not in data
-                    assert layout.threshold_path(tid, label, s, d) not in data
-                # the flag lane, expanded back to samples, equals the flag
-                lane = data[layout.flag_path(tid, label, s, d)]
-                idx = lane.timelines["sample"]
-                states = np.asarray(lane.strings("StateChange:state"))
-                per_sample = states[np.searchsorted(idx, np.arange(rec.n_samples), "right") - 1]
-                np.testing.assert_array_equal(per_sample == "ALARM", tr.flag)
-                np.testing.assert_array_equal(lane.timelines["test_time"], t_ns[idx])
+                    np.testing.assert_array_equal(lane.timelines["test_time"], t_ns[idx])
 
 
 def test_alarm_events_and_truth_lanes(written) -> None:

@@ -43,6 +43,8 @@ class DiagView:
 
     diagnoser: str
     measured_channel: str | None = None
+    estimate_name: str = ""
+    unit: str = ""
     estimate: bool = False
     residual: bool = False
     cusum: bool = False
@@ -54,8 +56,12 @@ class DiagView:
 
 @dataclass(frozen=True)
 class BranchView:
+    """One branch: its diagnosers and the series of its diagnoser entity (in logged order)."""
+
     section: str
     diagnosers: tuple[DiagView, ...] = ()
+    estimates: tuple[str, ...] = ()
+    scalars: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -91,52 +97,66 @@ def _only(test: TestView, channel: str, **style: Any) -> tuple[str, rr.blueprint
     return path, rr.SeriesLines(visible_series=visible, **style).visualizer()
 
 
-def _scalars(*shown: str) -> rr.blueprint.Visualizer:
-    """The diagnoser entity's series lines, only ``shown`` of :data:`layout.DIAG_SERIES`."""
-    return rr.SeriesLines(visible_series=[n in shown for n in layout.DIAG_SERIES]).visualizer()
+def _scalars(branch: BranchView, *shown: str) -> rr.blueprint.Visualizer:
+    """The section entity's series lines, only ``shown`` (e.g. ``"KF-P residual"``)."""
+    return rr.SeriesLines(visible_series=[n in shown for n in branch.scalars]).visualizer()
 
 
-def _diag_row(test: TestView, section: str, label: str, title: str, d: DiagView) -> rrb.Horizontal:
+def _estimate(branch: BranchView, diagnoser: str) -> rr.blueprint.Visualizer:
+    """The section entity's estimate bands, only ``diagnoser``'s."""
+    visible = [n == diagnoser for n in branch.estimates]
+    return rr.Measurements.from_fields(visible_series=visible).visualizer()
+
+
+def _plot(
+    name: str, contents: list[str], axis: rrb.TimeAxis, overrides: dict[str, Any]
+) -> rrb.TimeSeriesView:
+    """A time-series view without a legend (hidden series would crowd it: the view's name says
+    what each colour is)."""
+    return rrb.TimeSeriesView(
+        name=name,
+        origin="/",
+        contents=contents,
+        axis_x=axis,
+        overrides=overrides,
+        plot_legend=rrb.PlotLegend(visible=False),
+    )
+
+
+def _diag_row(
+    test: TestView, branch: BranchView, label: str, title: str, d: DiagView
+) -> rrb.Horizontal:
     axis = full_axis(test.start_s, test.stop_s)
-    root = layout.diag_root(test.test_id, label, section, d.diagnoser)
+    root = layout.section_diag_path(test.test_id, label, branch.section)
+    unit = f" [{d.unit}]" if d.unit else ""
     views = []
     if d.estimate:
         contents = [root]
-        overrides: dict[str, Any] = {root: rr.Measurements.from_fields().visualizer()}
-        what = "estimate"
+        overrides: dict[str, Any] = {root: _estimate(branch, d.diagnoser)}
+        what = f"{d.estimate_name or 'estimate'} estimate ±σ (blue){unit}"
         if d.measured_channel:
             path, visualizer = _only(test, d.measured_channel)
             contents.insert(0, path)
             overrides[path] = visualizer
-            what = f"{d.measured_channel} measured vs estimate"
-        views.append(
-            rrb.TimeSeriesView(
-                name=f"{title}{d.diagnoser}: {what}",
-                origin="/",
-                contents=contents,
-                axis_x=axis,
-                overrides=overrides,
-            )
-        )
+            what = f"{d.measured_channel} measured (grey) vs {what}"
+        views.append(_plot(f"{title}{d.diagnoser}: {what}", contents, axis, overrides))
     if d.residual:
         views.append(
-            rrb.TimeSeriesView(
-                name=f"{title}{d.diagnoser}: residual",
-                origin="/",
-                contents=[root],
-                axis_x=axis,
-                overrides={root: _scalars("residual")},
+            _plot(
+                f"{title}{d.diagnoser}: residual{unit}",
+                [root],
+                axis,
+                {root: _scalars(branch, f"{d.diagnoser} residual")},
             )
         )
     if d.cusum:
-        threshold = layout.threshold_path(test.test_id, label, section, d.diagnoser)
+        threshold = layout.threshold_path(test.test_id, label, branch.section, d.diagnoser)
         views.append(
-            rrb.TimeSeriesView(
-                name=f"{title}{d.diagnoser}: CUSUM S1, S2, λδ",
-                origin="/",
-                contents=[root, threshold],
-                axis_x=axis,
-                overrides={root: _scalars("S1", "S2")},
+            _plot(
+                f"{title}{d.diagnoser}: CUSUM S1 (violet), S2 (cyan), threshold λδ (red)",
+                [root, threshold],
+                axis,
+                {root: _scalars(branch, f"{d.diagnoser} S1", f"{d.diagnoser} S2")},
             )
         )
     return rrb.Horizontal(*views, name=f"{label} {d.diagnoser}")
@@ -157,7 +177,7 @@ def _branch_tab(
     columns = [
         rrb.Vertical(
             *[
-                _diag_row(test, branch.section, label, _prefix(k, label, title, len(labels)), d)
+                _diag_row(test, branch, label, _prefix(k, label, title, len(labels)), d)
                 for k, d in enumerate(plotted)
             ],
             name=title,

@@ -7,8 +7,9 @@ tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
     /<test>/truth                                  test lane: nominal, or the faults in force
     /<test>/truth/<section>                        ground-truth / annotated fault lane
     /<test>/<label>/alarms                         test lane: ok, or the diagnosers in alarm
-    /<test>/<label>/<section>/<diagnoser>          Measurements: estimate (±σ band from variance)
-                                                   Scalars: residual, S1, S2 (three series)
+    /<test>/<label>/<section>                      Measurements: each diagnoser's estimate
+                                                   (±σ band from its variance); Scalars: each
+                                                   diagnoser's residual, S1, S2
     /<test>/<label>/<section>/<diagnoser>/threshold   lambda * delta (two points)
     /<test>/<label>/<section>/<diagnoser>/flag        flag as a state lane (transitions only)
     /<test>/<label>/events                         alarm text-log events
@@ -30,6 +31,7 @@ __all__ = [
     "meas_path",
     "truth_path",
     "settings_root",
+    "section_diag_path",
     "diag_root",
     "meas_groups",
     "truth_summary_path",
@@ -95,6 +97,11 @@ def alarms_path(test_id: str, label: str) -> str:
 
 def settings_root(test_id: str, label: str) -> str:
     return f"{test_root(test_id)}/{part(label)}"
+
+
+def section_diag_path(test_id: str, label: str, section: str) -> str:
+    """The entity holding every diagnoser output of one section for one settings run."""
+    return f"{settings_root(test_id, label)}/{part(section)}"
 
 
 def diag_root(test_id: str, label: str, section: str, diagnoser: str) -> str:

@@ -36,7 +36,8 @@ __all__ = [
     "alarm_events",
     "log_record",
     "log_faults",
-    "log_trace",
+    "section_series",
+    "log_section",
     "log_events",
     "alarm_lane",
     "log_alarm_lane",
@@ -257,82 +258,116 @@ def log_alarm_lane(
 # --- diagnoser outputs -------------------------------------------------------------------------
 
 
-def log_trace(
+def _has_estimate(trace: Trace) -> bool:
+    return _finite_any(trace.estimate)
+
+
+def _has_residual(trace: Trace) -> bool:
+    # a CUSUM runs on a residual: without one (redlines) its sums are not shown
+    return _finite_any(trace.residual)
+
+
+def section_series(traces: Sequence[Trace]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Series of a section's diagnoser entity: the ``Measurements`` series (one estimate per
+    diagnoser that has one, named by the diagnoser) and the ``Scalars`` series
+    (``"<diagnoser> residual"``, ``"<diagnoser> S1"``, ``"<diagnoser> S2"`` for each diagnoser
+    with a residual), in the order of ``traces``."""
+    estimates = tuple(tr.diagnoser for tr in traces if _has_estimate(tr))
+    scalars = tuple(
+        f"{tr.diagnoser} {what}"
+        for tr in traces
+        if _has_residual(tr)
+        for what in layout.DIAG_SERIES
+    )
+    return estimates, scalars
+
+
+def log_section(
     rec: rr.RecordingStream,
-    trace: Trace,
+    traces: Sequence[Trace],
     test_id: str,
     label: str,
     *,
     precision: Precision = "float32",
 ) -> list[LoggedEntity]:
-    """Log one diagnoser's outputs on one section on one entity (all-NaN outputs left out):
-    ``Measurements`` for the estimate and its variance (the ±σ band), ``Scalars`` for the
-    residual and the CUSUM sums (:data:`layout.DIAG_SERIES`); then the threshold and the flag."""
-    d, s = trace.diagnoser, trace.section
-    n = trace.t.size
-    sample = np.arange(n, dtype=np.int64)
-    indexes = time_indexes(trace.t, sample)
-    unit = f" [{trace.estimate_unit}]" if trace.estimate_unit else ""
-    name = trace.estimate_name or "estimate"
-    path = layout.diag_root(test_id, label, s, d)
+    """Log the diagnosers of one section (same time base) on one entity, all-NaN outputs left
+    out: ``Measurements`` holds each estimate and its variance (the ±σ band), ``Scalars`` each
+    residual and CUSUM pair (see :func:`section_series`); then per diagnoser its threshold
+    and its flag lane."""
+    if not traces:
+        return []
+    section = traces[0].section
+    if any(tr.section != section or tr.t.size != traces[0].t.size for tr in traces):
+        raise ValueError("log_section takes traces of one section on one time base")
+    n = traces[0].t.size
+    indexes = time_indexes(traces[0].t, np.arange(n, dtype=np.int64))
+    path = layout.section_diag_path(test_id, label, section)
+    estimates, scalars = section_series(traces)
     columns: list[Any] = []
     logged = []
 
-    if _finite_any(trace.estimate):
-        has_variance = _finite_any(trace.variance)
+    with_est = [tr for tr in traces if _has_estimate(tr)]
+    if with_est:
+        names = []
+        for tr in with_est:
+            unit = f" [{tr.estimate_unit}]" if tr.estimate_unit else ""
+            band = " ±σ" if _finite_any(tr.variance) else ""
+            names.append(f"{tr.diagnoser} {tr.estimate_name or 'estimate'} estimate{band}{unit}")
         # style only: a static ``values`` component would hide the temporal one
         rec.log(
             path,
             rr.Measurements.from_fields(
-                names=[f"{d} {name} estimate" + (" ±σ" if has_variance else "") + unit],
-                colors=[_EST_COLOR],
-                widths=[1.5],
+                names=names, colors=[_EST_COLOR] * len(names), widths=[1.5] * len(names)
             ),
             static=True,
         )
-        variances = logged_values(trace.variance, precision) if has_variance else None
         columns += rr.Measurements.columns(
-            values=logged_values(trace.estimate, precision), variances=variances
+            values=np.column_stack([logged_values(tr.estimate, precision) for tr in with_est]),
+            variances=np.column_stack([logged_values(tr.variance, precision) for tr in with_est]),
         )
-        logged.append(LoggedEntity(path, "Measurements", n, ("estimate", "variance")))
+        logged.append(LoggedEntity(path, "Measurements", n, estimates))
 
-    # a CUSUM runs on a residual: without one (redlines) its sums are not shown
-    if _finite_any(trace.residual):
-        _series_style(
-            path,
-            [f"{d} residual{unit}", f"{d} S1", f"{d} S2"],
-            [_RESIDUAL_COLOR, _S1_COLOR, _S2_COLOR],
-            [1.0, 1.2, 1.2],
-            rec,
-        )
+    with_res = [tr for tr in traces if _has_residual(tr)]
+    if with_res:
+        names, colors, widths = [], [], []
+        for tr in with_res:
+            unit = f" [{tr.estimate_unit}]" if tr.estimate_unit else ""
+            names += [f"{tr.diagnoser} residual{unit}", f"{tr.diagnoser} S1", f"{tr.diagnoser} S2"]
+            colors += [_RESIDUAL_COLOR, _S1_COLOR, _S2_COLOR]
+            widths += [1.0, 1.2, 1.2]
+        _series_style(path, names, colors, widths, rec)
         series = np.column_stack(
-            [logged_values(x, precision) for x in (trace.residual, trace.s1, trace.s2)]
+            [logged_values(x, precision) for tr in with_res for x in (tr.residual, tr.s1, tr.s2)]
         )
         columns += rr.Scalars.columns(scalars=series)
-        logged.append(LoggedEntity(path, "Scalars", n, layout.DIAG_SERIES))
-        if np.isfinite(trace.threshold) and n:
-            thr_path = layout.threshold_path(test_id, label, s, d)
+        logged.append(LoggedEntity(path, "Scalars", n, scalars))
+    if columns:
+        rec.send_columns(path, indexes=indexes, columns=columns)
+
+    for tr in traces:
+        d = tr.diagnoser
+        if _has_residual(tr) and np.isfinite(tr.threshold) and n:
+            thr_path = layout.threshold_path(test_id, label, section, d)
             _series_style(thr_path, [f"{d} threshold λδ"], [_THRESHOLD_COLOR], [1.5], rec)
             ends = np.array([0, n - 1])
             rec.send_columns(
                 thr_path,
-                indexes=time_indexes(trace.t[ends], ends),
-                columns=rr.Scalars.columns(scalars=np.full(2, trace.threshold)),
+                indexes=time_indexes(tr.t[ends], ends),
+                columns=rr.Scalars.columns(scalars=np.full(2, tr.threshold)),
             )
             logged.append(LoggedEntity(thr_path, "Scalars", 2))
-    if columns:
-        rec.send_columns(path, indexes=indexes, columns=columns)
-
-    path = layout.flag_path(test_id, label, s, d)
-    idx, states = state_transitions(list(flag_states(trace)))
-    rec.log(path, rr.StateConfiguration(values=list(FLAG_STATES), colors=_FLAG_COLORS), static=True)
-    if idx.size:
-        rec.send_columns(
-            path,
-            indexes=time_indexes(trace.t[idx], idx),
-            columns=rr.StateChange.columns(state=states),
+        flag = layout.flag_path(test_id, label, section, d)
+        idx, states = state_transitions(list(flag_states(tr)))
+        rec.log(
+            flag, rr.StateConfiguration(values=list(FLAG_STATES), colors=_FLAG_COLORS), static=True
         )
-    logged.append(LoggedEntity(path, "StateChange", int(idx.size)))
+        if idx.size:
+            rec.send_columns(
+                flag,
+                indexes=time_indexes(tr.t[idx], idx),
+                columns=rr.StateChange.columns(state=states),
+            )
+        logged.append(LoggedEntity(flag, "StateChange", int(idx.size)))
     return logged
 
 

@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from workbench.channels import SECTIONS
 from workbench.diag.base import Trace
 from workbench.errors import WorkbenchError
@@ -192,24 +190,24 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
     sections = list(dict.fromkeys(_sections_of(record) + [tr.section for tr in first]))
     branches = []
     for section in sections:
+        mine = [tr for tr in first if tr.section == section]
+        estimates, scalars = logger.section_series(mine)
         views = []
-        for tr in first:
-            if tr.section != section:
-                continue
+        for tr in mine:
             has_meas = tr.measured_channel is not None and tr.measured_channel in record
+            has_res = f"{tr.diagnoser} residual" in scalars
             views.append(
                 bp.DiagView(
                     diagnoser=tr.diagnoser,
                     measured_channel=tr.measured_channel if has_meas else None,
-                    estimate=bool(np.isfinite(tr.estimate).any()),
-                    residual=bool(np.isfinite(tr.residual).any()),
-                    cusum=bool(
-                        np.isfinite(tr.residual).any()
-                        and (np.isfinite(tr.s1).any() or np.isfinite(tr.s2).any())
-                    ),
+                    estimate_name=tr.estimate_name,
+                    unit=tr.estimate_unit,
+                    estimate=tr.diagnoser in estimates,
+                    residual=has_res,
+                    cusum=has_res,
                 )
             )
-        branches.append(bp.BranchView(section, tuple(views)))
+        branches.append(bp.BranchView(section, tuple(views), estimates, scalars))
     overview = (
         "chamber.Pc"
         if "chamber.Pc" in record
@@ -292,9 +290,13 @@ def write_replay(
             for r in runs:
                 traces = list(diagnose(record, r.settings))
                 by_label[r.label] = traces
-                for tr in traces:
-                    entities += logger.log_trace(
-                        rec, tr, record.meta.test_id, r.label, precision=precision
+                for section in dict.fromkeys(tr.section for tr in traces):
+                    entities += logger.log_section(
+                        rec,
+                        [tr for tr in traces if tr.section == section],
+                        record.meta.test_id,
+                        r.label,
+                        precision=precision,
                     )
                 entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
                 entities.append(logger.log_alarm_lane(rec, traces, record.meta.test_id, r.label))
