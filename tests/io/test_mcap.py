@@ -101,3 +101,9 @@ def test_topics_at_two_rates_are_aligned(tmp: Path) -> None:
     assert np.array_equal(rec["V2.P1"], t_fast.astype(np.float32).astype(np.float64))
     assert np.array_equal(rec["V2.T_out"][:10], np.full(10, 300.0))
     assert np.array_equal(rec["V2.T_out"][10:20], np.full(10, 301.0))
+
+
+def test_numpy_scalars_in_extra_metadata_are_stored_as_numbers(tmp: Path) -> None:
+    rec = make_record(n_samples=20).with_meta(extra={"seed": np.int64(7), "rate": np.float32(1e3)})
+    back = read_test_file(write_test_file(rec, tmp / "x.mcap"))
+    assert dict(back.meta.extra) == {"seed": 7, "rate": 1000.0}

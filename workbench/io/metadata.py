@@ -14,6 +14,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from workbench.channels import si_unit
 from workbench.errors import WorkbenchError
 from workbench.record import Fault, OperatingPoint, TestMeta
@@ -49,11 +51,20 @@ def _fault_dict(f: Fault) -> dict[str, Any]:
     }
 
 
+def _plain(value: Any) -> Any:
+    """JSON fallback for numpy scalars and arrays (``np.int64(3)`` -> ``3``)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON-serialisable")
+
+
 def meta_to_fields(meta: TestMeta, units: Mapping[str, str]) -> dict[str, str]:
     """``meta`` and the channel ``units`` as ``{key: JSON text}`` (keys :data:`META_KEYS`)."""
     op = meta.operating_point
     try:
-        extra = json.dumps(dict(meta.extra), sort_keys=True)
+        extra = json.dumps(dict(meta.extra), sort_keys=True, default=_plain)
     except TypeError as e:
         raise ValueError(f"TestMeta.extra must be JSON-serialisable: {e}") from None
     return {
