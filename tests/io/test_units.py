@@ -45,3 +45,11 @@ def test_csv_header_units_convert_and_time_in_ms(tmp_path: Path) -> None:
     assert np.allclose(rec["V2.P1"], [45e5, 46e5])
     assert np.allclose(rec["V2.T_in"], [288.15, 289.15])
     assert np.allclose(rec["V2.Q"], [1.2, 1.3])
+
+
+def test_spreadsheet_csv_with_bom_crlf_and_spaces(tmp_path: Path) -> None:
+    path = tmp_path / "T.csv"
+    path.write_bytes("\ufefft, V2.P1 [bar]\r\n0,45\r\n0.001,46\r\n".encode())
+    rec = read_test_file(path)
+    assert rec.channels == ("V2.P1",)
+    assert np.allclose(rec["V2.P1"], [45e5, 46e5])

@@ -118,7 +118,7 @@ class CsvAdapter:
 
 def _read_header(path: Path) -> list[str]:
     try:
-        with path.open("r", encoding="utf-8", newline="") as f:
+        with path.open("r", encoding="utf-8-sig", newline="") as f:  # tolerate a BOM
             first = f.readline()
     except UnicodeDecodeError:
         raise WorkbenchError(path, "not a text CSV file (not UTF-8)") from None
