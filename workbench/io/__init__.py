@@ -68,8 +68,13 @@ FORMATS: dict[str, str] = {
     "csv": "workbench.io.csv_format",
     "tdms": "workbench.io.tdms_format",
 }
-_EXTENSIONS: dict[str, str] = {".mcap": "mcap", ".parquet": "parquet", ".pq": "parquet",
-                               ".csv": "csv", ".tdms": "tdms"}
+_EXTENSIONS: dict[str, str] = {
+    ".mcap": "mcap",
+    ".parquet": "parquet",
+    ".pq": "parquet",
+    ".csv": "csv",
+    ".tdms": "tdms",
+}
 
 
 def adapter_for(path: str | Path) -> Adapter:
@@ -95,8 +100,9 @@ def _check_time(path: Path, name: str, t: np.ndarray) -> None:
         i = int(bad[0])
         what = "duplicate" if dt[i] == 0 else "decreasing"
         raise WorkbenchError(
-            path, f"{what} timestamps in channel {name!r} at sample {i + 1} "
-            f"(t = {t[i]:.6f} s then {t[i + 1]:.6f} s)"
+            path,
+            f"{what} timestamps in channel {name!r} at sample {i + 1} "
+            f"(t = {t[i]:.6f} s then {t[i + 1]:.6f} s)",
         )
 
 
@@ -139,8 +145,9 @@ def read_test_file(
     missing = [c for c in required if c not in streams]
     if missing:
         raise WorkbenchError(
-            path, f"required channel{'s' if len(missing) > 1 else ''} "
-            f"{', '.join(map(repr, missing))} missing"
+            path,
+            f"required channel{'s' if len(missing) > 1 else ''} "
+            f"{', '.join(map(repr, missing))} missing",
         )
     t_file, data, names = align_streams(streams, rate_hz=rate_hz)
     declared = dict(units or {})
@@ -149,8 +156,9 @@ def read_test_file(
         other = declared.get(name)
         if unit is not None and other is not None and unit != other:
             raise WorkbenchError(
-                path, f"channel {name!r} is declared in {unit!r} by the file and in {other!r} "
-                "by the campaign"
+                path,
+                f"channel {name!r} is declared in {unit!r} by the file and in {other!r} "
+                "by the campaign",
             )
         unit = unit or other
         if unit is not None:

@@ -36,7 +36,7 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
 
 
 def refuse_overwrite(path: str | Path, force: bool) -> None:
-    """Raise unless ``path`` is absent or ``force`` is set (outputs are never clobbered silently)."""
+    """Raise unless ``path`` is absent or ``force`` is set (never clobber an output silently)."""
     path = Path(path)
     if path.exists() and not force:
         raise WorkbenchError(path, "already exists; pass --force to replace it")
