@@ -51,10 +51,9 @@ def test_tolerance_does_not_matter_once_newton_converges(base):
 
 
 def test_agrees_with_scipy_bdf(base):
-    ref = solve_reference(replace(SPEC, duration_s=2.0), rtol=1e-7)
-    n = next(iter(ref.values())).size
+    ref = solve_reference(SPEC, rtol=1e-7)
     for name, values in ref.items():
-        ours = base.truth[name][:n]
+        ours = base.truth[name]
         err = np.max(np.abs(ours - values)) / np.max(np.abs(values))
         assert err < 1e-3, (name, err)
 

@@ -26,10 +26,10 @@ def test_wall_thermocouple_lags_the_wall_node():
     truth, meas = res.truth["V2.T_wall"], res.record["V2.T_wall"]
     heating = (res.truth.t > 0.5) & (res.truth.t < 2.5)
     assert np.all(meas[heating] < truth[heating])  # behind while the wall heats up
-    # for a first-order lag, the reading equals the truth delayed by about tau on a ramp
-    k = np.searchsorted(res.truth.t, 2.0)
-    dtdt = np.gradient(truth, res.truth.t)[k]
-    assert truth[k] - meas[k] == pytest.approx(dtdt * tau, rel=0.2)
+    # the reading obeys tau dy/dt = u - y (central differences on the noise-free 1 kHz samples)
+    lhs = meas + tau * np.gradient(meas, res.truth.t)
+    assert np.max(np.abs(lhs - truth)[heating]) < 0.05  # K, against a 250 K rise
+    assert np.max(np.abs(meas - truth)[heating]) > 5.0  # the lag is not negligible
     assert np.array_equal(res.record["V2.P2"], res.truth["V2.P2"])  # no noise, no lag
 
 

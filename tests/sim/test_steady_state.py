@@ -127,7 +127,7 @@ def test_energy_is_conserved_through_a_transient(l2_max):
     q_gas = _integral(internal["V2.heat_gas_W"][win], t)
     q_water = _integral(internal["V2.heat_water_W"][win], t)
     wall_store = c_wall * (t_wall[-1] - t_wall[0])
-    assert abs(wall_store) > 0.05 * q_water  # the window really holds a transient
+    assert abs(wall_store) > 0.02 * q_water  # the window really holds a transient
     assert q_gas == pytest.approx(wall_store + q_water, rel=1e-3)
     carried = _integral(internal["V2.q_orifice"][win] * cp * (t2 - rec["V2.T_in"][win]), t)
     water_store = rho_v2 * cp * (t2[-1] - t2[0])

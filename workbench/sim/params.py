@@ -109,7 +109,7 @@ class SequenceParams:
     """Firing sequence timing [s]: water valve opening, ignition ramp, shutdown ramp."""
 
     water_ramp_s: float = 0.5
-    ignition_ramp_s: float = 2.0
+    ignition_ramp_s: float = 1.0
     shutdown_ramp_s: float = 0.3
     shutdown_before_end_s: float = 1.0  # shutdown starts this long before the record's end
 
@@ -225,7 +225,7 @@ def design_branch(
         wall_dx_m=dx,
         wall_k_w_m_k=k_wall,
         s_exchange_m2=s_exchange,
-        wall_heat_capacity_j_k=3.0 * 385.0,  # 3 kg of copper
+        wall_heat_capacity_j_k=1.2 * 385.0,  # 1.2 kg of copper (wall node of one section)
         gas_ha_ref_w_k=heat_w / (gas_drive_k - wall_k),
     )
 
