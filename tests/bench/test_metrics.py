@@ -159,3 +159,14 @@ def test_sanity_check_rejects_bad_truth(faults, windows, message) -> None:
 def test_sanity_check_steady_state() -> None:
     with pytest.raises(WorkbenchError, match="before the steady state"):
         sanity_check([FAULT], T, W, steady_from_s=6.0)
+
+
+def test_windows_at_and_past_the_last_sample() -> None:
+    f = np.ones_like(T, dtype=bool)
+    last = float(T[-1])  # 29.99 s, held until 30.00 s
+    assert flag_share(f, T, (last, last + 1.0)) == pytest.approx(1.0)  # only its 10 ms count
+    assert math.isnan(flag_share(f, T, (last + 0.01, last + 1.0)))
+    assert detection_delay(f, T, last + 0.005) == 0.0  # inside the last sample's hold
+    assert math.isnan(detection_delay(f, T, last + 0.02))
+    assert alarm_events(f, T, (last + 0.02, math.inf)) == 0
+    assert alarm_events(f, T, (-math.inf, math.inf)) == 1

@@ -62,12 +62,28 @@ def paper_windows(onset_s: float, length_s: float = WINDOW_S) -> Windows:
     return Windows(nominal=(onset_s - length_s, onset_s), failure=(onset_s, onset_s + length_s))
 
 
-def _hold_intervals(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Start and end [s] of each sample's zero-order hold interval."""
-    if t.size == 0:
-        return t, t
-    period = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    return t, np.append(t[1:], t[-1] + period)
+def _period(t: np.ndarray) -> float:
+    """Hold duration of the last sample: the median sample period [s] (0 for one sample)."""
+    return float(np.median(np.diff(t))) if t.size > 1 else 0.0
+
+
+def _overlapping(t: np.ndarray, start_s: float, stop_s: float) -> tuple[int, int]:
+    """Index range ``[i0, i1)`` of the samples whose hold interval meets ``[start_s, stop_s)``.
+
+    Found by bisection, so a metric costs O(window) and not O(test).
+    """
+    i0 = max(int(np.searchsorted(t, start_s, side="right")) - 1, 0)
+    i1 = int(np.searchsorted(t, stop_s, side="left"))
+    if i1 == t.size and t.size and start_s >= t[-1] and t[-1] + _period(t) <= start_s:
+        return i1, i1  # the window starts after the last sample's hold
+    return i0, max(i0, i1)
+
+
+def _hold_ends(t: np.ndarray, i0: int, i1: int) -> np.ndarray:
+    """End [s] of the hold interval of samples ``i0..i1-1`` (the next sample's time)."""
+    if i1 < t.size:
+        return t[i0 + 1 : i1 + 1]
+    return np.append(t[i0 + 1 :], t[-1] + _period(t))
 
 
 def _check_aligned(flags: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,12 +101,15 @@ def flag_share(flags: np.ndarray, t: np.ndarray, window: tuple[float, float]) ->
     """
     f, tt = _check_aligned(flags, t)
     start_s, stop_s = window
-    t0, t1 = _hold_intervals(tt)
+    i0, i1 = _overlapping(tt, start_s, stop_s)
+    if i1 <= i0:
+        return math.nan
+    t0, t1 = tt[i0:i1], _hold_ends(tt, i0, i1)
     overlap_s = np.clip(np.minimum(t1, stop_s) - np.maximum(t0, start_s), 0.0, None)
     covered_s = float(overlap_s.sum())
     if covered_s <= 0.0:
         return math.nan
-    return float(overlap_s[f].sum()) / covered_s
+    return float(overlap_s[f[i0:i1]].sum()) / covered_s
 
 
 def good_detection_rate(flags: np.ndarray, t: np.ndarray, windows: Windows) -> float:
@@ -116,13 +135,12 @@ def detection_delay(
     """
     f, tt = _check_aligned(flags, t)
     stop_s = math.inf if until_s is None else until_s
-    t0, t1 = _hold_intervals(tt)
-    # A sample whose hold interval contains the onset already covers it.
-    live = f & (t1 > onset_s) & (t0 < stop_s)
-    idx = np.flatnonzero(live)
+    # The sample whose hold interval contains the onset already covers it.
+    i0, i1 = _overlapping(tt, onset_s, stop_s)
+    idx = np.flatnonzero(f[i0:i1])
     if idx.size == 0:
         return math.nan
-    return max(0.0, float(tt[idx[0]]) - onset_s)
+    return max(0.0, float(tt[i0 + idx[0]]) - onset_s)
 
 
 def lead_time(delay_s: float, baseline_delay_s: float) -> float:
@@ -140,10 +158,8 @@ def alarm_events(flags: np.ndarray, t: np.ndarray, window: tuple[float, float]) 
     """Number of alarm events in the window: rising edges of the flag inside it, plus one if the
     flag is already raised when the window starts."""
     f, tt = _check_aligned(flags, t)
-    start_s, stop_s = window
-    t0, t1 = _hold_intervals(tt)
-    inside = (t1 > start_s) & (t0 < stop_s)
-    g = f[inside]
+    i0, i1 = _overlapping(tt, *window)
+    g = f[i0:i1]
     if g.size == 0:
         return 0
     return int(g[0]) + int(np.count_nonzero(g[1:] & ~g[:-1]))
