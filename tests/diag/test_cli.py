@@ -82,7 +82,9 @@ def test_calibrate_without_nominal_tests(tmp_path):
 
     folder = tmp_path / "c"
     simulate_campaign(folder, "c", [SimSpec(test_id="X", duration_s=6.0, seed=1)])
-    toml = (folder / "campaign.toml").read_text().replace("nominal = true", "nominal = false")
+    toml = (folder / "campaign.toml").read_text()
+    assert "nominal = true" in toml
+    toml = toml.replace("nominal = true", "nominal = false")
     (folder / "campaign.toml").write_text(toml)
     r = runner.invoke(app, ["calibrate", str(folder), "-o", str(tmp_path / "s.toml")])
     assert r.exit_code == 2

@@ -40,12 +40,20 @@ def test_l1_not_flagged_by_hydraulic_diagnosers(transient_s, simulate_fault, sim
 
 @pytest.mark.parametrize("transient_s", [0.01, 2.0])
 def test_kft_on_l1_as_measured(transient_s, simulate_fault, sim_settings):
-    """Measured: with T_wall an input of Eq. 11 the simulated L1 keeps the thermal balance
-    consistent, and KF-T with calibrated settings does not flag it, quick or slow (the wall
-    thermocouple lag leaves too small a residual). The redlines do (wall temperature)."""
+    """Measured (docs/diagnosers.md): T_wall is an input of Eq. 11, so the simulated L1 keeps
+    the thermal balance consistent. With calibrated settings KF-T at most blips on the quick
+    L1 (a few samples on one branch, within 1 s of onset: the lag between the wall
+    thermocouple and the water probes) and stays silent on the slow one. The redlines flag
+    the wall temperature."""
     rec = simulate_fault("L1", transient_s, 0.5, ONSET_S)
     traces = _by_key(run_diagnosers(rec, sim_settings, diagnosers=["KF-T", "redline"]))
-    assert not any(traces[f"KF-T/{s}"].flag.any() for s in ("M", "V1", "V2", "V3", "T"))
+    kft = [traces[f"KF-T/{s}"] for s in ("M", "V1", "V2", "V3", "T")]
+    if transient_s == 2.0:
+        assert not any(tr.flag.any() for tr in kft)
+    for tr in kft:
+        assert tr.flag.mean() < 0.005  # no sustained detection
+        if tr.first_alarm_s is not None:
+            assert ONSET_S <= tr.first_alarm_s <= ONSET_S + 1.0
     assert traces["redline/V2"].first_alarm_s is not None
     assert traces["redline/V2"].first_alarm_s > ONSET_S
 

@@ -67,14 +67,21 @@ def _cusum_out(
     out[OUT_STATUS] = OK
 
 
+@njit(cache=True)
+def _store(out: np.ndarray, i: int, buf: np.ndarray) -> None:
+    """Column i of the (N_OUT, n) output array."""
+    for j in range(N_OUT):
+        out[j, i] = buf[j]
+
+
 # =========================================================================================
 # PI: recursive least squares of c in y = h c (paper section VI.A)
 # =========================================================================================
 P_C0, P_V0, P_MEM, P_R, P_CREF = 7, 8, 9, 10, 11
 N_PI_P = 12
-X_C, X_V, X_TLAST, X_STARTED = 0, 1, 2, 3
-X_PI_CUSUM = 4
-N_PI_X = 8
+X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF = 0, 1, 2, 3, 4, 5
+X_PI_CUSUM = 6
+N_PI_X = 10
 
 
 @njit(cache=True)
@@ -83,6 +90,7 @@ def pi_init(state: np.ndarray, prm: np.ndarray) -> None:
     state[X_C] = prm[P_C0]
     state[X_V] = prm[P_V0]
     state[X_TLAST] = np.nan
+    state[X_DT] = np.nan
 
 
 @njit(cache=True)
@@ -105,8 +113,11 @@ def pi_step(
         y = q
         h = math.sqrt(math.sqrt(math.sqrt(max(q, 0.0)))) * math.sqrt(p1 - p2)  # q^0.125
         c = state[X_C]
-        # forgetting factor from the memory time: lambda_f = exp(-dt / tau)
-        lam_f = math.exp(-dt / prm[P_MEM]) if state[X_STARTED] > 0.0 else 1.0
+        # forgetting factor from the memory time: lambda_f = exp(-dt / tau) (cached per dt)
+        if dt != state[X_DT]:
+            state[X_DT] = dt
+            state[X_LAMF] = math.exp(-dt / prm[P_MEM])
+        lam_f = state[X_LAMF] if state[X_STARTED] > 0.0 else 1.0
         v = state[X_V] / lam_f  # v- = v / lambda_f
         s = h * v * h + prm[P_R]  # S = h v h + r
         k = v * h / s  # K = v h / S
@@ -137,7 +148,7 @@ def pi_run(
     buf = np.empty(N_OUT)
     for i in range(t.size):
         pi_step(state, prm, t[i], q[i], p1[i], p2[i], buf)
-        out[:, i] = buf
+        _store(out, i, buf)
 
 
 # =========================================================================================
@@ -186,8 +197,8 @@ def kfp_predict(
     g = d * q8
     f = -b * qq + g * su
     a = -g / (2.0 * su)
-    e = math.exp(a * dt)
     ph = phi1(a, dt)
+    e = 1.0 + a * ph  # exp(A dt)
     dfdq = -b + (0.125 * d * su * q8 / qq if qq > 0.0 else 0.0)  # 0.125 d q^-0.875 sqrt
     # dP2+/dP2 (A frozen), dP2+/dd, dP2+/dq, dP2+/dP1 = 1 - exp(A dt)
     return p2 + ph * f, e, ph * q8 * su, ph * dfdq, ph * (-a)
@@ -323,7 +334,7 @@ def kfp_run(
     buf = np.empty(N_OUT)
     for i in range(t.size):
         kfp_step(state, prm, t[i], q[i], p1[i], p2[i], buf)
-        out[:, i] = buf
+        _store(out, i, buf)
 
 
 # =========================================================================================
@@ -344,8 +355,8 @@ def kft_predict(
     """
     a = max(q, 0.0) / rho_v
     lam = a + h
-    e = math.exp(-lam * dt)
     ph = phi1(-lam, dt)
+    e = 1.0 - lam * ph  # exp(-l dt)
     src = a * t_in + h * t_wall
     # d phi / d l = (dt e - phi) / l, with its series near l dt = 0
     if abs(lam * dt) < 1e-6:
@@ -437,7 +448,7 @@ def kft_run(
     buf = np.empty(N_OUT)
     for i in range(t.size):
         kft_step(state, prm, t[i], q[i], t_in[i], t_wall[i], t_out[i], buf)
-        out[:, i] = buf
+        _store(out, i, buf)
 
 
 # =========================================================================================
