@@ -36,7 +36,7 @@ def records(draw: st.DrawFn) -> TestRecord:
         arrays(
             np.float32,
             (len(channels), n),
-            elements=st.floats(width=32, allow_nan=True, allow_infinity=False),
+            elements=st.floats(width=32, allow_nan=True, allow_infinity=True),
         )
     )
     ignition_s = draw(st.sampled_from([0.0, 2.0, 0.5, -1.25]))
