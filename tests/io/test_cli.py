@@ -313,3 +313,16 @@ def test_info_never_modifies_its_inputs(tmp: Path) -> None:
     assert run("info", tmp / "c")[0] == 0
     assert run("info", tmp / "c" / "T07.mcap")[0] == 0
     assert {p.name: (sha(p), p.stat().st_mtime_ns) for p in (tmp / "c").iterdir()} == before
+
+
+def test_fault_descriptions() -> None:
+    from workbench.io.summary import describe_fault
+    from workbench.record import Fault
+
+    assert describe_fault(Fault("L3", "V2", 16.0, 0.01, 0.5)) == (
+        "L3 V2 at 16.000 s, quick (0.01 s), intensity 0.5"
+    )
+    assert describe_fault(Fault("L2", "V2", 35.0, 2.0, 0.3)).startswith("L2 V2 at 35.000 s, slow")
+    assert describe_fault(Fault("drift", "V3", 30.0, 0.0, 0.05, channel="V3.T_out")) == (
+        "drift V3.T_out at 30.000 s, intensity 0.05"
+    )

@@ -100,10 +100,15 @@ def merge_channels(summaries: list[TestSummary]) -> tuple[ChannelSummary, ...]:
 
 
 def describe_fault(f: Fault) -> str:
-    """One line: ``L3 V2 at 16.000 s, quick (0.01 s), intensity 0.5``."""
+    """One line: ``L3 V2 at 16.000 s, quick (0.01 s), intensity 0.5``.
+
+    A sensor fault names its channel and has no transient type (``drift V3.T_out at 30.000 s,
+    intensity 0.05``).
+    """
+    if f.is_sensor_fault:
+        return f"{f.kind} {f.channel or f.section} at {f.onset_s:.3f} s, intensity {f.intensity:g}"
     speed = "quick" if f.transient_s <= 0.1 else "slow"
-    where = f.channel if f.channel else f.section
     return (
-        f"{f.kind} {where} at {f.onset_s:.3f} s, {speed} ({f.transient_s:g} s), "
+        f"{f.kind} {f.section} at {f.onset_s:.3f} s, {speed} ({f.transient_s:g} s), "
         f"intensity {f.intensity:g}"
     )
