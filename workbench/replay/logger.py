@@ -30,8 +30,9 @@ __all__ = [
     "logged_values",
     "time_indexes",
     "test_time_ns",
-    "flag_states",
-    "state_transitions",
+    "transitions",
+    "flag_codes",
+    "flag_transitions",
     "fault_label",
     "alarm_events",
     "log_record",
@@ -91,22 +92,27 @@ def time_indexes(t_s: np.ndarray, sample: np.ndarray) -> list[rr.TimeColumn]:
     ]
 
 
-def state_transitions(states: Sequence[str]) -> tuple[np.ndarray, list[str]]:
-    """Indices where ``states`` changes (the first sample included) and the new states."""
-    codes = np.asarray(states)
+def transitions(codes: np.ndarray) -> np.ndarray:
+    """Indices where ``codes`` changes, the first sample included (int64)."""
+    codes = np.asarray(codes)
     if codes.size == 0:
-        return np.zeros(0, dtype=np.int64), []
+        return np.zeros(0, dtype=np.int64)
     change = np.flatnonzero(codes[1:] != codes[:-1]) + 1
-    idx = np.concatenate([[0], change]).astype(np.int64)
-    return idx, [str(s) for s in codes[idx]]
+    return np.concatenate([[0], change]).astype(np.int64)
 
 
-def flag_states(trace: Trace) -> np.ndarray:
-    """Per-sample state of the flag lane: ``warm-up``, ``ok`` or ``ALARM`` (array of str)."""
+def flag_codes(trace: Trace) -> np.ndarray:
+    """Per-sample index into :data:`FLAG_STATES`: 0 warm-up, 1 ok, 2 ALARM (int8)."""
     flag = np.asarray(trace.flag, dtype=bool)
     warm = np.asarray(trace.status) == int(Status.WARMUP)
-    codes = np.where(flag, 2, np.where(warm, 0, 1))
-    return np.asarray(FLAG_STATES, dtype=object)[codes]
+    return np.where(flag, 2, np.where(warm, 0, 1)).astype(np.int8)
+
+
+def flag_transitions(trace: Trace) -> tuple[np.ndarray, list[str]]:
+    """The flag lane as logged: transition sample indices and the state entered at each."""
+    codes = flag_codes(trace)
+    idx = transitions(codes)
+    return idx, [FLAG_STATES[c] for c in codes[idx]]
 
 
 def fault_label(fault: Fault) -> str:
@@ -357,7 +363,7 @@ def log_section(
             )
             logged.append(LoggedEntity(thr_path, "Scalars", 2))
         flag = layout.flag_path(test_id, label, section, d)
-        idx, states = state_transitions(list(flag_states(tr)))
+        idx, states = flag_transitions(tr)
         rec.log(
             flag, rr.StateConfiguration(values=list(FLAG_STATES), colors=_FLAG_COLORS), static=True
         )
