@@ -79,8 +79,8 @@ def _flag_sets(traces: Sequence[Any]) -> dict[tuple[str, str], np.ndarray]:
         flags = np.asarray(tr.flag, dtype=bool)
         out[(tr.diagnoser, tr.section)] = flags
         by_diag.setdefault(tr.diagnoser, []).append(flags)
-    for name, flags in by_diag.items():
-        out[(name, ANY_SECTION)] = any_flag(flags)
+    for name, branch_flags in by_diag.items():
+        out[(name, ANY_SECTION)] = any_flag(branch_flags)
     return out
 
 

@@ -8,7 +8,7 @@ runs used for calibration use seeds from :data:`CALIBRATION_SEED0` up, so they a
 from __future__ import annotations
 
 import zlib
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,7 +102,7 @@ def parse_cells(specs: Iterable[str]) -> tuple[Cell, ...]:
                 raise WorkbenchError(
                     None, f"--cells: {one!r} is not FAILURE/TRANSIENT/INTENSITY or 'nominal'"
                 )
-            choices = (FAILURES, TRANSIENTS, INTENSITIES)
+            choices: tuple[Mapping[str, object], ...] = (FAILURES, TRANSIENTS, INTENSITIES)
             names = ("failure", "transient", "intensity")
             picked: list[list[str]] = []
             for part, known, what in zip(parts, choices, names, strict=True):
