@@ -326,3 +326,13 @@ def test_fault_descriptions() -> None:
     assert describe_fault(Fault("drift", "V3", 30.0, 0.0, 0.05, channel="V3.T_out")) == (
         "drift V3.T_out at 30.000 s, intensity 0.05"
     )
+
+
+def test_written_files_get_the_usual_permissions(record: TestRecord, tmp: Path) -> None:
+    import os
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    for fmt in WRITTEN_FORMATS:
+        path = write_test_file(record, tmp / f"p.{fmt}")
+        assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's 0600
