@@ -277,6 +277,7 @@ def test_convert_campaign_folder(tmp: Path) -> None:
         assert np.array_equal(back.data, quantised(rec), equal_nan=True)
         assert back.meta.faults == rec.meta.faults
     assert sorted(p.name for p in tmp.iterdir()) == ["c", "c_mcap"]
+    assert (tmp / "c_mcap").stat().st_mode & 0o777 == (tmp / "c").stat().st_mode & 0o777
     assert_bad_input(("convert", tmp / "c", tmp / "c_mcap"), tmp / "c_mcap", "already exists")
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from workbench.campaign import CAMPAIGN_FILE, load_test, open_campaign, write_campaign_toml
 from workbench.errors import WorkbenchError
 from workbench.io import FORMATS, adapter_for, write_test_file
-from workbench.io.atomic import refuse_overwrite
+from workbench.io.atomic import _umask, refuse_overwrite
 
 __all__ = ["convert_file", "convert_campaign", "writable_formats"]
 
@@ -64,6 +64,7 @@ def convert_campaign(
     if not parent.is_dir():
         raise WorkbenchError(dst, f"output folder {str(parent)!r} does not exist")
     build = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=parent))
+    os.chmod(build, 0o777 & ~_umask())  # mkdtemp makes 0700; give the usual folder mode
     try:
         entries = []
         for e in campaign.entries:
