@@ -111,10 +111,15 @@ def filterpy_branch(rec: TestRecord, sec: str, settings) -> int:
         ekf_p.predict()
         ekf_p.update(np.array([p2[i]]), lambda _x: H, lambda x: x[:1])
         flags += _cusum(s_p, ekf_p.y[0, 0], kp.mu0, kp.delta, kp.lambda_)
-        # KF-T
+        # KF-T (exact step of the linear T2 equation, analytic Jacobian)
         x = ekf_t.x
-        lam = q[i] / kt.rho_v2_kg + x[1, 0]
-        ekf_t.F = np.array([[math.exp(-lam * dt), dt * (tw[i] - x[0, 0])], [0.0, 1.0]])
+        a_q = q[i] / kt.rho_v2_kg
+        lam = a_q + x[1, 0]
+        e = math.exp(-lam * dt)
+        ph = -math.expm1(-lam * dt) / lam
+        src = a_q * ti[i] + x[1, 0] * tw[i]
+        dh = -dt * e * x[0, 0] + (dt * e - ph) / lam * src + ph * tw[i]
+        ekf_t.F = np.array([[e, dh], [0.0, 1.0]])
         ekf_t.Q = np.diag([kt.qt**2 * dt, kt.qh**2 * dt])
         ekf_t.u = (q[i], ti[i], tw[i], dt)
         ekf_t.predict()
@@ -172,7 +177,11 @@ def main() -> None:
     )
     run_diagnosers(rec, settings)  # compile / load the cache
     batch_s = best_of(lambda: run_diagnosers(rec, settings), args.repeat)
-    print(f"batch, all diagnosers x 5 branches: {batch_s:.3f} s  (goal <= 0.25 s)")
+    one_s = best_of(lambda: run_diagnosers(rec, settings, workers=1), args.repeat)
+    print(
+        f"batch, all diagnosers x 5 branches: {batch_s:.3f} s  (goal <= 0.25 s; threads, "
+        f"kernels release the GIL); one thread: {one_s:.3f} s"
+    )
     part = rec.slice_time(5.0, 5.0 + args.filterpy_seconds)  # steady state (flow > 0)
     t0 = time.perf_counter()
     for sec in SECTIONS:
@@ -183,7 +192,10 @@ def main() -> None:
         f"filterpy, sample by sample: {fp_part:.2f} s for {part.n_samples} samples x 5 "
         f"branches -> {fp_s:.1f} s for the test (scaled)"
     )
-    print(f"speed-up over filterpy: {fp_s / batch_s:.0f} x  (goal >= 100 x)")
+    print(
+        f"speed-up over filterpy: {fp_s / batch_s:.0f} x  (goal >= 100 x); one thread: "
+        f"{fp_s / one_s:.0f} x"
+    )
     us = streaming_us_per_sample(rec, settings)
     print(
         f"streaming update, all 4 diagnosers on one branch: {us:.1f} us per sample per "

@@ -36,7 +36,7 @@ S1, S2, ABOVE_S, FLAG = 0, 1, 2, 3
 N_STATE = 4
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cusum_update(
     state: np.ndarray,
     k: int,

@@ -20,7 +20,44 @@ from workbench.diag.settings import General
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
-__all__ = ["KernelDiagnoser", "armed_seconds"]
+__all__ = ["KernelDiagnoser", "armed_seconds", "make_step"]
+
+_STATUS = tuple(Status)
+_STEP_FIELDS = (
+    "estimate",
+    "variance",
+    "residual",
+    "normalised",
+    "s1",
+    "s2",
+    "threshold",
+    "flag",
+    "status",
+)
+
+
+def make_step(row: list[float], threshold: float) -> Step:
+    """A :class:`Step` from a kernel output row (as a list), built without the frozen
+    dataclass' per-field ``__setattr__`` (the streaming path's largest cost)."""
+    step = object.__new__(Step)
+    step.__dict__.update(
+        zip(
+            _STEP_FIELDS,
+            (
+                row[k.OUT_EST],
+                row[k.OUT_VAR],
+                row[k.OUT_RES],
+                row[k.OUT_NORM],
+                row[k.OUT_S1],
+                row[k.OUT_S2],
+                threshold,
+                row[k.OUT_FLAG] > 0.5,
+                _STATUS[int(row[k.OUT_STATUS])],
+            ),
+            strict=True,
+        )
+    )
+    return step
 
 
 def armed_seconds(t: np.ndarray, general: General) -> float:
@@ -50,6 +87,8 @@ class KernelDiagnoser:
         self.settings = settings
         self.general = general if general is not None else General()
         self._prm = self.parameters()
+        self.channels = tuple(branch_channel(section, s) for s in self.signals)
+        self.threshold = float(settings.lambda_ * settings.delta)
         self._state = np.zeros(self.n_state)
         self._out = np.zeros(k.N_OUT)
         self.reset()
@@ -75,31 +114,12 @@ class KernelDiagnoser:
         """Forget all learned state: the next update behaves as the first."""
         self._init_state()
 
-    @property
-    def channels(self) -> tuple[str, ...]:
-        return tuple(branch_channel(self.section, s) for s in self.signals)
-
-    @property
-    def threshold(self) -> float:
-        return float(self.settings.lambda_ * self.settings.delta)
-
     def update(self, t_s: float, sample: Mapping[str, float]) -> Step:
         """One sample (channel -> SI value; absent or NaN = missing) in, one step out."""
         nan = float("nan")
         values = [float(sample.get(c, nan)) for c in self.channels]
-        out = self._out
-        type(self).step_kernel(self._state, self._prm, float(t_s), *values, out)
-        return Step(
-            estimate=float(out[k.OUT_EST]),
-            variance=float(out[k.OUT_VAR]),
-            residual=float(out[k.OUT_RES]),
-            normalised=float(out[k.OUT_NORM]),
-            s1=float(out[k.OUT_S1]),
-            s2=float(out[k.OUT_S2]),
-            threshold=self.threshold,
-            flag=bool(out[k.OUT_FLAG]),
-            status=Status(int(out[k.OUT_STATUS])),
-        )
+        type(self).step_kernel(self._state, self._prm, float(t_s), *values, self._out)
+        return make_step(self._out.tolist(), self.threshold)
 
     def run(self, record: TestRecord) -> Trace:
         """The whole test (from the current state; call :meth:`reset` first for a fresh run)."""

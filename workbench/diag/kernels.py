@@ -36,7 +36,7 @@ P_MU0, P_DELTA, P_LAM, P_PERSIST, P_START, P_STOP, P_SIGMA = range(7)
 N_CUSUM_P = 7
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
     """Output for a sample that does not advance the CUSUM: sums and flag held."""
     out[OUT_S1] = state[kc]
@@ -45,7 +45,7 @@ def _hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
     out[OUT_STATUS] = status
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
     """Output before arming: sums at zero, no flag."""
     for j in range(4):
@@ -56,7 +56,7 @@ def _warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
     out[OUT_STATUS] = WARMUP
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cusum_out(
     out: np.ndarray, state: np.ndarray, kc: int, prm: np.ndarray, r: float, dt: float
 ) -> None:
@@ -67,7 +67,7 @@ def _cusum_out(
     out[OUT_STATUS] = OK
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _store(out: np.ndarray, i: int, buf: np.ndarray) -> None:
     """Column i of the (N_OUT, n) output array."""
     for j in range(N_OUT):
@@ -84,7 +84,7 @@ X_PI_CUSUM = 6
 N_PI_X = 10
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pi_init(state: np.ndarray, prm: np.ndarray) -> None:
     state[:] = 0.0
     state[X_C] = prm[P_C0]
@@ -93,7 +93,7 @@ def pi_init(state: np.ndarray, prm: np.ndarray) -> None:
     state[X_DT] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pi_step(
     state: np.ndarray, prm: np.ndarray, t: float, q: float, p1: float, p2: float, out: np.ndarray
 ) -> None:
@@ -135,7 +135,7 @@ def pi_step(
     out[OUT_NORM] = out[OUT_RES] / prm[P_SIGMA]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pi_run(
     state: np.ndarray,
     prm: np.ndarray,
@@ -162,7 +162,7 @@ X_KF_CUSUM = 10
 N_KF_X = 14
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kf_init(state: np.ndarray) -> None:
     state[:] = 0.0
     state[X_T] = np.nan
@@ -171,7 +171,7 @@ def kf_init(state: np.ndarray) -> None:
     state[X_U2] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def phi1(a: float, dt: float) -> float:
     """(exp(a dt) - 1) / a, with its series near a dt = 0 [s]."""
     z = a * dt
@@ -180,7 +180,7 @@ def phi1(a: float, dt: float) -> float:
     return math.expm1(z) / a
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kfp_predict(
     p2: float, d: float, q: float, p1: float, b: float, dt: float
 ) -> tuple[float, float, float, float, float]:
@@ -204,7 +204,7 @@ def kfp_predict(
     return p2 + ph * f, e, ph * q8 * su, ph * dfdq, ph * (-a)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kf_update(state: np.ndarray, z: float, r_meas: float) -> tuple[float, float]:
     """Scalar measurement update with H = [1, 0], Joseph form; returns (y, S)."""
     p00, p01, p11 = state[X_P00], state[X_P01], state[X_P11]
@@ -223,7 +223,7 @@ def _kf_update(state: np.ndarray, z: float, r_meas: float) -> tuple[float, float
     return y, s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kf_propagate(
     state: np.ndarray, x0_new: float, f00: float, f01: float, q00: float, q11: float
 ) -> None:
@@ -235,7 +235,7 @@ def _kf_propagate(
     state[X_X0] = x0_new
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _held(state: np.ndarray, j: int, v: float) -> tuple[float, bool]:
     """Zero-order hold of input j: (value to use, was it missing)."""
     if math.isnan(v):
@@ -244,7 +244,7 @@ def _held(state: np.ndarray, j: int, v: float) -> tuple[float, bool]:
     return v, False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kfp_step(
     state: np.ndarray, prm: np.ndarray, t: float, q: float, p1: float, p2: float, out: np.ndarray
 ) -> None:
@@ -298,7 +298,7 @@ def kfp_step(
     _kf_finish(state, prm, out, y, s, status, armed, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kf_finish(
     state: np.ndarray,
     prm: np.ndarray,
@@ -321,7 +321,7 @@ def _kf_finish(
         _cusum_out(out, state, X_KF_CUSUM, prm, y, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kfp_run(
     state: np.ndarray,
     prm: np.ndarray,
@@ -344,7 +344,7 @@ P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT = range(7
 N_KFT_P = 16
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kft_predict(
     t2: float, h: float, q: float, t_in: float, t_wall: float, rho_v: float, dt: float
 ) -> tuple[float, float, float, float, float, float]:
@@ -374,7 +374,7 @@ def kft_predict(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kft_step(
     state: np.ndarray,
     prm: np.ndarray,
@@ -434,7 +434,7 @@ def kft_step(
     _kf_finish(state, prm, out, y, s, status, armed, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def kft_run(
     state: np.ndarray,
     prm: np.ndarray,
@@ -457,7 +457,7 @@ def kft_run(
 R_MIN_TIME, R_START, R_STOP = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def redline_channel(
     time_out_s: float, v: float, lo: float, hi: float, dt: float, min_time_s: float
 ) -> tuple[float, float]:
@@ -470,7 +470,7 @@ def redline_channel(
     return 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def redline_step(
     state: np.ndarray,
     prm: np.ndarray,
@@ -501,7 +501,7 @@ def redline_step(
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def redline_run(
     state: np.ndarray,
     prm: np.ndarray,

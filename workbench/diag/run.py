@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,28 +50,35 @@ def run_diagnosers(
     settings: Settings | None = None,
     sections: Iterable[str] | None = None,
     diagnosers: Iterable[str] | None = None,
+    workers: int | None = None,
 ) -> list[Trace]:
     """Every requested diagnoser on every requested branch (default: all of both), as a list
     of :class:`Trace` ordered by diagnoser then section. A branch whose channels a
     diagnoser needs are absent from the record is skipped for that diagnoser (redlines run on
-    whatever channels are present)."""
+    whatever channels are present). ``workers``: threads (default: one per core; the
+    kernels release the GIL); ``1`` runs everything in the calling thread."""
     settings = default_settings(record.sample_rate_hz) if settings is None else settings
     names = list(DIAGNOSERS) if diagnosers is None else list(diagnosers)
     secs = list(SECTIONS) if sections is None else list(sections)
     for sec in secs:
         if sec not in SECTIONS:
             raise WorkbenchError(None, f"unknown section {sec!r} (known: {', '.join(SECTIONS)})")
-    traces: list[Trace] = []
+    jobs = []
     for name in names:
         for sec in secs:
             d = build(name, sec, settings, record)
-            needed = d.channels if name != "redline" else ()
-            if name == "redline" and not any(c in record for c in d.channels):
-                continue
-            if any(c not in record for c in needed):
-                continue
-            traces.append(d.run(record))
-    return traces
+            if name == "redline":
+                if any(c in record for c in d.channels):
+                    jobs.append(d)
+            elif all(c in record for c in d.channels):
+                jobs.append(d)
+    if workers is None:
+        workers = min(len(jobs), os.cpu_count() or 1)
+    if workers <= 1 or len(jobs) <= 1:
+        return [d.run(record) for d in jobs]
+    # the compiled loops release the GIL: branches run in parallel threads
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(lambda d: d.run(record), jobs))
 
 
 @dataclass
