@@ -73,3 +73,22 @@ def test_written_tdms_carries_labview_waveform_properties(record: TestRecord, tm
     assert ch.properties["unit_string"] == "Pa"
     assert np.isclose(ch.properties["wf_increment"], 1.0e-3)
     assert np.allclose(ch.time_track(), record.file_time)
+
+
+def test_datetime_time_channels_count_from_the_earliest_stamp(tmp: Path) -> None:
+    start = np.datetime64("2014-06-12T10:00:00.000000")
+    fast = start + np.arange(100) * np.timedelta64(10, "ms")
+    slow = start + np.timedelta64(500, "ms") + np.arange(10) * np.timedelta64(100, "ms")
+    with TdmsWriter(str(tmp / "R3.tdms")) as w:
+        w.write_segment(
+            [
+                ChannelObject("Fast", "Time", fast),
+                ChannelObject("Fast", "PT-V2-01", np.arange(100.0)),
+                ChannelObject("Slow", "Time", slow),
+                ChannelObject("Slow", "TT-V2-02", 300.0 + np.arange(10.0)),
+            ]
+        )
+    rec = read_test_file(tmp / "R3.tdms")
+    assert np.allclose(rec.t, np.arange(100) * 0.01)
+    assert np.isnan(rec["TT-V2-02"][:50]).all()  # the slow group starts 0.5 s later
+    assert rec["TT-V2-02"][50] == 300.0 and rec["TT-V2-02"][60] == 301.0

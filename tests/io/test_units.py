@@ -53,3 +53,16 @@ def test_spreadsheet_csv_with_bom_crlf_and_spaces(tmp_path: Path) -> None:
     rec = read_test_file(path)
     assert rec.channels == ("V2.P1",)
     assert np.allclose(rec["V2.P1"], [45e5, 46e5])
+
+
+def test_parquet_written_by_pandas_reads_with_or_without_an_index(tmp_path: Path) -> None:
+    import pandas as pd
+
+    frame = pd.DataFrame({"t": [0.0, 0.1, 0.2], "V2.P1": [1.0, 2.0, 3.0]})
+    frame.set_index("t").to_parquet(tmp_path / "a.parquet")  # t stored as the index
+    frame.set_axis([7, 8, 9]).to_parquet(tmp_path / "b.parquet")  # __index_level_0__
+    frame.to_parquet(tmp_path / "c.parquet")  # range index, not stored
+    for name in ("a", "b", "c"):
+        rec = read_test_file(tmp_path / f"{name}.parquet")
+        assert rec.channels == ("V2.P1",), name
+        assert np.array_equal(rec.t, [0.0, 0.1, 0.2]) and np.array_equal(rec["V2.P1"], [1, 2, 3])

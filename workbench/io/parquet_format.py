@@ -8,6 +8,7 @@ also carries its unit in its own field metadata (``unit``).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -41,10 +42,11 @@ class ParquetAdapter:
         if "t" not in names:
             raise WorkbenchError(path, "no time column 't'")
         t = _column(table, "t", path)
+        skip = {"t"} | _pandas_index_columns(table.schema.metadata or {})
         streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         units: dict[str, str] = {}
         for name in names:
-            if name == "t":
+            if name in skip:
                 continue
             streams[name] = (t, _column(table, name, path))
             field_meta = table.schema.field(name).metadata or {}
@@ -77,6 +79,21 @@ class ParquetAdapter:
         schema_meta = {_PREFIX + k: v for k, v in meta_to_fields(record.meta, units).items()}
         table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=schema_meta))
         pq.write_table(table, path, compression="zstd")
+
+
+def _pandas_index_columns(schema_meta: dict[bytes, bytes]) -> set[str]:
+    """Stored index columns of a file written by ``pandas.DataFrame.to_parquet`` (not channels).
+
+    A DataFrame indexed by ``t`` stores ``t`` as its index: it is still the time column.
+    """
+    raw = schema_meta.get(b"pandas")
+    if raw is None:
+        return set()
+    try:
+        index = json.loads(raw).get("index_columns", [])
+    except (ValueError, AttributeError):
+        return set()
+    return {c for c in index if isinstance(c, str) and c != "t"}
 
 
 def _column(table: object, name: str, path: Path) -> np.ndarray:

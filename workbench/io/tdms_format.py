@@ -4,8 +4,9 @@ Reading: every numeric channel of every group is a stream named by its channel n
 ``group/channel`` when two groups use the same name); its unit is the ``unit_string`` property.
 Its time base is, in this order:
 
-1. the group's time channel (named ``t``, ``time`` or ``Time``; unit ``s`` or ``ms``), when it
-   has as many samples as the channel;
+1. the group's time channel (named ``t``, ``time``, ``Time`` or ``TIME``; seconds, ``ms`` if
+   its ``unit_string`` says so, or LabVIEW DateTime stamps counted in seconds from the file's
+   earliest time stamp), when it has as many samples as the channel;
 2. the waveform properties: ``wf_start_offset + i * wf_increment`` [s].
 
 Channels of different groups or increments may have different rates; the loader aligns them
@@ -56,12 +57,26 @@ class TdmsAdapter:
                 path, f"truncated or corrupt TDMS file ({type(e).__name__}: {detail})"
             ) from None
         found: list[tuple[str, str, np.ndarray, np.ndarray, str | None]] = []
+        time_channels = {
+            g.name: next(
+                (
+                    c
+                    for c in g.channels()
+                    if c.name in TIME_CHANNELS and (_is_numeric(c) or _is_datetime(c))
+                ),
+                None,
+            )
+            for g in tdms.groups()
+        }
+        starts = [
+            c[0] for c in time_channels.values() if c is not None and _is_datetime(c) and len(c)
+        ]
+        epoch = min(starts) if starts else None  # absolute time stamps: s after the first
         for group in tdms.groups():
-            channels = [c for c in group.channels() if _is_numeric(c)]
-            time_ch = next((c for c in channels if c.name in TIME_CHANNELS), None)
-            t_group = _time_of(time_ch, path) if time_ch is not None else None
-            for ch in channels:
-                if ch is time_ch:
+            time_ch = time_channels[group.name]
+            t_group = _time_of(time_ch, epoch, path) if time_ch is not None else None
+            for ch in group.channels():
+                if ch is time_ch or not _is_numeric(ch):
                     continue
                 values = np.asarray(ch[:], dtype=np.float64)
                 if t_group is not None and t_group.size == values.size:
@@ -130,7 +145,15 @@ def _is_numeric(channel: Any) -> bool:
     return dtype is not None and np.issubdtype(dtype, np.number)
 
 
-def _time_of(channel: Any, path: Path) -> np.ndarray:
+def _is_datetime(channel: Any) -> bool:
+    dtype = getattr(channel, "dtype", None)
+    return dtype is not None and np.issubdtype(dtype, np.datetime64)
+
+
+def _time_of(channel: Any, epoch: Any, path: Path) -> np.ndarray:
+    """A time channel in seconds; absolute (DateTime) stamps count from ``epoch``."""
+    if _is_datetime(channel):
+        return np.asarray((channel[:] - epoch) / np.timedelta64(1, "ns"), dtype=np.float64) * 1e-9
     t = np.asarray(channel[:], dtype=np.float64)
     unit = str(channel.properties.get("unit_string", "s")).strip() or "s"
     if unit not in ("s", "ms"):
