@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +43,7 @@ def build(
     general = settings.general
     if record is not None and record.n_samples:
         general = general.for_record(float(record.t[-1]))
-    return cls(section, settings.get(name, section), general)  # type: ignore[no-any-return]
+    return cls(section, settings.get(name, section), general)
 
 
 def run_diagnosers(
@@ -128,9 +129,11 @@ def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> 
     result = DiagnoseResult(settings, source, settings_hash(settings))
     if path.is_dir():
         campaign = open_campaign(path)
-        records = ((e.id, lambda e=e: campaign.load(e.id)) for e in campaign.entries)
+        records: list[tuple[str, Callable[[], TestRecord]]] = [
+            (e.id, partial(campaign.load, e.id)) for e in campaign.entries
+        ]
     else:
-        records = iter([(path.stem, lambda: load_test(path))])
+        records = [(path.stem, partial(load_test, path))]
     for test_id, load in records:
         record = load()
         test_id = record.meta.test_id or test_id

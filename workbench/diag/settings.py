@@ -201,7 +201,7 @@ class Settings:
         """A copy with some keys of one diagnoser/branch replaced."""
         table = dict(self.table(diagnoser))
         table[section] = replace(self.get(diagnoser, section), **changes)
-        return replace(self, **{_ATTR[diagnoser]: table})
+        return _with_table(self, diagnoser, table)
 
     def with_general(self, **changes: Any) -> Settings:
         return replace(self, general=replace(self.general, **changes))
@@ -227,7 +227,7 @@ class Settings:
                 if persist_s is not None:
                     changes["persist_s"] = float(persist_s)
                 table[section] = replace(s, **changes)
-            out = replace(out, **{_ATTR[name]: table})
+            out = _with_table(out, name, table)
         return out
 
     def with_designed_lambda(self, target: float | None = None) -> Settings:
@@ -251,7 +251,7 @@ class Settings:
                 )
                 for section, s in self.table(name).items()
             }
-            out = replace(out, **{_ATTR[name]: table})
+            out = _with_table(out, name, table)
         return out
 
     def expected_false_alarms(self) -> dict[str, float]:
@@ -269,6 +269,12 @@ class Settings:
         for name in DIAGNOSER_TABLES:
             doc[name] = {sec: _as_dict(s) for sec, s in self.table(name).items()}
         return doc
+
+
+def _with_table(s: Settings, diagnoser: str, table: Mapping[str, Any]) -> Settings:
+    """A copy of ``s`` with the per-section table of ``diagnoser`` replaced."""
+    changes: dict[str, Any] = {_ATTR[diagnoser]: table}
+    return replace(s, **changes)
 
 
 def _as_dict(obj: Any) -> dict[str, Any]:
@@ -370,7 +376,7 @@ def settings_from_dict(
                     path, f"{name}.{sec}: unknown section {sec!r} (known: {', '.join(SECTIONS)})"
                 )
             table[sec] = _parse_block(path, f"{name}.{sec}", block, cls, out.get(name, sec))
-        out = replace(out, **{_ATTR[name]: table})
+        out = _with_table(out, name, table)
     return out
 
 
