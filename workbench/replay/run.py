@@ -9,7 +9,6 @@ file is kept unless ``force``.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -226,14 +225,6 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
     )
 
 
-def _shareable(path: Path) -> None:
-    """Give the file the usual permissions (the temporary file is created owner-only): a
-    recording is made to be shared."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
-
-
 def _summaries(traces: Sequence[Trace]) -> list[TraceSummary]:
     return [
         TraceSummary(
@@ -311,7 +302,6 @@ def write_replay(
         )
         rec.flush()
         rec.disconnect()
-        _shareable(tmp)
     return ReplayResult(
         output, labels, summaries, time.perf_counter() - start, output.stat().st_size, entities
     )
