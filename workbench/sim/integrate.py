@@ -110,6 +110,140 @@ def _fault_shares(t_s, faults, n_branch, leak, out_share):
 
 
 @njit(cache=True)
+def _combustion_step(comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, new):
+    """One implicit step of the feed lines and the chamber, in closed form (in place).
+
+    Returns the valve flows and the mixture ratio at the new time (m_ox, m_f, MR)."""
+    for j in range(2):
+        o = G_LINE0 + 5 * j
+        share = opening * (fuel_share if j == 1 else 1.0)
+        hst = c_n * comb[j] + c_p * comb_prev[j]
+        # P' = RT/V (G (P_set - P) - share k_v P), linear in P
+        new[j] = (hst + gam * h * g[o] * g[o + 1] * g[o + 3]) / (
+            1.0 + gam * h * g[o] * (g[o + 1] + share * g[o + 2])
+        )
+    m_ox = opening * g[G_LINE0 + 2] * new[0]
+    m_f = opening * fuel_share * g[G_LINE0 + 5 + 2] * new[1]
+    mr = m_ox / m_f if m_f > 1.0e-9 else 0.0
+    c_star = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
+    kc = chamber_rate_constant(mr, g[G_VC])
+    hst = c_n * comb[2] + c_p * comb_prev[2]
+    # Pc' = K (m_in - A_t (Pc - P_amb) / c*), linear in Pc once MR is known
+    new[2] = (hst + gam * h * kc * (m_ox + m_f + g[G_AT] * g[G_AMB] / c_star)) / (
+        1.0 + gam * h * kc * g[G_AT] / c_star
+    )
+    comb_prev[:] = comb
+    comb[:] = new
+    return m_ox, m_f, mr
+
+
+@njit(cache=True)
+def _branch_step(x, x_prev, b, p, inputs, h, gam, c_n, c_p, first, newton_tol, max_newton, ws):
+    """One implicit step of water branch ``b`` by Newton (rows ``x[b]``, ``x_prev[b]`` updated).
+
+    ``inputs`` = [Ps, Pd, T_in, leak share, outlet share, hA_gas, T_gas]; ``ws`` is the
+    :func:`_workspace` tuple of scratch arrays. Returns (converged, iterations)."""
+    ns = N_BRANCH_STATES
+    f, rhs, hist, xn, xi, scale, aux, jac, mat = ws
+    scale[0], scale[1], scale[2], scale[3], scale[4] = 1.0e5, p[Q_NOM], 1.0e5, 1.0, 1.0
+    for i in range(ns):
+        xn[i] = x[b, i]
+        hist[i] = c_n * x[b, i] + c_p * x_prev[b, i]
+        # predictor: linear extrapolation (BE start: the last state)
+        xi[i] = x[b, i] if first else 2.0 * x[b, i] - x_prev[b, i]
+    converged = False
+    iterations = 0
+    for _it in range(max_newton):
+        iterations += 1
+        branch_rhs(
+            xi,
+            p,
+            inputs[0],
+            inputs[1],
+            inputs[2],
+            inputs[3],
+            inputs[4],
+            inputs[5],
+            inputs[6],
+            f,
+            jac,
+            aux,
+        )
+        for i in range(ns):
+            # G(x) = x - hist - g h f(x);  (I - g h J) dx = -G
+            rhs[i] = -(xi[i] - hist[i] - gam * h * f[i])
+            for j in range(ns):
+                mat[i, j] = -gam * h * jac[i, j]
+            mat[i, i] += 1.0
+        _solve_small(mat, rhs)
+        converged = True
+        for i in range(ns):
+            xi[i] += rhs[i]
+            if abs(rhs[i]) > newton_tol * (abs(xi[i]) + scale[i]):
+                converged = False
+        if converged:
+            break
+    for i in range(ns):
+        x_prev[b, i] = xn[i]
+        x[b, i] = xi[i]
+    return converged, iterations
+
+
+@njit(cache=True)
+def _workspace():
+    """Scratch arrays of a branch step: f, rhs, hist, x_n, x_i, scale, aux, J, I - g h J."""
+    ns = N_BRANCH_STATES
+    return (
+        np.empty(ns),
+        np.empty(ns),
+        np.empty(ns),
+        np.empty(ns),
+        np.empty(ns),
+        np.empty(ns),
+        np.empty(N_BRANCH_AUX),
+        np.empty((ns, ns)),
+        np.empty((ns, ns)),
+    )
+
+
+@njit(cache=True)
+def _sample(
+    k, x, comb, bp, g, t_s, faults, leak, out_share, m_ox, m_f, mr, t_gas, ws, truth, aux_out
+):
+    """Write the outputs of sample ``k`` from the current states."""
+    nb = bp.shape[0]
+    f, aux, jac = ws[0], ws[6], ws[7]
+    _fault_shares(t_s, faults, nb, leak, out_share)
+    ps = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
+    for b in range(nb):
+        p = bp[b]
+        ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
+        branch_rhs(x[b], p, ps, g[G_DRAIN], g[G_TIN], leak[b], out_share[b], ha, t_gas, f, jac, aux)
+        r0 = b * N_TRUTH_PER_BRANCH
+        truth[r0 + 0, k] = x[b, 0]
+        truth[r0 + 1, k] = x[b, 2]
+        truth[r0 + 2, k] = aux[0]
+        truth[r0 + 3, k] = g[G_TIN]
+        truth[r0 + 4, k] = x[b, 3]
+        truth[r0 + 5, k] = x[b, 4]
+        a0 = b * N_BRANCH_AUX
+        aux_out[a0 + 0, k] = x[b, 1]
+        for i in range(1, N_BRANCH_AUX):
+            aux_out[a0 + i, k] = aux[i]
+    r0 = nb * N_TRUTH_PER_BRANCH
+    truth[r0 + 0, k] = comb[2]
+    truth[r0 + 1, k] = mr
+    truth[r0 + 2, k] = m_f
+    truth[r0 + 3, k] = m_ox
+    truth[r0 + 4, k] = comb[1]
+    truth[r0 + 5, k] = comb[0]
+    a0 = nb * N_BRANCH_AUX
+    aux_out[a0 + 0, k] = interp_clamped(mr, MR_TABLE, T_AD_TABLE_K)
+    aux_out[a0 + 1, k] = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
+    aux_out[a0 + 2, k] = t_gas
+
+
+@njit(cache=True)
 def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, truth, aux_out):
     """Integrate the bench from rest; fill ``truth`` and ``aux_out`` sample by sample.
 
@@ -118,160 +252,74 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
     [T_ad, c*, T_gas_wall]. Returns (Newton solves that hit ``max_newton``, Newton iterations).
     """
     nb = bp.shape[0]
-    ns = N_BRANCH_STATES
     h = dt_s / n_sub
-    x = np.empty((nb, ns))
-    x_prev = np.empty((nb, ns))
+    # water at rest at the drain pressure and the inlet temperature
+    x = np.empty((nb, N_BRANCH_STATES))
     for b in range(nb):
-        x[b, 0] = g[G_DRAIN]
-        x[b, 1] = 0.0
-        x[b, 2] = g[G_DRAIN]
-        x[b, 3] = g[G_TIN]
-        x[b, 4] = g[G_TIN]
-    # combustion block: line pressures start at their set pressures (valves closed), Pc ambient
-    comb = np.empty(3)
-    comb_prev = np.empty(3)
+        x[b, 0], x[b, 1], x[b, 2], x[b, 3], x[b, 4] = (
+            g[G_DRAIN],
+            0.0,
+            g[G_DRAIN],
+            g[G_TIN],
+            g[G_TIN],
+        )
+    x_prev = x.copy()
+    # line pressures at their set pressures (valves closed), chamber at the ambient
+    comb = np.array([g[G_LINE0 + 3], g[G_LINE0 + 5 + 3], g[G_AMB]])
+    comb_prev = comb.copy()
     new = np.empty(3)
-    xi = np.empty(ns)
-    comb[0] = g[G_LINE0 + 3]
-    comb[1] = g[G_LINE0 + 5 + 3]
-    comb[2] = g[G_AMB]
-    x_prev[:, :] = x
-    comb_prev[:] = comb
-
     leak = np.empty(nb)
     out_share = np.empty(nb)
-    f = np.empty(ns)
-    jac = np.empty((ns, ns))
-    mat = np.empty((ns, ns))
-    rhs = np.empty(ns)
-    aux = np.empty(N_BRANCH_AUX)
-    hist = np.empty(ns)
-    xn = np.empty(ns)
-    scale = np.empty(ns)
+    inputs = np.empty(7)
+    ws = _workspace()
     failures = 0
     iterations = 0
     first = True
-    m_ox = 0.0
-    m_f = 0.0
-    mr = 0.0
+    m_ox, m_f, mr = 0.0, 0.0, 0.0
     t_gas = g[G_TIN]
 
     for k in range(n_samples):
         t_s = k * dt_s
-        if k > 0:
-            for _sub in range(n_sub):
-                t_s = ((k - 1) * n_sub + _sub + 1) * h
-                if first:
-                    gam, c_n, c_p = 1.0, 1.0, 0.0
-                else:
-                    gam, c_n, c_p = 2.0 / 3.0, 4.0 / 3.0, -1.0 / 3.0
-                fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
-                opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
-                # --- combustion block, closed form -----------------------------------------
-                for j in range(2):
-                    o = G_LINE0 + 5 * j
-                    share = opening * (fuel_share if j == 1 else 1.0)
-                    hst = c_n * comb[j] + c_p * comb_prev[j]
-                    # P' = RT/V (G (P_set - P) - share k_v P)
-                    new[j] = (hst + gam * h * g[o] * g[o + 1] * g[o + 3]) / (
-                        1.0 + gam * h * g[o] * (g[o + 1] + share * g[o + 2])
-                    )
-                m_ox = opening * g[G_LINE0 + 2] * new[0]
-                m_f = opening * fuel_share * g[G_LINE0 + 5 + 2] * new[1]
-                mr = m_ox / m_f if m_f > 1.0e-9 else 0.0
-                c_star = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
-                kc = chamber_rate_constant(mr, g[G_VC])
-                hst = c_n * comb[2] + c_p * comb_prev[2]
-                # Pc' = K (m_in - A_t (Pc - P_amb) / c*)
-                new[2] = (hst + gam * h * kc * (m_ox + m_f + g[G_AT] * g[G_AMB] / c_star)) / (
-                    1.0 + gam * h * kc * g[G_AT] / c_star
-                )
-                comb_prev[:] = comb
-                comb[:] = new
-                t_gas = interp_clamped(g[G_WALL_FRAC] * mr, MR_TABLE, T_AD_TABLE_K)
-                ps = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
-                # --- water branches, Newton --------------------------------------------------
-                for b in range(nb):
-                    p = bp[b]
-                    ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
-                    scale[0] = 1.0e5
-                    scale[1] = p[Q_NOM]
-                    scale[2] = 1.0e5
-                    scale[3] = 1.0
-                    scale[4] = 1.0
-                    for i in range(ns):
-                        xn[i] = x[b, i]
-                        hist[i] = c_n * x[b, i] + c_p * x_prev[b, i]
-                        # predictor: linear extrapolation (BE start: the last state)
-                        xi[i] = x[b, i] if first else 2.0 * x[b, i] - x_prev[b, i]
-                    converged = False
-                    for _it in range(max_newton):
-                        iterations += 1
-                        branch_rhs(
-                            xi,
-                            p,
-                            ps,
-                            g[G_DRAIN],
-                            g[G_TIN],
-                            leak[b],
-                            out_share[b],
-                            ha,
-                            t_gas,
-                            f,
-                            jac,
-                            aux,
-                        )
-                        for i in range(ns):
-                            rhs[i] = -(xi[i] - hist[i] - gam * h * f[i])
-                            for j in range(ns):
-                                mat[i, j] = -gam * h * jac[i, j]
-                            mat[i, i] += 1.0
-                        _solve_small(mat, rhs)
-                        converged = True
-                        for i in range(ns):
-                            xi[i] += rhs[i]
-                            if abs(rhs[i]) > newton_tol * (abs(xi[i]) + scale[i]):
-                                converged = False
-                        if converged:
-                            break
-                    if not converged:
-                        failures += 1
-                    for i in range(ns):
-                        x_prev[b, i] = xn[i]
-                        x[b, i] = xi[i]
-                first = False
-        # --- sample -----------------------------------------------------------------------
-        _fault_shares(t_s, faults, nb, leak, out_share)
-        ps = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
-        for b in range(nb):
-            p = bp[b]
-            ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
-            branch_rhs(
-                x[b], p, ps, g[G_DRAIN], g[G_TIN], leak[b], out_share[b], ha, t_gas, f, jac, aux
+        for sub in range(n_sub if k > 0 else 0):
+            t_s = ((k - 1) * n_sub + sub + 1) * h
+            if first:  # backward Euler
+                gam, c_n, c_p = 1.0, 1.0, 0.0
+            else:  # BDF2
+                gam, c_n, c_p = 2.0 / 3.0, 4.0 / 3.0, -1.0 / 3.0
+            fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
+            opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
+            m_ox, m_f, mr = _combustion_step(
+                comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, new
             )
-            r0 = b * N_TRUTH_PER_BRANCH
-            truth[r0 + 0, k] = x[b, 0]
-            truth[r0 + 1, k] = x[b, 2]
-            truth[r0 + 2, k] = aux[0]
-            truth[r0 + 3, k] = g[G_TIN]
-            truth[r0 + 4, k] = x[b, 3]
-            truth[r0 + 5, k] = x[b, 4]
-            a0 = b * N_BRANCH_AUX
-            aux_out[a0 + 0, k] = x[b, 1]
-            aux_out[a0 + 1, k] = aux[1]
-            aux_out[a0 + 2, k] = aux[2]
-            aux_out[a0 + 3, k] = aux[3]
-            aux_out[a0 + 4, k] = aux[4]
-        r0 = nb * N_TRUTH_PER_BRANCH
-        truth[r0 + 0, k] = comb[2]
-        truth[r0 + 1, k] = mr
-        truth[r0 + 2, k] = m_f
-        truth[r0 + 3, k] = m_ox
-        truth[r0 + 4, k] = comb[1]
-        truth[r0 + 5, k] = comb[0]
-        a0 = nb * N_BRANCH_AUX
-        aux_out[a0 + 0, k] = interp_clamped(mr, MR_TABLE, T_AD_TABLE_K)
-        aux_out[a0 + 1, k] = interp_clamped(mr, MR_TABLE, C_STAR_TABLE_M_S)
-        aux_out[a0 + 2, k] = t_gas
+            t_gas = interp_clamped(g[G_WALL_FRAC] * mr, MR_TABLE, T_AD_TABLE_K)
+            inputs[0] = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
+            inputs[1], inputs[2], inputs[6] = g[G_DRAIN], g[G_TIN], t_gas
+            for b in range(nb):
+                inputs[3], inputs[4] = leak[b], out_share[b]
+                inputs[5] = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], bp[b, 14])
+                ok, its = _branch_step(
+                    x, x_prev, b, bp[b], inputs, h, gam, c_n, c_p, first, newton_tol, max_newton, ws
+                )
+                iterations += its
+                if not ok:
+                    failures += 1
+            first = False
+        _sample(
+            k,
+            x,
+            comb,
+            bp,
+            g,
+            t_s,
+            faults,
+            leak,
+            out_share,
+            m_ox,
+            m_f,
+            mr,
+            t_gas,
+            ws,
+            truth,
+            aux_out,
+        )
     return failures, iterations
