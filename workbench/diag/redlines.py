@@ -15,8 +15,8 @@ import numpy as np
 
 from workbench.channels import BRANCH_SIGNALS, branch_channel
 from workbench.diag import kernels as k
-from workbench.diag.base import Status, Step, Trace
-from workbench.diag.engine import armed_seconds
+from workbench.diag.base import Step, Trace
+from workbench.diag.engine import armed_seconds, make_step
 from workbench.diag.settings import General, RedlineSettings
 from workbench.record import TestRecord
 
@@ -40,11 +40,8 @@ class Redline:
         self._state = np.zeros(1 + len(self.signals))
         self._values = np.zeros(len(self.signals))
         self._trips = np.zeros(len(self.signals))
+        self.channels = tuple(branch_channel(section, s) for s in self.signals)
         self.reset()
-
-    @property
-    def channels(self) -> tuple[str, ...]:
-        return tuple(branch_channel(self.section, s) for s in self.signals)
 
     def reset(self) -> None:
         self._state[:] = 0.0
@@ -52,23 +49,14 @@ class Redline:
 
     def update(self, t_s: float, sample: Mapping[str, float]) -> Step:
         nan = float("nan")
+        values = self._values
         for j, c in enumerate(self.channels):
-            self._values[j] = float(sample.get(c, nan))
+            values[j] = sample.get(c, nan)
         status = k.redline_step(
-            self._state, self._prm, self._lo, self._hi, float(t_s), self._values, self._trips
+            self._state, self._prm, self._lo, self._hi, float(t_s), values, self._trips
         )
-        flag = bool(np.any(self._trips > 0.5))
-        return Step(
-            estimate=nan,
-            variance=nan,
-            residual=nan,
-            normalised=nan,
-            s1=0.0,
-            s2=0.0,
-            threshold=0.0,
-            flag=flag,
-            status=Status(int(status)),
-        )
+        flag = 1.0 if self._trips.any() else 0.0
+        return make_step([nan, nan, nan, nan, 0.0, 0.0, flag, status], 0.0)
 
     def run(self, record: TestRecord) -> Trace:
         n = record.n_samples
