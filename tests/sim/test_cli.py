@@ -67,6 +67,9 @@ def test_simulate_refuses_to_overwrite_without_force(tmp_path):
         ("L7:V2:max:quick@18", "unknown fault kind 'L7'"),
         ("bias:V2.P9:100:quick@18", "unknown channel 'V2.P9'"),
         ("L2:V2:1.5:quick@18", "must be in [0, 1)"),
+        ("L1:V2:max:quick@18", "its section is 'GH2'"),
+        ("L3:V2:max:sometimes@18", "transient 'sometimes' is not a number"),
+        ("L3:V2:max:quick@soon", "onset 'soon' is not a number"),
     ],
 )
 def test_bad_fault_spec_is_one_line_exit_2(tmp_path, spec, message):
@@ -101,5 +104,9 @@ def test_preset_rejects_test_options(tmp_path):
     )
     assert res.exit_code == 2
     assert "--preset fixes its tests" in res.output
+    res = runner.invoke(
+        app, ["simulate", str(tmp_path / "p"), "--preset", "campaign_2014", "--duration", "30"]
+    )
+    assert res.exit_code == 2
     res = runner.invoke(app, ["simulate", str(tmp_path / "p"), "--preset", "nope"])
     assert res.exit_code == 2 and "unknown preset 'nope'" in res.output

@@ -10,11 +10,17 @@ import typer
 
 def simulate(
     out_dir: Annotated[Path, typer.Argument(help="Campaign folder to write (created).")],
-    tests: Annotated[int, typer.Option("--tests", "-n", help="Number of tests.", min=1)] = 1,
+    tests: Annotated[
+        int | None, typer.Option("--tests", "-n", help="Number of tests [default: 1].", min=1)
+    ] = None,
     duration: Annotated[
-        float, typer.Option("--duration", help="Test time after ignition [s].")
-    ] = 30.0,
-    rate: Annotated[float | None, typer.Option("--rate", help="Sample rate [Hz].")] = None,
+        float | None,
+        typer.Option("--duration", help="Test time after ignition [s] [default: 30]."),
+    ] = None,
+    rate: Annotated[
+        float | None,
+        typer.Option("--rate", help="Sample rate [Hz] [default: 1000; preset: 100]."),
+    ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Base random seed.")] = None,
     fault: Annotated[
         list[str] | None,
@@ -38,7 +44,7 @@ def simulate(
 
     faults = tuple(parse_fault_spec(text) for text in fault or ())
     if preset is not None:
-        if faults or tests != 1 or duration != 30.0:
+        if faults or tests is not None or duration is not None:
             raise WorkbenchError(
                 None,
                 "--preset fixes its tests: --tests, --duration and "
@@ -50,8 +56,8 @@ def simulate(
     else:
         name = out_dir.name
         specs = default_specs(
-            tests,
-            duration,
+            1 if tests is None else tests,
+            30.0 if duration is None else duration,
             1000.0 if rate is None else rate,
             0 if seed is None else seed,
             faults,

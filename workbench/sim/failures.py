@@ -71,8 +71,11 @@ def check_faults(
             known = ", ".join(COMPONENT_FAULTS + SENSOR_FAULTS)
             raise WorkbenchError(None, f"{where}: unknown fault kind {f.kind!r} (known: {known})")
         if f.kind in COMPONENT_FAULTS:
-            if f.kind == "L1" and f.section not in ("GH2",) + SECTIONS:
-                raise WorkbenchError(None, f"{where}: L1 acts on the GH2 valve, not {f.section!r}")
+            if f.kind == "L1" and f.section != "GH2":
+                raise WorkbenchError(
+                    None,
+                    f"{where}: L1 is the GH2 feed valve: its section is 'GH2', not {f.section!r}",
+                )
             if f.kind in ("L2", "L3") and f.section not in SECTIONS:
                 raise WorkbenchError(
                     None, f"{where}: unknown section {f.section!r} (known: {', '.join(SECTIONS)})"
