@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +48,9 @@ def make_record(
     return TestRecord(t, data, channels, meta)
 
 
-def fake_diagnose(record: TestRecord, settings: float) -> list[Trace]:
+def fake_diagnose(
+    record: TestRecord, settings: float, sections: Sequence[str] = SECTIONS
+) -> list[Trace]:
     """Two 'diagnosers' per branch with the Trace contract; ``settings`` scales the threshold.
 
     ``KF-P``: estimate 30 bar with a small wave and a variance; residual; two one-sided CUSUMs
@@ -56,7 +59,7 @@ def fake_diagnose(record: TestRecord, settings: float) -> list[Trace]:
     """
     traces = []
     n = record.n_samples
-    for s in SECTIONS:
+    for s in (s for s in SECTIONS if s in sections):
         p2 = np.asarray(record[f"{s}.P2"])
         est = 30e5 + 1e3 * np.sin(record.t)
         var = np.full(n, 25e6) / np.arange(1, n + 1)

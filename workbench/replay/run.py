@@ -39,7 +39,8 @@ __all__ = [
 #: Blueprints bind to the application id: keep it fixed.
 APPLICATION_ID = "mascotte_workbench"
 
-Diagnose = Callable[[TestRecord, Any], Sequence[Trace]]
+#: ``diagnose(record, settings, sections)``: every diagnoser's trace on each of ``sections``.
+Diagnose = Callable[[TestRecord, Any, Sequence[str]], Sequence[Trace]]
 
 
 @dataclass(frozen=True)
@@ -279,16 +280,16 @@ def write_replay(
             summary = TestSummary(record.meta.test_id, _truth_text(record))
             by_label: dict[str, Sequence[Trace]] = {}
             for r in runs:
-                traces = list(diagnose(record, r.settings))
-                by_label[r.label] = traces
-                for section in dict.fromkeys(tr.section for tr in traces):
+                traces: list[Trace] = []
+                for section in _sections_of(record):
+                    # one branch at a time: Rerun encodes and compresses a branch's chunks in
+                    # its own threads while the next branch is diagnosed
+                    mine = list(diagnose(record, r.settings, [section]))
                     entities += logger.log_section(
-                        rec,
-                        [tr for tr in traces if tr.section == section],
-                        record.meta.test_id,
-                        r.label,
-                        precision=precision,
+                        rec, mine, record.meta.test_id, r.label, precision=precision
                     )
+                    traces += mine
+                by_label[r.label] = traces
                 entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
                 entities.append(logger.log_alarm_lane(rec, traces, record.meta.test_id, r.label))
                 summary.traces[r.label] = _summaries(traces)

@@ -61,8 +61,8 @@ def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[
     ]
 
 
-def diagnose(record: TestRecord, settings: Any) -> list[Trace]:
-    """Every diagnoser on every branch of ``record``."""
+def diagnose(record: TestRecord, settings: Any, sections: Sequence[str]) -> list[Trace]:
+    """Every diagnoser on each branch of ``sections``."""
     from workbench import diag
 
-    return list(diag.run_diagnosers(record, settings))
+    return list(diag.run_diagnosers(record, settings, sections=sections))
