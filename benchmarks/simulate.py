@@ -4,7 +4,8 @@ Usage: ``python benchmarks/simulate.py [--duration 150] [--rate 1000] [--baselin
 
 Prints (1) the wall time of :func:`workbench.sim.simulate` for one ``--duration`` s test at
 ``--rate`` Hz (integration + sensors, best of 3 after a warm-up that compiles the kernels);
-(2) the same for the integrator alone; (3) the SciPy BDF baseline (sparse finite-difference
+(2) the same for the integrator alone; (3) the largest change of the sampled truth when the
+sub-step is halved; (4) the SciPy BDF baseline (sparse finite-difference
 Jacobian, rtol 1e-6, same right-hand side compiled with numba) on a ``--baseline-duration`` s
 test and the ratio against our integrator on that same test, and their largest difference.
 One core: run with ``NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1``.
@@ -53,6 +54,18 @@ def main() -> None:
         f"simulate(): {args.duration:g} s test at {args.rate:g} Hz "
         f"({n_samples} samples x 36 channels, {spec.substeps} sub-steps/sample): "
         f"{t_sim:.3f} s (integrator alone {t_int:.3f} s); goal < 5 s"
+    )
+
+    # convergence on the same test: half the sub-step
+    truth, _, _, _ = integrate_truth(replace(spec, noise=False), bench)
+    half, _, _, _ = integrate_truth(
+        replace(spec, noise=False, max_step_s=spec.max_step_s / 2), bench
+    )
+    scale = np.maximum(np.max(np.abs(truth), axis=1, keepdims=True), 1e-12)
+    change = float(np.max(np.abs(half - truth) / scale))
+    print(
+        f"convergence: halving the sub-step changes the sampled truth by at most "
+        f"{100 * change:.4f} % of a channel's range (goal < 0.1 %)"
     )
 
     short = SimSpec(
