@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import re
+from dataclasses import replace
+
 import pytest
 from typer.testing import CliRunner
 
 from workbench.campaign import open_campaign
 from workbench.cli.main import app
-from workbench.record import Fault
+from workbench.errors import WorkbenchError
+from workbench.record import Fault, OperatingPoint
+from workbench.sim import SimSpec, simulate, simulate_campaign
 from workbench.sim.failures import parse_fault_spec
 
 runner = CliRunner()
@@ -110,3 +115,28 @@ def test_preset_rejects_test_options(tmp_path):
     assert res.exit_code == 2
     res = runner.invoke(app, ["simulate", str(tmp_path / "p"), "--preset", "nope"])
     assert res.exit_code == 2 and "unknown preset 'nope'" in res.output
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"rate_hz": 0.0}, "sample rate 0.0 Hz must be positive"),
+        ({"duration_s": -1.0}, "duration -1.0 s must be positive"),
+        ({"ignition_s": 0.1}, "no time for the water flow"),
+        ({"operating_point": OperatingPoint(80.0, 4.5)}, "outside the bench envelope"),
+        ({"faults": (Fault("L3", "V2", 40.0),)}, "not before the test's end"),
+    ],
+)
+def test_bad_spec_raises_workbench_error(changes, message):
+    with pytest.raises(WorkbenchError, match=re.escape(message)):
+        simulate(replace(SimSpec(duration_s=10.0), **changes))
+
+
+def test_simulate_campaign_refuses_unknown_format_and_file_as_folder(tmp_path):
+    with pytest.raises(WorkbenchError, match="unknown format 'xls'"):
+        simulate_campaign(tmp_path / "c", "c", [SimSpec(duration_s=1.0)], fmt="xls")
+    a_file = tmp_path / "f"
+    a_file.write_text("x")
+    with pytest.raises(WorkbenchError, match="exists and is not a folder"):
+        simulate_campaign(a_file, "c", [SimSpec(duration_s=1.0)], fmt="csv")
+    assert a_file.read_text() == "x"
