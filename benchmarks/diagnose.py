@@ -8,7 +8,11 @@ Prints, for a simulated 150 s x 1 kHz test (5 branches):
   timed on a slice of the test and scaled to the full test, and the ratio;
 - the streaming cost per sample per branch (all four diagnosers' ``update``).
 
-Usage: ``python benchmarks/diagnose.py [--filterpy-seconds 10]``
+With ``--false-alarms N`` it instead checks the false-alarm design on nominal data: calibrates
+on two simulated nominal 150 s tests and prints, over N further ones, the alarms observed per
+residual beside the expected number (Siegmund's ARL on the long-run sigma).
+
+Usage: ``python benchmarks/diagnose.py [--filterpy-seconds 10] [--false-alarms 3]``
 """
 
 from __future__ import annotations
@@ -159,6 +163,29 @@ def streaming_us_per_sample(rec: TestRecord, settings, n: int = 20_000) -> float
     return best_of(go, 3) / n * 1e6
 
 
+def false_alarm_check(n_tests: int) -> None:
+    from workbench.diag import calibration_report
+    from workbench.sim import SimSpec, simulate
+
+    recs = [
+        simulate(SimSpec(test_id=f"N{i}", duration_s=148.0, seed=500 + i)).record
+        for i in range(2 + n_tests)
+    ]
+    settings = calibrate(recs[:2])
+    rows = [r for r in calibration_report(recs[2:], settings) if not r["key"].startswith("red")]
+    for r in rows:
+        print(
+            f"{r['key']:<9} expected {r['expected'] * r['tests']:.3f}  observed "
+            f"{r['observed'] * r['tests']:.0f}  (over {r['tests']} nominal tests)"
+        )
+    exp = sum(r["expected"] * r["tests"] for r in rows)
+    obs = sum(r["observed"] * r["tests"] for r in rows)
+    print(
+        f"all {len(rows)} residuals, {n_tests} nominal 150 s tests: expected {exp:.2f} false "
+        f"alarms, observed {obs:.0f}"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -168,7 +195,17 @@ def main() -> None:
         help="length of the slice timed through filterpy [s] (scaled to the test)",
     )
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument(
+        "--false-alarms",
+        type=int,
+        default=0,
+        metavar="N",
+        help="check the false-alarm design on N nominal 150 s tests instead",
+    )
     args = ap.parse_args()
+    if args.false_alarms:
+        false_alarm_check(args.false_alarms)
+        return
     rec = simulated_test()
     settings = calibrate([rec])
     print(
