@@ -129,3 +129,24 @@ def test_redline_trips_after_min_time(synth, settings):
     assert not trip[:10_050].any()
     assert trip[10_050:10_200].all() and not trip[10_200:].any()
     assert np.array_equal(trip, tr.flag)
+
+
+def test_branches_without_channels_are_skipped(synth, settings):
+    from workbench.diag import run_diagnosers
+
+    only_v2 = synth.select([c for c in synth.channels if c.startswith("V2.")])
+    keys = [tr.key for tr in run_diagnosers(only_v2, settings)]
+    assert keys == ["PI/V2", "KF-P/V2", "KF-T/V2", "redline/V2"]
+    no_temps = synth.select([c for c in synth.channels if not c.endswith(("T_in", "T_out"))])
+    keys = [tr.key for tr in run_diagnosers(no_temps, settings, sections=["M"])]
+    assert keys == ["PI/M", "KF-P/M", "redline/M"]  # KF-T needs T_in and T_out
+
+
+def test_threads_give_the_same_traces(synth, settings):
+    from workbench.diag import run_diagnosers
+
+    a = run_diagnosers(synth, settings, workers=1)
+    b = run_diagnosers(synth, settings, workers=2)
+    assert [t.key for t in a] == [t.key for t in b]
+    for x, y in zip(a, b, strict=True):
+        _same(x, y)

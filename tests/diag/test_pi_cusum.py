@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numba import njit
 
 from workbench.diag import build, default_settings
@@ -138,3 +140,21 @@ def test_design_lambda_meets_target():
         1.0, 1.0, 1000.0, 145.0, 0.05
     )
     assert siegmund_arl(0.0, 3.0) == pytest.approx(4.166**2)
+
+
+@given(
+    r=st.lists(st.floats(-5.0, 5.0), min_size=1, max_size=200),
+    mu0=st.floats(-1.0, 1.0),
+    delta=st.floats(0.01, 2.0),
+    lam=st.floats(0.0, 20.0),
+    persist_n=st.integers(0, 5),
+)
+@settings(max_examples=200, deadline=None)
+def test_cusum_kernel_equals_plain_loop_property(r, mu0, delta, lam, persist_n):
+    dt = 1e-3
+    persist_s = persist_n * dt * 0.999  # n samples above (float-safe)
+    ref = _cusum_python(r, mu0, delta, lam, persist_s, dt)
+    state = np.zeros(4)
+    for x, (s1, s2, flag) in zip(r, ref, strict=True):
+        got = cusum_update(state, 0, x, mu0, delta, lam, persist_s, dt)
+        assert state[0] == s1 and state[1] == s2 and got == flag
