@@ -337,3 +337,20 @@ def test_written_files_get_the_usual_permissions(record: TestRecord, tmp: Path) 
     for fmt in WRITTEN_FORMATS:
         path = write_test_file(record, tmp / f"p.{fmt}")
         assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's 0600
+
+
+def test_convert_campaign_with_tags_and_units_gives_si_files(tmp: Path) -> None:
+    src = tmp / "bench"
+    src.mkdir()
+    (src / "R1.csv").write_text("t,PT-V2-01\n0,45\n0.001,46\n0.002,47\n")
+    (src / "campaign.toml").write_text(
+        '[campaign]\nname = "bench"\n\n[tags]\n"PT-V2-01" = "V2.P1"\n\n[units]\n"V2.P1" = "bar"\n'
+        '\n[[test]]\nid = "R1"\nfile = "R1.csv"\nignition_s = 0.001\n'
+    )
+    code, _, err = run("convert", src, tmp / "si", "--to", "parquet")
+    assert code == 0, err
+    converted = open_campaign(tmp / "si")
+    assert dict(converted.info.tags) == {} and dict(converted.info.units) == {}
+    original, back = open_campaign(src).load("R1"), converted.load("R1")
+    assert back.channels == ("V2.P1",) and np.allclose(back["V2.P1"], [45e5, 46e5, 47e5])
+    assert back.equals(original)
