@@ -69,3 +69,11 @@ def test_csv_with_gaps_per_column_loads(tmp_path: Path) -> None:
     rec = read_test_file(path)
     assert np.array_equal(rec["V2.P1"], [1, np.nan, 3], equal_nan=True)
     assert np.array_equal(rec["V2.Q"], [np.nan, 2, np.nan], equal_nan=True)
+
+
+def test_loader_aligns_onto_a_requested_rate(tmp_path: Path) -> None:
+    path = tmp_path / "T.csv"
+    path.write_text("t,V2.P1\n0,1\n0.004,2\n0.008,3\n")
+    rec = read_test_file(path, rate_hz=500.0)
+    assert np.allclose(rec.t, [0, 0.002, 0.004, 0.006, 0.008])
+    assert np.array_equal(rec["V2.P1"], [1, 1, 2, 2, 3])
