@@ -79,3 +79,17 @@ def test_seeds_and_calibration_seeds_are_disjoint() -> None:
     assert jobs[0].test_id == "L1_quick_max_s000"
     with pytest.raises(WorkbenchError, match="--seeds"):
         make_jobs(full_matrix(), 0, cfg)
+
+
+def test_operating_points_fixed_or_spread() -> None:
+    from workbench.bench.scenarios import MR_RANGE, NOMINAL_POINT, PC_RANGE_BAR
+
+    fixed = make_jobs(full_matrix(), 3, BenchConfig())
+    assert {j.operating_point for j in fixed} == {NOMINAL_POINT}
+    spread = make_jobs(full_matrix(), 3, BenchConfig(spread_operating_point=True))
+    points = [j.operating_point for j in spread]
+    assert len(set(points)) == len(points)
+    assert all(PC_RANGE_BAR[0] <= p.pc_bar <= PC_RANGE_BAR[1] for p in points)
+    assert all(MR_RANGE[0] <= p.mr <= MR_RANGE[1] for p in points)
+    again = make_jobs(full_matrix(), 3, BenchConfig(spread_operating_point=True))
+    assert [j.operating_point for j in again] == points  # reproducible

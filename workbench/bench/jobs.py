@@ -64,6 +64,7 @@ def simulate_job(job: Job) -> TestRecord:
         duration_s=c.duration_s,
         rate_hz=c.rate_hz,
         seed=job.sim_seed,
+        operating_point=job.operating_point,
         faults=() if fault is None else (fault,),
         ignition_s=c.ignition_s,
         campaign="benchmark",

@@ -24,6 +24,9 @@ from workbench.bench.cluster import default_workers, job_runner
 from workbench.bench.jobs import JobInput, run_job, simulate_nominal
 from workbench.bench.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, results_frame, write_report
 from workbench.bench.scenarios import (
+    MR_RANGE,
+    NOMINAL_POINT,
+    PC_RANGE_BAR,
     BenchConfig,
     Cell,
     calibration_jobs,
@@ -92,6 +95,11 @@ def run_benchmark(
         "test": f"{config.duration_s:g} s after ignition at {config.rate_hz:g} Hz "
         f"(ignition at {config.ignition_s:g} s file time)",
         "failure onset": f"{config.onset:g} s after ignition",
+        "operating points": (
+            f"one per test, Pc uniform in {PC_RANGE_BAR} bar, MR uniform in {MR_RANGE}"
+            if config.spread_operating_point
+            else f"all tests at Pc {NOMINAL_POINT.pc_bar:g} bar, MR {NOMINAL_POINT.mr:g}"
+        ),
         "windows": f"nominal [{w.nominal[0]:g}, {w.nominal[1]:g}) s, failure "
         f"[{w.failure[0]:g}, {w.failure[1]:g}) s (test time)"
         if w.failure

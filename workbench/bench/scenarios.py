@@ -15,7 +15,7 @@ import numpy as np
 
 from workbench.bench.metrics import WINDOW_S, Windows, paper_windows
 from workbench.errors import WorkbenchError
-from workbench.record import Fault
+from workbench.record import Fault, OperatingPoint
 
 __all__ = [
     "FAILURES",
@@ -42,6 +42,11 @@ INTENSITIES: dict[str, float] = {"low": 0.1, "mid": 0.3, "max": 0.5}
 NOMINAL = "nominal"
 #: First seed of the calibration runs (scored seeds are 0..N-1, N < this).
 CALIBRATION_SEED0 = 100_000
+#: The benchmark's operating point (the simulator's reference point).
+NOMINAL_POINT = OperatingPoint(pc_bar=30.0, mr=4.5)
+#: Ranges [min, max] of the operating points drawn when they are spread (as in campaign_2014).
+PC_RANGE_BAR: tuple[float, float] = (25.0, 35.0)
+MR_RANGE: tuple[float, float] = (4.0, 5.5)
 
 
 @dataclass(frozen=True, order=True)
@@ -133,7 +138,9 @@ class BenchConfig:
     ``duration_s``. The failure starts at ``onset_s`` (test time); the windows are
     ``window_s`` long either side of it. The default onset leaves the nominal window inside the
     steady state (from ``steady_from_s``, test time) and the failure window clear of the
-    shutdown (the last ``shutdown_margin_s`` of the test).
+    shutdown (the last ``shutdown_margin_s`` of the test). With ``spread_operating_point``
+    every test runs at its own operating point (:data:`PC_RANGE_BAR`, :data:`MR_RANGE`), as
+    tests do in a real campaign; otherwise all run at :data:`NOMINAL_POINT`.
     """
 
     duration_s: float = 30.0
@@ -143,6 +150,7 @@ class BenchConfig:
     steady_from_s: float = 4.0
     shutdown_margin_s: float = 2.0
     onset_s: float | None = None
+    spread_operating_point: bool = False
 
     @property
     def onset(self) -> float:
@@ -190,11 +198,17 @@ class Job:
     def sim_seed(self) -> int:
         """The simulator's seed: a stable mix of the cell name and the seed, so each cell gets
         its own noise realisation (the same on every run and machine)."""
-        return int(
-            np.random.SeedSequence([self.seed, zlib.crc32(self.cell.name.encode())]).generate_state(
-                1
-            )[0]
-        )
+        mixed = np.random.SeedSequence([self.seed, zlib.crc32(self.cell.name.encode())])
+        return int(mixed.generate_state(1)[0])
+
+    @property
+    def operating_point(self) -> OperatingPoint:
+        """:data:`NOMINAL_POINT`, or a point drawn from the job's seed when spread."""
+        if not self.config.spread_operating_point:
+            return NOMINAL_POINT
+        rng = np.random.default_rng([self.sim_seed, 1])
+        pc_bar = round(float(rng.uniform(*PC_RANGE_BAR)), 2)
+        return OperatingPoint(pc_bar=pc_bar, mr=round(float(rng.uniform(*MR_RANGE)), 3))
 
 
 def make_jobs(cells: Sequence[Cell], seeds: int, config: BenchConfig) -> tuple[Job, ...]:

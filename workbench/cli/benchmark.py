@@ -37,6 +37,10 @@ def benchmark(
     scheduler: Annotated[
         str | None, typer.Option(help="Use an existing Dask cluster at tcp://HOST:PORT.")
     ] = None,
+    spread_operating_point: Annotated[
+        bool,
+        typer.Option(help="Run every test at its own operating point (Pc 25-35 bar, MR 4-5.5)."),
+    ] = False,
     force: Annotated[bool, typer.Option(help="Replace an existing results.csv in OUT.")] = False,
 ) -> None:
     """Simulate L1-L3 x quick/slow x low/mid/max (+ nominal) x seeds, run every diagnoser, and
@@ -51,7 +55,10 @@ def benchmark(
     if calibration_runs < 1:
         raise WorkbenchError(None, f"--calibration-runs must be >= 1, got {calibration_runs}")
     refuse_overwrite(out / "results.csv", force)
-    config = BenchConfig(duration_s=duration, rate_hz=rate, window_s=window).validate()
+    config = BenchConfig(
+        duration_s=duration, rate_hz=rate, window_s=window,
+        spread_operating_point=spread_operating_point,
+    ).validate()  # fmt: skip
     chosen = parse_cells(cells) if cells else None
     result = run_benchmark(
         cells=chosen,
