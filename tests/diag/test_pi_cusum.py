@@ -158,3 +158,28 @@ def test_cusum_kernel_equals_plain_loop_property(r, mu0, delta, lam, persist_n):
     for x, (s1, s2, flag) in zip(r, ref, strict=True):
         got = cusum_update(state, 0, x, mu0, delta, lam, persist_s, dt)
         assert state[0] == s1 and state[1] == s2 and got == flag
+
+
+def test_pi_forgets_over_skipped_samples(make_synth):
+    """A dropout does not slow the forgetting: after a gap the prior weight has decayed by
+    exp(-gap / memory_s), as if the samples had been there."""
+    rec = make_synth(n=6000, sections=("V2",), seed=9)
+    s = default_settings().with_section("PI", "V2", memory_s=0.5).with_general(start_s=1.0)
+    data = rec.data.copy()
+    j = rec.channels.index("V2.Q")
+    data[j, 4000:4500] = np.nan
+    from workbench.record import TestRecord
+
+    holes = TestRecord(rec.t, data, rec.channels)
+    tr = build("PI", "V2", s).run(holes)
+    p = s.get("PI", "V2")
+    q, p1, p2 = holes["V2.Q"], holes["V2.P1"], holes["V2.P2"]
+    lam = math.exp(-1e-3 / 0.5)
+    idx = np.flatnonzero((rec.t >= 1.0) & np.isfinite(q))
+    n = np.rint((rec.t[idx] - rec.t[idx[0]]) / 1e-3).astype(int)  # sample clock
+    w = lam ** (n[-1] - n)
+    h = q[idx] ** 0.125 * np.sqrt(p1[idx] - p2[idx])
+    r = p.sigma_y**2
+    info = lam ** n[-1] / p.v0 + np.sum(w * h * h) / r
+    c = (lam ** n[-1] * p.c0 / p.v0 + np.sum(w * h * q[idx]) / r) / info
+    assert tr.estimate[-1] == pytest.approx(c, rel=1e-9)

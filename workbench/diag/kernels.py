@@ -79,9 +79,9 @@ def _store(out: np.ndarray, i: int, buf: np.ndarray) -> None:
 # =========================================================================================
 P_C0, P_V0, P_MEM, P_R, P_CREF = 7, 8, 9, 10, 11
 N_PI_P = 12
-X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF = 0, 1, 2, 3, 4, 5
-X_PI_CUSUM = 6
-N_PI_X = 10
+X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF, X_TUPD = 0, 1, 2, 3, 4, 5, 6
+X_PI_CUSUM = 7
+N_PI_X = 11
 
 
 @njit(cache=True, nogil=True)
@@ -113,11 +113,16 @@ def pi_step(
         y = q
         h = math.sqrt(math.sqrt(math.sqrt(max(q, 0.0)))) * math.sqrt(p1 - p2)  # q^0.125
         c = state[X_C]
-        # forgetting factor from the memory time: lambda_f = exp(-dt / tau) (cached per dt)
-        if dt != state[X_DT]:
-            state[X_DT] = dt
-            state[X_LAMF] = math.exp(-dt / prm[P_MEM])
-        lam_f = state[X_LAMF] if state[X_STARTED] > 0.0 else 1.0
+        # forgetting factor over the time since the last update (skipped samples included):
+        # lambda_f = exp(-dt_u / tau), cached while dt_u repeats
+        lam_f = 1.0
+        if state[X_STARTED] > 0.0:
+            dt_u = t - state[X_TUPD]
+            if dt_u != state[X_DT]:
+                state[X_DT] = dt_u
+                state[X_LAMF] = math.exp(-dt_u / prm[P_MEM])
+            lam_f = state[X_LAMF]
+        state[X_TUPD] = t
         v = state[X_V] / lam_f  # v- = v / lambda_f
         s = h * v * h + prm[P_R]  # S = h v h + r
         k = v * h / s  # K = v h / S
