@@ -109,7 +109,7 @@ def _estimate(branch: BranchView, diagnoser: str) -> rr.blueprint.Visualizer:
 
 
 def _plot(
-    name: str, contents: list[str], axis: rrb.TimeAxis, overrides: dict[str, Any]
+    name: str, contents: list[str], axis: rrb.TimeAxis, overrides: dict[Any, Any]
 ) -> rrb.TimeSeriesView:
     """A time-series view without a legend (hidden series would crowd it: the view's name says
     what each colour is)."""
@@ -132,7 +132,7 @@ def _diag_row(
     views = []
     if d.estimate:
         contents = [root]
-        overrides: dict[str, Any] = {root: _estimate(branch, d.diagnoser)}
+        overrides: dict[Any, Any] = {root: _estimate(branch, d.diagnoser)}
         what = f"{d.estimate_name or 'estimate'} estimate ±σ (blue){unit}"
         if d.measured_channel:
             path, visualizer = _only(test, d.measured_channel)
@@ -210,7 +210,7 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
     stop = max(t.stop_s for t in tests)
     axis = full_axis(start, stop)
     parts: list[rrb.View] = []
-    overrides: dict[str, Any] = {}
+    overrides: dict[Any, Any] = {}
     for k, t in enumerate(t for t in tests if t.overview_channel):
         assert t.overview_channel is not None
         n = len(layout.meas_groups(t.channels)[layout.channel_parts(t.overview_channel)[0]])

@@ -12,6 +12,7 @@ import subprocess
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import rerun as rr
 
@@ -78,9 +79,9 @@ def provenance(settings_hashes: Mapping[str, str]) -> dict[str, str]:
     return out
 
 
-def _clean(values: Mapping[str, object]) -> dict[str, object]:
+def _clean(values: Mapping[str, object]) -> dict[str, Any]:
     """AnyValues accepts str, int, float and bool; everything else is shown as text."""
-    out: dict[str, object] = {}
+    out: dict[str, Any] = {}
     for key, value in values.items():
         if value is None:
             continue
@@ -117,7 +118,9 @@ def log_test(rec: rr.RecordingStream, record: TestRecord, file: str = "") -> Non
 
 def log_settings(rec: rr.RecordingStream, label: str, source: str, digest: str, text: str) -> None:
     """Property ``settings_<label>`` and the full settings TOML as a static document."""
-    rec.send_property(f"settings_{layout.part(label)}", rr.AnyValues(source=source, hash=digest))
+    rec.send_property(
+        f"settings_{layout.part(label)}", rr.AnyValues(**_clean({"source": source, "hash": digest}))
+    )
     rec.log(
         f"/settings/{layout.part(label)}",
         rr.TextDocument(
@@ -129,4 +132,4 @@ def log_settings(rec: rr.RecordingStream, label: str, source: str, digest: str, 
 
 
 def log_provenance(rec: rr.RecordingStream, settings_hashes: Mapping[str, str]) -> None:
-    rec.send_property("provenance", rr.AnyValues(**provenance(settings_hashes)))
+    rec.send_property("provenance", rr.AnyValues(**_clean(provenance(settings_hashes))))

@@ -49,19 +49,19 @@ def read_rrd(path: str | Path, content: str = "/**") -> dict[str, EntityData]:
 
     reader = ch.RrdReader(str(path))
     out: dict[str, EntityData] = {}
+    times: dict[str, dict[str, list[np.ndarray]]] = {}
     for chunk in reader.stream().filter(content=content, is_static=False).to_chunks():
         rb = chunk.to_record_batch()
         ent = out.setdefault(chunk.entity_path, EntityData(chunk.entity_path))
+        parts = times.setdefault(chunk.entity_path, {})
         for name in rb.schema.names:
             column = rb.column(name)
             if name in ("test_time", "sample"):
-                ent.timelines.setdefault(name, [])  # type: ignore[arg-type]
-                ent.timelines[name].append(column.cast(pa.int64()).to_numpy())  # type: ignore[attr-defined]
+                parts.setdefault(name, []).append(column.cast(pa.int64()).to_numpy())
             elif ":" in name:
                 ent.components.setdefault(name, []).append(column)
-    for ent in out.values():
-        for name in list(ent.timelines):
-            ent.timelines[name] = np.concatenate(ent.timelines[name])  # type: ignore[arg-type]
+    for path, ent in out.items():
+        ent.timelines = {name: np.concatenate(v) for name, v in times[path].items()}
         if "test_time" in ent.timelines:
             order = np.argsort(ent.timelines["test_time"], kind="stable")
             if np.any(order != np.arange(order.size)):

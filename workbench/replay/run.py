@@ -9,6 +9,7 @@ file is kept unless ``force``.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -140,7 +141,7 @@ def open_source(path: str | Path) -> ReplaySource:
             single_test=path.stem,
         )
     camp, entry = found
-    nominal = [(lambda e=e: camp.load(e.id)) for e in camp.entries if e.nominal]
+    nominal = [functools.partial(camp.load, e.id) for e in camp.entries if e.nominal]
     return ReplaySource(
         camp.name,
         [(entry.id, lambda: camp.load(entry.id), entry.file)],
