@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from workbench.diag import calibrate, run_diagnosers
+from workbench.diag import Status, build, calibrate, run_diagnosers
 
 ONSET_S = 15.0
 
@@ -73,3 +74,39 @@ def test_kfp_at_100hz(simulate_fault):
     rec = simulate_fault("L3", 0.01, 0.5, ONSET_S, rate_hz=100.0)
     tr = _by_key(run_diagnosers(rec, s, sections=["V2"]))["KF-P/V2"]
     assert ONSET_S <= tr.first_alarm_s <= ONSET_S + 1.0
+
+
+def _sensor_fault_test(kind: str, channel: str, intensity: float):
+    from workbench.record import Fault
+    from workbench.sim import SimSpec, simulate
+
+    fault = Fault(kind, channel.split(".")[0], ONSET_S, 0.01, intensity, channel=channel)
+    return simulate(SimSpec(test_id="S", duration_s=30.0, seed=8, faults=(fault,))).record
+
+
+@pytest.mark.parametrize("channel", ["V2.P2", "V2.Q", "V2.T_out"])
+def test_sensor_dropout_raises_no_flag(channel, sim_settings):
+    """A flaky sensor (30 % of samples lost from 15 s) is handled inside update: no flag,
+    the lost samples reported as MISSING, estimates stay finite."""
+    rec = _sensor_fault_test("dropout", channel, 0.3)
+    lost = rec.t[~rec.valid(channel)]
+    assert lost.size > 1000 and lost.min() >= ONSET_S
+    for tr in run_diagnosers(rec, sim_settings, sections=["V2"]):
+        assert not tr.flag.any(), tr.key
+        uses = channel in build(tr.diagnoser, "V2", sim_settings).channels
+        armed_lost = ~rec.valid(channel) & (tr.status != Status.WARMUP)
+        if uses:
+            assert np.all(tr.status[armed_lost] == Status.MISSING), tr.key
+        if tr.diagnoser != "redline":
+            assert np.all(np.isfinite(tr.estimate)), tr.key
+
+
+def test_p2_sensor_bias_flagged_by_kfp_and_pi(sim_settings):
+    """A +0.5 bar bias on V2.P2 (10 sigma of the sensor, inside the redline band) is seen by
+    the model-based diagnosers and not by the redlines."""
+    rec = _sensor_fault_test("bias", "V2.P2", 0.5e5)
+    traces = _by_key(run_diagnosers(rec, sim_settings, sections=["V2"]))
+    for key in ("KF-P/V2", "PI/V2"):
+        assert traces[key].first_alarm_s is not None and traces[key].first_alarm_s >= ONSET_S
+        assert traces[key].first_alarm_s <= ONSET_S + 1.0
+    assert traces["redline/V2"].first_alarm_s is None
