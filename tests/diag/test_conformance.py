@@ -150,3 +150,15 @@ def test_threads_give_the_same_traces(synth, settings):
     assert [t.key for t in a] == [t.key for t in b]
     for x, y in zip(a, b, strict=True):
         _same(x, y)
+
+
+@pytest.mark.parametrize("name", list(DIAGNOSERS))
+def test_update_with_absent_channels(name, synth, settings):
+    """A sample without the diagnoser's channels (a dropped message) is MISSING, never an
+    exception; the next full samples carry on."""
+    d = build(name, "V3", settings)
+    full = {c: synth[c][5000] for c in synth.channels if c.startswith("V3.")}
+    d.update(3.0, full)
+    step = d.update(3.001, {})
+    assert step.status == Status.MISSING and not step.flag
+    assert d.update(3.002, full).status == Status.OK
