@@ -12,7 +12,8 @@ nominal test and saves them, then, in this process:
   included);
 - prints the .rrd size against the test's MCAP size, for the chosen layout and for the
   alternatives measured on the same traces: float64 outputs, one entity per signal, and two
-  settings (A/B) in one recording.
+  settings (A/B) in one recording;
+- times the replay of the shipped ``campaigns/campaign_2014`` (calibration included).
 """
 
 from __future__ import annotations
@@ -104,7 +105,8 @@ def main() -> None:
     record = camp.load("F01")
     print(
         f"test: {test_file.name}, {record.n_samples} samples x {len(record.channels)} channels "
-        f"({record.duration_s:.1f} s at {record.sample_rate_hz:.0f} Hz), MCAP {mcap_bytes / 1e6:.1f} MB"
+        f"({record.duration_s:.1f} s at {record.sample_rate_hz:.0f} Hz), "
+        f"MCAP {mcap_bytes / 1e6:.1f} MB"
     )
     diag.run_diagnosers(record, settings)  # warm the compiled kernels
 
@@ -121,7 +123,7 @@ def main() -> None:
     t_diag = best(lambda: diag.run_diagnosers(camp.load("F01"), settings))
     t_replay = best(lambda: replay(test_file, [settings_a], out, force=True))
     rrd_bytes = out.stat().st_size
-    print("\nin this process (best of %d):" % args.repeat)
+    print(f"\nin this process (best of {args.repeat}):")
     print(f"  load                          {t_load:6.2f} s")
     print(f"  load + diagnose               {t_diag:6.2f} s")
     print(
@@ -145,7 +147,10 @@ def main() -> None:
     )
 
     print("\nsize against the MCAP of the test (goal <= 3 x):")
-    print(f"  chosen layout (float32 outputs)  {rrd_bytes / 1e6:6.1f} MB  {rrd_bytes / mcap_bytes:5.2f} x")
+    print(
+        f"  chosen layout (float32 outputs)  {rrd_bytes / 1e6:6.1f} MB  "
+        f"{rrd_bytes / mcap_bytes:5.2f} x"
+    )
     traces = diag.run_diagnosers(record, settings)
     out64 = root / "F01_f64.rrd"
     replay(test_file, [settings_a], out64, force=True, precision="float64")
@@ -161,6 +166,17 @@ def main() -> None:
     _meas_only_size(meas_only, record)
     bm = meas_only.stat().st_size
     print(f"  of which measured channels only  {bm / 1e6:6.1f} MB  {bm / mcap_bytes:5.2f} x")
+    shipped = Path(__file__).resolve().parents[1] / "campaigns" / "campaign_2014"
+    if (shipped / "campaign.toml").is_file():
+        t = time.perf_counter()
+        res = replay(shipped, (), root / "campaign_2014.rrd", force=True)
+        wall = time.perf_counter() - t
+        mcaps = sum(p.stat().st_size for p in shipped.glob("*.mcap"))
+        print(
+            f"\nshipped campaign_2014 ({len(res.tests)} tests, calibration on its nominal tests "
+            f"included): {wall:.2f} s, {res.size_bytes / 1e6:.1f} MB = "
+            f"{res.size_bytes / mcaps:.2f} x its MCAPs"
+        )
     if args.keep is None:
         for p in root.rglob("*.rrd"):
             os.unlink(p)

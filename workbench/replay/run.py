@@ -167,6 +167,19 @@ def _campaign_facts(camp: Any) -> dict[str, object]:
     }
 
 
+def _check_tab(active: str | None, source: ReplaySource) -> None:
+    """Reject an unknown ``--open`` test before any work (its branch is checked once known)."""
+    if active is None or active == "overview":
+        return
+    ids = [tid for tid, _, _ in source.tests]
+    if active.split("/", 1)[0] not in ids:
+        raise WorkbenchError(
+            None,
+            f"--open {active}: no such tab (overview, a test id, or <test>/<branch>; "
+            f"tests: {', '.join(ids)})",
+        )
+
+
 def default_output(source: ReplaySource, folder: str | Path = "recordings") -> Path:
     """``recordings/<campaign>.rrd``, or ``recordings/<campaign>_<test>.rrd`` for one test."""
     name = source.name
@@ -329,6 +342,7 @@ def replay(
     if out.suffix != ".rrd":
         raise WorkbenchError(out, "the output must be an .rrd file")
     refuse_overwrite(out, force)
+    _check_tab(active, source)
     if output is None:
         out.parent.mkdir(parents=True, exist_ok=True)
     runs = wsettings.resolve(settings_files, source)
