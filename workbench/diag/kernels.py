@@ -114,11 +114,11 @@ def pi_step(
         h = math.sqrt(math.sqrt(math.sqrt(max(q, 0.0)))) * math.sqrt(p1 - p2)  # q^0.125
         c = state[X_C]
         # forgetting factor over the time since the last update (skipped samples included):
-        # lambda_f = exp(-dt_u / tau), cached while dt_u repeats
+        # lambda_f = exp(-dt_u / tau), cached while dt_u repeats (to 1e-9: jitter of t)
         lam_f = 1.0
         if state[X_STARTED] > 0.0:
             dt_u = t - state[X_TUPD]
-            if dt_u != state[X_DT]:
+            if abs(dt_u - state[X_DT]) > 1e-9 * dt_u or math.isnan(state[X_DT]):
                 state[X_DT] = dt_u
                 state[X_LAMF] = math.exp(-dt_u / prm[P_MEM])
             lam_f = state[X_LAMF]
