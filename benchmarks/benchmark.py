@@ -60,6 +60,9 @@ def main() -> None:
     print(f"full matrix, {args.seeds} seeds ({n_tests} tests of 30 s at 1 kHz + 3 calibration "
           f"runs), 2 workers: {wall2:.1f} s  (goal < 120 s: "
           f"{'met' if wall2 < 120 else 'NOT met'})")  # fmt: skip
+    print(f"  CPU time in the scored jobs: {two.job_cpu_s:.1f} s = {two.job_cpu_s / 2:.1f} s of "
+          f"wall time on 2 dedicated cores before calibration and cluster start; load average "
+          f"now {os.getloadavg()[0]:.1f}")  # fmt: skip
     if not args.skip_one_worker:
         t0 = time.perf_counter()
         one = run_benchmark(seeds=args.seeds, workers=1)

@@ -9,6 +9,7 @@ sweep); see ``docs/benchmark.md`` for every definition.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -51,6 +52,7 @@ class JobInput:
 class JobOutput:
     rows: list[dict[str, Any]]
     tradeoff: list[dict[str, Any]]
+    cpu_s: float = 0.0  # CPU time the job took in its process [s] (not part of the results)
 
 
 def simulate_job(job: Job) -> TestRecord:
@@ -194,6 +196,7 @@ def run_job(inp: JobInput) -> JobOutput:
     """Simulate, check the truth, diagnose under every setting and score (one Dask task)."""
     from workbench.diag import run_diagnosers
 
+    cpu0_s = time.process_time()
     job = inp.job
     record = simulate_job(job)
     windows = job.config.windows
@@ -218,7 +221,7 @@ def run_job(inp: JobInput) -> JobOutput:
                       [tr for tr in run_diagnosers(record, scaled_settings(settings, scale))
                        if tr.diagnoser != REDLINE])  # fmt: skip
             tradeoff += _tradeoff_rows(scaled, record.t, job, windows, scale)
-    return JobOutput(rows, tradeoff)
+    return JobOutput(rows, tradeoff, time.process_time() - cpu0_s)
 
 
 def simulate_nominal(job: Job) -> TestRecord:

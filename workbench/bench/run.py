@@ -46,6 +46,7 @@ class BenchmarkResult:
     tradeoff: pd.DataFrame
     info: dict[str, Any] = field(default_factory=dict)
     wall_s: float = 0.0
+    job_cpu_s: float = 0.0  # CPU time summed over the scored jobs [s]
 
 
 def paper_setting(settings: Any) -> Any:
@@ -87,6 +88,7 @@ def run_benchmark(
     rows = [r for o in outputs for r in o.rows]
     trade = [r for o in outputs for r in o.tradeoff]
     wall_s = time.perf_counter() - start
+    job_cpu_s = sum(o.cpu_s for o in outputs)
     w = config.windows
     info = {
         "cells": len(cells),
@@ -109,10 +111,14 @@ def run_benchmark(
         f"[{diag.settings_hash(settings['paper'])}]",
         "trade-off threshold scales": ", ".join(f"{v:g}" for v in threshold_scales),
         "workers": scheduler or (workers if workers is not None else default_workers()),
-        "wall time": f"{wall_s:.1f} s",
+        "wall time": f"{wall_s:.1f} s (CPU time in the scored jobs: {job_cpu_s:.1f} s)",
     }
     return BenchmarkResult(
-        results_frame(rows, RESULT_COLUMNS), results_frame(trade, TRADEOFF_COLUMNS), info, wall_s
+        results_frame(rows, RESULT_COLUMNS),
+        results_frame(trade, TRADEOFF_COLUMNS),
+        info,
+        wall_s,
+        job_cpu_s,
     )
 
 
