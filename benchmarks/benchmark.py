@@ -4,8 +4,9 @@
     python benchmarks/benchmark.py --seeds 2        # quicker look
 
 Runs ``run_benchmark`` (calibration + 19 cells x seeds, every diagnoser under two settings and
-the threshold trade-off) on a LocalCluster of 2 workers, then of 1 worker, in the same process,
-and prints both wall times and the ratio; then the cost of one job's parts, serially. The goal
+the threshold trade-off) on a LocalCluster of 2 workers and prints the wall time and the CPU
+time of the jobs; then, on a smaller matrix, 1 and 2 workers alternately (twice each, best of
+each) for the speed-up; then the cost of one job's parts, serially. The goal
 (issue 6): the full matrix with 10 seeds of 30 s tests in under 2 minutes on 2 cores.
 """
 
@@ -45,6 +46,8 @@ def _parts_of_one_job(seeds: int) -> dict[str, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--speedup-seeds", type=int, default=3,
+                    help="seeds per cell of the 1-vs-2-worker runs")  # fmt: skip
     ap.add_argument("--skip-one-worker", action="store_true",
                     help="only the 2-worker run (no speed-up figure)")  # fmt: skip
     args = ap.parse_args()
@@ -64,12 +67,22 @@ def main() -> None:
           f"wall time on 2 dedicated cores before calibration and cluster start; load average "
           f"now {os.getloadavg()[0]:.1f}")  # fmt: skip
     if not args.skip_one_worker:
-        t0 = time.perf_counter()
-        one = run_benchmark(seeds=args.seeds, workers=1)
-        wall1 = time.perf_counter() - t0
-        print(f"same run, 1 worker: {wall1:.1f} s")
-        print(f"speed-up 1 -> 2 workers: {wall1 / wall2:.2f}x")
-        pd.testing.assert_frame_equal(one.results, two.results)
+        # 1 and 2 workers alternately, twice each, on a smaller matrix; the best of each
+        # (the machine is shared: the minimum is the least disturbed run)
+        walls: dict[int, list[float]] = {1: [], 2: []}
+        frames = {}
+        for workers in (1, 2, 1, 2):
+            t0 = time.perf_counter()
+            res = run_benchmark(seeds=args.speedup_seeds, workers=workers)
+            walls[workers].append(time.perf_counter() - t0)
+            frames[workers] = res.results
+        best1, best2 = min(walls[1]), min(walls[2])
+        print(
+            f"{args.speedup_seeds} seeds per cell ({19 * args.speedup_seeds} tests), best of 2: "
+            f"1 worker {best1:.1f} s, 2 workers {best2:.1f} s; speed-up 1 -> 2 workers: "
+            f"{best1 / best2:.2f}x  (all runs: 1 worker {walls[1]}, 2 workers {walls[2]})"
+        )
+        pd.testing.assert_frame_equal(frames[1], frames[2])
         print("results identical between 1 and 2 workers: yes")
     parts = _parts_of_one_job(3)
     total = sum(parts.values())
