@@ -34,10 +34,17 @@ def calibrate(
 
     c = open_campaign(campaign)
     report = calibration_report([c.load(i) for i in ids], settings)
-    typer.echo(f"{'residual':<12} {'lambda':>9} {'expected FA/firing':>19} {'observed':>9}")
+    g = settings.general
+    typer.echo(
+        f"design: at most {g.target_false_alarms:g} expected false alarm(s) per "
+        f"{g.firing_s:g} s firing per residual at {g.rate_hz:g} Hz"
+    )
+    typer.echo(f"{'residual':<12} {'lambda':>9} {'expected/test':>14} {'observed/test':>14}")
     for row in report:
         if row["key"].startswith("redline"):
             continue
         name, sec = row["key"].split("/")
         lam = settings.get(name, sec).lambda_
-        typer.echo(f"{row['key']:<12} {lam:>9.3g} {row['expected']:>19.3g} {row['observed']:>9.3g}")
+        typer.echo(
+            f"{row['key']:<12} {lam:>9.3g} {row['expected']:>14.3g} {row['observed']:>14.3g}"
+        )
