@@ -162,3 +162,18 @@ def test_test_level_lanes(written) -> None:
     truth = data[layout.truth_summary_path("T02")]
     assert truth.strings("StateChange:state") == ["nominal", "V2 L3 50 % quick"]
     assert data[layout.truth_summary_path("T01")].strings("StateChange:state") == ["nominal"]
+
+
+def test_open_tab_choices(tmp_path: Path) -> None:
+    from workbench.errors import WorkbenchError
+
+    camp = write_campaign(tmp_path / "camp", n_tests=2, n=1500)
+    source = open_source(camp)
+    runs = [SettingsRun("A", "a.toml", 1.0)]
+    for tab in ("overview", "T01", "T02/V1", "T02/combustion"):
+        out = tmp_path / f"{tab.replace('/', '_')}.rrd"
+        write_replay(out, source, runs, fake_diagnose, active=tab)
+        assert readback.has_blueprint(out)
+    with pytest.raises(WorkbenchError, match="no tab 'V9'"):
+        write_replay(tmp_path / "bad.rrd", source, runs, fake_diagnose, active="T02/V9")
+    assert not (tmp_path / "bad.rrd").exists()

@@ -205,6 +205,42 @@ def _branch_tab(
     return rrb.Vertical(*parts, row_shares=shares, name=branch.section)
 
 
+#: Name of the per-test tab of the combustion-side channels (everything not on a water branch).
+COMBUSTION_TAB = "combustion"
+
+
+def _combustion_tab(test: TestView, labels: Sequence[str]) -> rrb.Vertical | None:
+    """The chamber and feed-line channels, one plot each, over the test's truth and alarm lanes
+    (failure L1 shows here: the mixture ratio rises)."""
+    branches = {b.section for b in test.branches}
+    channels = [
+        c
+        for group, members in layout.meas_groups(test.channels).items()
+        if group not in branches
+        for c in members
+    ]
+    if not channels:
+        return None
+    axis = full_axis(test.start_s, test.stop_s)
+    plots = []
+    for channel in channels:
+        path, visualizer = _only(test, channel)
+        plots.append(_plot(f"{channel} measured", [path], axis, {path: visualizer}))
+    lanes = [layout.truth_summary_path(test.test_id)]
+    lanes += [layout.alarms_path(test.test_id, label) for label in labels]
+    return rrb.Vertical(
+        rrb.Grid(*plots, grid_columns=2),
+        rrb.StateTimelineView(
+            name=f"{test.test_id}: truth and alarms",
+            origin="/",
+            contents=lanes,
+            time_view=axis,
+        ),
+        row_shares=[4.0, 1.0],
+        name=COMBUSTION_TAB,
+    )
+
+
 def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
     start = min(t.start_s for t in tests)
     stop = max(t.stop_s for t in tests)
@@ -267,22 +303,30 @@ def build_blueprint(
     test_tabs = []
     active_test = 0  # tab index: 0 is the overview, k is tests[k - 1]
     for k, test in enumerate(tests, start=1):
-        branch_tabs = [_branch_tab(test, b, labels, titles) for b in test.branches]
+        branch_tabs: list[rrb.Container] = [
+            _branch_tab(test, b, labels, titles) for b in test.branches
+        ]
+        names = [b.section for b in test.branches]
+        combustion = _combustion_tab(test, labels)
+        if combustion is not None:
+            branch_tabs.append(combustion)
+            names.append(COMBUSTION_TAB)
         chosen = None
         if active == test.test_id:
             active_test = k
         if active and active.startswith(f"{test.test_id}/"):
             chosen = active.split("/", 1)[1]
             active_test = k
-        if chosen is not None and chosen not in [b.section for b in test.branches]:
+        if chosen is not None and chosen not in names:
             raise WorkbenchError(
                 None,
-                f"--open {active}: test {test.test_id} has no branch "
-                f"{chosen!r} (has: {', '.join(b.section for b in test.branches)})",
+                f"--open {active}: test {test.test_id} has no tab {chosen!r} "
+                f"(has: {', '.join(names)})",
             )
         if chosen is None and test.extra.get("fault_section"):
             chosen = test.extra["fault_section"]
-        names = [b.section for b in test.branches]
+            if chosen not in names and combustion is not None:
+                chosen = COMBUSTION_TAB  # L1 is a feed-line fault
         test_tabs.append(
             rrb.Tabs(
                 *branch_tabs,

@@ -227,7 +227,7 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
         if "chamber.Pc" in record
         else (record.channels[0] if record.channels else None)
     )
-    fault_sections = [f.section for f in record.meta.faults if f.section in sections]
+    fault_sections = [f.section for f in record.meta.faults]
     extra = {"fault_section": fault_sections[0]} if fault_sections else {}
     return bp.TestView(
         record.meta.test_id,
