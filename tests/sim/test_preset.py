@@ -36,3 +36,23 @@ def test_shipped_archive_is_reproduced_by_the_preset(tmp_path):
 def test_shipped_archive_stays_under_15_mb():
     total = sum(p.stat().st_size for p in SHIPPED.iterdir())
     assert total < 15e6
+
+
+def test_shipped_test_loads_as_the_simulated_record():
+    """T11 (stuck sensor + dropout): same channels, time base, NaNs and ground truth; values
+    equal to the file's float32 precision."""
+    import numpy as np
+
+    from workbench.sim import simulate
+
+    spec = next(s for s in campaign_2014() if s.test_id == "T11")
+    want = simulate(spec).record
+    got = open_campaign(SHIPPED).load("T11")
+    assert got.channels == want.channels
+    np.testing.assert_allclose(got.t, want.t, atol=1e-9)
+    assert np.array_equal(np.isnan(got.data), np.isnan(want.data))
+    assert np.isnan(got["M.Q"]).sum() > 0
+    scale = np.nanmax(np.abs(want.data), axis=1, keepdims=True)
+    assert np.nanmax(np.abs(got.data - want.data) / scale) < 1e-6
+    assert got.meta.faults == want.meta.faults
+    assert got.meta.operating_point == want.meta.operating_point
