@@ -15,7 +15,7 @@ import numpy as np
 from workbench.channels import ALL_CHANNELS, BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.errors import WorkbenchError
 from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord
-from workbench.sim.combustion import regulator_setpoints_pa
+from workbench.sim.combustion import choked_flux_factor, regulator_setpoints_pa
 from workbench.sim.failures import check_faults, fault_table
 from workbench.sim.integrate import (
     G_AMB,
@@ -148,13 +148,11 @@ def _globals(spec: SimSpec, bench: BenchParams) -> np.ndarray:
         rt = line.gas_constant_j_kg_k * line.temperature_k
         g[o] = rt / line.volume_m3
         g[o + 1] = line.regulator_conductance_s_m
-        g[o + 2] = line.valve_area_m2 * _big_gamma(line.gamma) / math.sqrt(rt)
+        g[o + 2] = line.valve_area_m2 * choked_flux_factor(
+            line.gamma, line.gas_constant_j_kg_k, line.temperature_k
+        )
         g[o + 3] = p_set
     return g
-
-
-def _big_gamma(gamma: float) -> float:
-    return math.sqrt(gamma) * (2.0 / (gamma + 1.0)) ** ((gamma + 1.0) / (2.0 * (gamma - 1.0)))
 
 
 def _feed_nominal(spec: SimSpec, bench: BenchParams) -> dict[str, float]:
