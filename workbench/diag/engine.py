@@ -135,7 +135,8 @@ class KernelDiagnoser:
 
     def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
         s, g = self.settings, self.general
-        rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else g.rate_hz
+        # mean rate [Hz] (a median over 150 000 intervals per trace would cost more than PI)
+        rate = (t.size - 1) / float(t[-1] - t[0]) if t.size > 1 and t[-1] > t[0] else g.rate_hz
         info: dict[str, float | str] = {
             key: float(getattr(s, key)) for key in s.__dataclass_fields__
         }
