@@ -91,3 +91,29 @@ def test_rrd_holds_both_settings_side_by_side(small_campaign: Path, settings_fil
         str(small_campaign), "--settings", str(settings_files["calibrated"]), "--rrd", str(rrd)
     )
     assert r.exit_code == 2 and "already exists" in r.output  # never clobbered silently
+
+
+def test_verdicts_on_hand_built_outcomes() -> None:
+    from workbench.bench.check import RunOutcome, TestCheck, TraceOutcome, _verdict
+    from workbench.record import Fault
+
+    drift = Fault("drift", "V3", 30.0, 0.0, 0.05, channel="V3.T_out")
+    dropout = Fault("dropout", "M", 40.0, 0.0, 0.02, channel="M.Q")
+    silent = RunOutcome(())
+    t = TestCheck("T11", False, (drift, dropout), {"NEW": silent})
+    assert t.is_anomaly
+    assert t.missed("NEW") == [drift]  # the dropout is reported, not judged
+    assert _verdict(t, "NEW") == "drift missed; dropout not seen (not judged)"
+    only_dropout = TestCheck("T12", False, (dropout,), {"NEW": silent})
+    assert not only_dropout.is_anomaly and only_dropout.missed("NEW") == []
+    standing = TraceOutcome("KF-P/V3", 3.0, 40, 0.05, (0.0, float("nan")), (True, False))
+    fresh = TraceOutcome("PI/V3", 30.2, 1, 0.01, (0.2, float("nan")), (False, False))
+    t = TestCheck("T11", False, (drift, dropout), {"NEW": RunOutcome((standing, fresh))})
+    assert t.missed("NEW") == []
+    assert _verdict(t, "NEW").startswith(
+        "drift detected after 0.000 s by KF-P/V3 (alarm already raised before the onset)"
+    )
+    t = TestCheck("T11", False, (drift,), {"NEW": RunOutcome((fresh,))})
+    assert _verdict(t, "NEW") == "drift detected after 0.200 s by PI/V3"
+    nominal = TestCheck("T01", True, (), {"NEW": RunOutcome((fresh,))})
+    assert nominal.false_alarm("NEW") and _verdict(nominal, "NEW") == "FALSE ALARM"

@@ -10,6 +10,8 @@ branch) and delay.
 Verdict on NEW: it **fails** if it raises any alarm on a test marked nominal, or misses an
 annotated anomaly (a test with a fault annotation, or marked ``nominal = false`` without one:
 then any alarm counts as its detection). Tests whose state is unknown are reported, not judged.
+A ``dropout`` annotation (missing samples) is reported but not judged: by design a missing
+sample neither raises nor clears a flag, so no setting can "detect" it.
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ from workbench.bench.metrics import alarm_events, detection_delay
 from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
 from workbench.record import Fault
+
+#: Annotated fault kinds reported but not judged (see the module docstring).
+NOT_JUDGED: frozenset[str] = frozenset({"dropout"})
 
 __all__ = [
     "TraceOutcome",
@@ -46,6 +51,7 @@ class TraceOutcome:
     events: int
     flagged_share: float
     delays_s: tuple[float, ...]  # per annotated fault: delay [s] or NaN
+    standing: tuple[bool, ...] = ()  # per fault: the flag was already up just before the onset
 
 
 @dataclass(frozen=True)
@@ -75,7 +81,10 @@ class TestCheck:
 
     @property
     def is_anomaly(self) -> bool:
-        return bool(self.faults) or self.nominal is False
+        """A judged anomaly: a fault annotation (other than a dropout), or ``nominal = false``."""
+        if self.faults:
+            return any(f.kind not in NOT_JUDGED for f in self.faults)
+        return self.nominal is False
 
     def false_alarm(self, label: str) -> bool:
         return self.nominal is True and bool(self.runs[label].alarms)
@@ -84,7 +93,8 @@ class TestCheck:
         """Annotated anomalies not detected under ``label`` (None: an unannotated anomaly)."""
         run = self.runs[label]
         if self.faults:
-            return [f for k, f in enumerate(self.faults) if run.detection(k) is None]
+            return [f for k, f in enumerate(self.faults)
+                    if f.kind not in NOT_JUDGED and run.detection(k) is None]  # fmt: skip
         if self.nominal is False and not run.alarms:
             return [None]
         return []
@@ -123,8 +133,10 @@ def _outcome(traces: Sequence, faults: Sequence[Fault]) -> RunOutcome:
             continue
         whole = (float(tr.t[0]), math.inf)
         delays = tuple(detection_delay(flags, tr.t, f.onset_s) for f in faults)
+        before = [int(np.searchsorted(tr.t, f.onset_s, side="left")) - 1 for f in faults]
+        standing = tuple(bool(i >= 0 and flags[i]) for i in before)
         alarms.append(TraceOutcome(tr.key, tr.first_alarm_s, alarm_events(flags, tr.t, whole),
-                                   tr.flagged_share, delays))  # fmt: skip
+                                   tr.flagged_share, delays, standing))  # fmt: skip
     return RunOutcome(tuple(alarms))
 
 
@@ -186,8 +198,15 @@ def _verdict(t: TestCheck, label: str) -> str:
         words = []
         for k, f in enumerate(t.faults):
             hit = run.detection(k)
-            words.append(f"{f.kind} missed" if hit is None
-                         else f"{f.kind} detected after {hit[0]:.3f} s by {hit[1]}")  # fmt: skip
+            if hit is None:
+                words.append(f"{f.kind} {'missed' if f.kind not in NOT_JUDGED else 'not seen'}"
+                             + (" (not judged)" if f.kind in NOT_JUDGED else ""))  # fmt: skip
+                continue
+            text = f"{f.kind} detected after {hit[0]:.3f} s by {hit[1]}"
+            by = next(a for a in run.alarms if a.key == hit[1])
+            if by.standing and by.standing[k]:
+                text += " (alarm already raised before the onset)"
+            words.append(text)
         return "; ".join(words)
     if t.nominal is False:
         return "detected" if run.alarms else "MISSED"

@@ -86,7 +86,10 @@ def job_runner(
             n_workers=n_workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            host="127.0.0.1",  # loopback only
+            # The scheduler's HTTP server always starts; on a free loopback port it cannot
+            # collide with another cluster on this machine (8787 is the default).
+            dashboard_address="127.0.0.1:0",
             silence_logs=40,  # logging.ERROR: keep the command's output readable
         ) as cluster,
         Client(cluster) as client,
