@@ -76,12 +76,18 @@ class TestEntry:
         )
 
     @classmethod
-    def from_meta(cls, meta: TestMeta, file: str, *, description: str = "",
-                  seed: int | None = None) -> TestEntry:
+    def from_meta(
+        cls, meta: TestMeta, file: str, *, description: str = "", seed: int | None = None
+    ) -> TestEntry:
         """The entry describing a record's metadata (fault onsets converted to file time)."""
         return cls(
-            id=meta.test_id, file=file, ignition_s=meta.ignition_s, nominal=meta.nominal,
-            operating_point=meta.operating_point, description=description, seed=seed,
+            id=meta.test_id,
+            file=file,
+            ignition_s=meta.ignition_s,
+            nominal=meta.nominal,
+            operating_point=meta.operating_point,
+            description=description,
+            seed=seed,
             faults=tuple(f.shifted(meta.ignition_s) for f in meta.faults),
         )
 
@@ -103,6 +109,7 @@ class CampaignInfo:
 
 # --- parsing ---------------------------------------------------------------------------------
 
+
 class _Checker:
     """Type and key checks with messages naming the file and the key path."""
 
@@ -112,20 +119,28 @@ class _Checker:
     def fail(self, where: str, problem: str) -> WorkbenchError:
         return WorkbenchError(self.path, f"{where}: {problem}")
 
-    def keys(self, table: Mapping[str, Any], where: str, allowed: Iterable[str],
-             required: Iterable[str] = ()) -> None:
+    def keys(
+        self,
+        table: Mapping[str, Any],
+        where: str,
+        allowed: Iterable[str],
+        required: Iterable[str] = (),
+    ) -> None:
         allowed = set(allowed)
         for key in table:
             if key not in allowed:
                 hint = _closest(key, allowed)
-                raise self.fail(where, f"unknown key {key!r}" + (f" (did you mean {hint!r}?)"
-                                                                  if hint else ""))
+                raise self.fail(
+                    where, f"unknown key {key!r}" + (f" (did you mean {hint!r}?)" if hint else "")
+                )
         for key in required:
             if key not in table:
                 raise self.fail(where, f"missing required key {key!r}")
 
     def typed(self, value: Any, types: type | tuple[type, ...], where: str) -> Any:
-        if isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
+        if isinstance(value, bool) and bool not in (
+            types if isinstance(types, tuple) else (types,)
+        ):
             raise self.fail(where, f"expected {_type_name(types)}, got a boolean")
         if not isinstance(value, types):
             raise self.fail(where, f"expected {_type_name(types)}, got {type(value).__name__}")
@@ -139,8 +154,15 @@ class _Checker:
 
 
 def _type_name(types: type | tuple[type, ...]) -> str:
-    names = {int: "an integer", float: "a number", str: "a string", bool: "true or false",
-             dict: "a table", list: "an array", dt.date: "a date"}
+    names = {
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        bool: "true or false",
+        dict: "a table",
+        list: "an array",
+        dt.date: "a date",
+    }
     tt = types if isinstance(types, tuple) else (types,)
     if set(tt) == {int, float}:
         return "a number"
@@ -155,8 +177,16 @@ def _closest(key: str, allowed: Iterable[str]) -> str | None:
 
 
 _CAMPAIGN_KEYS = ("name", "bench", "date", "description", "generator")
-_TEST_KEYS = ("id", "file", "ignition_s", "nominal", "operating_point", "description", "seed",
-              "fault")
+_TEST_KEYS = (
+    "id",
+    "file",
+    "ignition_s",
+    "nominal",
+    "operating_point",
+    "description",
+    "seed",
+    "fault",
+)
 _FAULT_KEYS = ("kind", "section", "onset_s", "transient_s", "intensity", "channel")
 
 
@@ -165,7 +195,9 @@ def _parse_fault(c: _Checker, raw: Any, where: str) -> Fault:
     c.keys(f, where, _FAULT_KEYS, required=("kind", "section", "onset_s"))
     kind = c.typed(f["kind"], str, f"{where}.kind")
     if kind not in FAULT_KINDS:
-        raise c.fail(f"{where}.kind", f"unknown fault kind {kind!r} (known: {', '.join(FAULT_KINDS)})")
+        raise c.fail(
+            f"{where}.kind", f"unknown fault kind {kind!r} (known: {', '.join(FAULT_KINDS)})"
+        )
     section = c.typed(f["section"], str, f"{where}.section")
     if section not in SECTIONS and section not in ("chamber", "GH2", "GOX"):
         raise c.fail(f"{where}.section", f"unknown section {section!r}")
@@ -192,8 +224,10 @@ def _parse_test(c: _Checker, raw: Any, k: int) -> TestEntry:
     if "operating_point" in t:
         o = c.table(t["operating_point"], f"{where}.operating_point")
         c.keys(o, f"{where}.operating_point", ("pc_bar", "mr"), required=("pc_bar", "mr"))
-        op = OperatingPoint(pc_bar=c.number(o["pc_bar"], f"{where}.operating_point.pc_bar"),
-                            mr=c.number(o["mr"], f"{where}.operating_point.mr"))
+        op = OperatingPoint(
+            pc_bar=c.number(o["pc_bar"], f"{where}.operating_point.pc_bar"),
+            mr=c.number(o["mr"], f"{where}.operating_point.mr"),
+        )
     faults_raw = c.typed(t.get("fault", []), list, f"{where}.fault")
     nominal = t.get("nominal")
     if nominal is not None:
@@ -223,8 +257,9 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise WorkbenchError(path, f"not valid TOML: {e}") from None
     c = _Checker(path)
-    c.keys(doc, "top level", ("campaign", "tags", "units", "reference", "test"),
-           required=("campaign",))
+    c.keys(
+        doc, "top level", ("campaign", "tags", "units", "reference", "test"), required=("campaign",)
+    )
     head = c.table(doc["campaign"], "campaign")
     c.keys(head, "campaign", _CAMPAIGN_KEYS, required=("name",))
     date = head.get("date")
@@ -244,8 +279,9 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
             raise c.fail(where, f"unknown section {section!r} (known: {', '.join(SECTIONS)})")
         c.keys(c.table(params, where), where, REFERENCE_KEYS)
         reference[section] = {k: c.number(v, f"{where}.{k}") for k, v in params.items()}
-    tests = tuple(_parse_test(c, raw, k)
-                  for k, raw in enumerate(c.typed(doc.get("test", []), list, "test")))
+    tests = tuple(
+        _parse_test(c, raw, k) for k, raw in enumerate(c.typed(doc.get("test", []), list, "test"))
+    )
     seen: set[str] = set()
     for entry in tests:
         if entry.id in seen:
@@ -257,15 +293,24 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         date=date,
         description=c.typed(head.get("description", ""), str, "campaign.description"),
         generator=c.typed(head.get("generator", ""), str, "campaign.generator"),
-        tags=dict(tags), units=dict(units), reference=reference, tests=tests,
+        tags=dict(tags),
+        units=dict(units),
+        reference=reference,
+        tests=tests,
     )
 
 
 # --- writing ---------------------------------------------------------------------------------
 
+
 def _fault_table(f: Fault) -> dict[str, Any]:
-    out: dict[str, Any] = {"kind": f.kind, "section": f.section, "onset_s": f.onset_s,
-                           "transient_s": f.transient_s, "intensity": f.intensity}
+    out: dict[str, Any] = {
+        "kind": f.kind,
+        "section": f.section,
+        "onset_s": f.onset_s,
+        "transient_s": f.transient_s,
+        "intensity": f.intensity,
+    }
     if f.channel is not None:
         out["channel"] = f.channel
     return out
@@ -316,6 +361,7 @@ def write_campaign_toml(info: CampaignInfo, path: str | Path) -> Path:
 
 # --- opening ---------------------------------------------------------------------------------
 
+
 class Campaign:
     """An opened campaign folder; tests are loaded lazily, one at a time."""
 
@@ -347,8 +393,13 @@ class Campaign:
     def load(self, test_id: str, *, required: Iterable[str] = ()) -> TestRecord:
         """Load one test with the campaign's tag mapping, units and metadata applied."""
         e = self.entry(test_id)
-        return read_test_file(self.root / e.file, tags=self.info.tags, units=self.info.units,
-                              meta=e.meta(self.info.name), required=required)
+        return read_test_file(
+            self.root / e.file,
+            tags=self.info.tags,
+            units=self.info.units,
+            meta=e.meta(self.info.name),
+            required=required,
+        )
 
     def __iter__(self) -> Iterator[TestRecord]:
         for test_id in self.test_ids:

@@ -41,7 +41,7 @@ COMBUSTION_CHANNELS: dict[str, str] = {
 
 
 def branch_channel(section: str, signal: str) -> str:
-    """Channel name of ``signal`` on branch ``section`` (``branch_channel("V2", "P1") == "V2.P1"``)."""
+    """Channel name of ``signal`` on ``section``: ``branch_channel("V2", "P1") == "V2.P1"``."""
     return f"{section}.{signal}"
 
 

@@ -49,7 +49,9 @@ def check_unit(unit: str, si: str | None, *, channel: str, path: str | Path | No
     """
     if unit not in UNITS:
         known = ", ".join(UNITS)
-        raise WorkbenchError(path, f"unknown unit {unit!r} for channel {channel!r} (known: {known})")
+        raise WorkbenchError(
+            path, f"unknown unit {unit!r} for channel {channel!r} (known: {known})"
+        )
     target = UNITS[unit][0]
     if si is not None and target != si:
         raise WorkbenchError(

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import click
 import typer
 from typer.core import TyperGroup
 
@@ -20,11 +19,11 @@ from workbench.errors import EXIT_BAD_INPUT, WorkbenchError
 class _WorkbenchGroup(TyperGroup):
     """Turns input errors into one line and exit code 2 (also under ``CliRunner``)."""
 
-    def invoke(self, ctx: click.Context) -> Any:
+    def invoke(self, ctx: Any) -> Any:  # a click Context (typer vendors click since 0.29)
         try:
             return super().invoke(ctx)
         except WorkbenchError as e:
-            click.echo(f"workbench: error: {e}", err=True)
+            typer.echo(f"workbench: error: {e}", err=True)
             ctx.exit(EXIT_BAD_INPUT)
 
 
