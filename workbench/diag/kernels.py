@@ -513,38 +513,43 @@ def redline_run(
     lo: np.ndarray,
     hi: np.ndarray,
     t: np.ndarray,
-    values: np.ndarray,
+    data: np.ndarray,
+    rows: np.ndarray,
     trips: np.ndarray,
     flag: np.ndarray,
     status: np.ndarray,
 ) -> None:
-    """``values`` and ``trips`` are (n_channels, n_samples); ``flag``: any channel tripped.
+    """Channel j is row ``rows[j]`` of ``data`` (the record's (n_channels, n) array; -1: absent,
+    read as NaN); ``trips`` (bool, n_ch x n), ``flag`` (bool: any channel tripped) and
+    ``status`` (int8) are written.
 
     Channels are independent, so the loop runs channel by channel over
     :func:`redline_channel` (the same function :func:`redline_step` calls) and ends in the
     state a sample-by-sample run would leave."""
-    n_ch, n = values.shape
+    n_ch, n = rows.size, t.size
     t_prev = state[0]
     for i in range(n):
-        flag[i] = 0.0
-        status[i] = OK
+        flag[i] = False
+        status[i] = 0
     for j in range(n_ch):
         time_out = state[1 + j]
         tl = t_prev
+        row = rows[j]
         for i in range(n):
             dt = 0.0 if math.isnan(tl) else t[i] - tl
             tl = t[i]
             if not (prm[R_START] <= t[i] < prm[R_STOP]):
                 time_out = 0.0
-                trips[j, i] = 0.0
-                status[i] = WARMUP
+                trips[j, i] = False
+                status[i] = 3  # WARMUP
                 continue
-            v = values[j, i]
-            if math.isnan(v) and status[i] == OK:
-                status[i] = MISSING
-            time_out, trips[j, i] = redline_channel(time_out, v, lo[j], hi[j], dt, prm[R_MIN_TIME])
-            if trips[j, i] > 0.5:
-                flag[i] = 1.0
+            v = data[row, i] if row >= 0 else np.nan
+            if math.isnan(v) and status[i] == 0:
+                status[i] = 1  # MISSING
+            time_out, trip = redline_channel(time_out, v, lo[j], hi[j], dt, prm[R_MIN_TIME])
+            trips[j, i] = trip > 0.5
+            if trip > 0.5:
+                flag[i] = True
         state[1 + j] = time_out
     if n:
         state[0] = t[n - 1]

@@ -60,15 +60,23 @@ class Redline:
 
     def run(self, record: TestRecord) -> Trace:
         n = record.n_samples
-        values = np.full((len(self.signals), n), np.nan)
-        for j, c in enumerate(self.channels):
-            if c in record:
-                values[j] = record[c]
-        trips = np.empty_like(values)
-        flag = np.empty(n)
-        status = np.empty(n)
+        rows = np.array(
+            [record.channels.index(c) if c in record else -1 for c in self.channels], np.int64
+        )
+        trips = np.empty((len(self.signals), n), np.bool_)
+        flag = np.empty(n, np.bool_)
+        status = np.empty(n, np.int8)
         k.redline_run(
-            self._state, self._prm, self._lo, self._hi, record.t, values, trips, flag, status
+            self._state,
+            self._prm,
+            self._lo,
+            self._hi,
+            record.t,
+            record.data,
+            rows,
+            trips,
+            flag,
+            status,
         )
         nan = np.full(n, np.nan)
         info: dict[str, float | str] = {
@@ -86,9 +94,9 @@ class Redline:
             s1=np.zeros(n),
             s2=np.zeros(n),
             threshold=0.0,
-            flag=flag > 0.5,
-            status=status.astype(np.int8),
+            flag=flag,
+            status=status,
             measured_channel=None,
-            extra={f"trip.{s}": trips[j] > 0.5 for j, s in enumerate(self.signals)},
+            extra={f"trip.{s}": trips[j] for j, s in enumerate(self.signals)},
             info=info,
         )
