@@ -16,7 +16,7 @@ tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
 
 ``<label>`` names the diagnoser settings (``A``, and ``B`` when two are compared). Series of one
 entity share their rows (one row id and one time per timeline for all of them), which makes
-the file about 2.5 times smaller than one entity per signal; each view of the blueprint shows
+the file about 3 times smaller than one entity per signal; each view of the blueprint shows
 the series it needs (``visible_series`` overrides).
 """
 
