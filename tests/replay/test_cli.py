@@ -108,6 +108,13 @@ def test_replay_campaign_default_output_and_summary(campaign: Path, tmp_path: Pa
             idx, states = logger.flag_transitions(tr)
             np.testing.assert_array_equal(lane.timelines["sample"], idx)
             assert lane.strings("StateChange:state") == states
+        for tr in mine:  # redlines: the lane of tripped signals
+            idx, labels = logger.trips_lane(tr)
+            if idx.size:
+                lane = data[layout.trips_path("T02", "A", section, tr.diagnoser)]
+                np.testing.assert_array_equal(lane.timelines["sample"], idx)
+                assert lane.strings("StateChange:state") == labels
+    assert any(logger.trip_channels(tr) for tr in traces)
     # the leak on V2 is seen on V2 after its onset
     alarms = data[layout.alarms_path("T02", "A")]
     first = alarms.timelines["test_time"][1] / 1e9

@@ -76,6 +76,7 @@ def test_layout_table_matches_the_code() -> None:
         layout.section_diag_path(t, lab, s),
         layout.threshold_path(t, lab, s, d),
         layout.flag_path(t, lab, s, d),
+        layout.trips_path(t, lab, s, d),
         layout.alarms_path(t, lab),
         layout.events_path(t, lab),
         "/settings/LABEL",

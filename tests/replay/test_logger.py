@@ -84,3 +84,18 @@ def test_entity_path_parts() -> None:
         "chamber": ["chamber.Pc"],
     }
     assert layout.flag_path("T01", "A", "V2", "KF-P") == "/T01/A/V2/KF-P/flag"
+
+
+def test_redline_trips_lane_and_event_text() -> None:
+    tr = _trace([False, True, True, True, False], d="redline")
+    tr.extra = {
+        "trip.P2": np.array([False, True, True, False, False]),
+        "trip.Q": np.array([False, False, True, True, False]),
+    }
+    idx, labels = logger.trips_lane(tr)
+    assert idx.tolist() == [0, 1, 2, 3, 4]
+    assert labels == ["ok", "P2", "P2, Q", "Q", "ok"]
+    events = logger.alarm_events(tr)
+    assert events[0] == (1, "redline V2 alarm at -0.500 s (P2)", "WARN")
+    assert events[1] == (4, "redline V2 cleared at +1.000 s", "INFO")
+    assert logger.trips_lane(_trace([False, True]))[1] == []  # not a redline: no lane

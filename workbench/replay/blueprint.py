@@ -48,6 +48,7 @@ class DiagView:
     estimate: bool = False
     residual: bool = False
     cusum: bool = False
+    trips: bool = False
 
     @property
     def has_plots(self) -> bool:
@@ -186,10 +187,10 @@ def _branch_tab(
     ]
     lanes = [layout.truth_path(test.test_id, branch.section)]
     for label in labels:
-        lanes += [
-            layout.flag_path(test.test_id, label, branch.section, d.diagnoser)
-            for d in branch.diagnosers
-        ]
+        for d in branch.diagnosers:
+            lanes.append(layout.flag_path(test.test_id, label, branch.section, d.diagnoser))
+            if d.trips:
+                lanes.append(layout.trips_path(test.test_id, label, branch.section, d.diagnoser))
     parts: list[rrb.Container | rrb.View] = []
     if plotted:
         parts.append(rrb.Horizontal(*columns) if len(columns) > 1 else columns[0])

@@ -6,6 +6,7 @@ tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
     /<test>/meas/<section>                         measured channels of a section, one series each
     /<test>/truth                                  test lane: nominal, or the faults in force
     /<test>/truth/<section>                        ground-truth / annotated fault lane
+    /<test>/<label>/<section>/<diagnoser>/trips       redlines: the tripped signals
     /<test>/<label>/alarms                         test lane: ok, or the diagnosers in alarm
     /<test>/<label>/<section>                      Measurements: each diagnoser's estimate
                                                    (±σ band from its variance); Scalars: each
@@ -39,6 +40,7 @@ __all__ = [
     "DIAG_SERIES",
     "threshold_path",
     "flag_path",
+    "trips_path",
     "events_path",
     "channel_parts",
 ]
@@ -114,6 +116,11 @@ def threshold_path(test_id: str, label: str, section: str, diagnoser: str) -> st
 
 def flag_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
     return f"{diag_root(test_id, label, section, diagnoser)}/flag"
+
+
+def trips_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
+    """A redline's lane of the tripped signals."""
+    return f"{diag_root(test_id, label, section, diagnoser)}/trips"
 
 
 def events_path(test_id: str, label: str) -> str:

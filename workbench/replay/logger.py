@@ -41,6 +41,8 @@ __all__ = [
     "log_section",
     "log_events",
     "alarm_lane",
+    "trip_channels",
+    "trips_lane",
     "log_alarm_lane",
     "LoggedEntity",
 ]
@@ -374,7 +376,44 @@ def log_section(
                 columns=rr.StateChange.columns(state=states),
             )
         logged.append(LoggedEntity(flag, "StateChange", int(idx.size)))
+        idx, labels = trips_lane(tr)
+        if idx.size:
+            path = layout.trips_path(test_id, label, section, d)
+            _log_lane(
+                rec,
+                path,
+                tr.t,
+                list(tr.t[idx]),
+                labels,
+                {"ok": int(_FLAG_COLORS[1])},
+                int(_FLAG_COLORS[2]),
+            )
+            logged.append(LoggedEntity(path, "StateChange", int(idx.size)))
     return logged
+
+
+def trip_channels(trace: Trace) -> list[tuple[str, np.ndarray]]:
+    """Per-channel trip flags a redline trace carries (``extra["trip.<signal>"]``)."""
+    return [
+        (key.removeprefix("trip."), np.asarray(v, dtype=bool))
+        for key, v in trace.extra.items()
+        if key.startswith("trip.")
+    ]
+
+
+def trips_lane(trace: Trace) -> tuple[np.ndarray, list[str]]:
+    """Transitions of a redline's trips lane: ``ok``, or the tripped signals (``P2, Q``)."""
+    trips = trip_channels(trace)
+    if not trips:
+        return np.zeros(0, dtype=np.int64), []
+    flags = np.vstack([f for _, f in trips])
+    change = np.flatnonzero((flags[:, 1:] != flags[:, :-1]).any(axis=0)) + 1
+    idx = np.concatenate([[0], change]).astype(np.int64)
+    labels = [
+        ", ".join(name for (name, _), on in zip(trips, flags[:, i], strict=True) if on) or "ok"
+        for i in idx
+    ]
+    return idx, labels
 
 
 def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
@@ -388,6 +427,9 @@ def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
         raised = bool(flag[i])
         what = "alarm" if raised else "cleared"
         text = f"{trace.diagnoser} {trace.section} {what} at {trace.t[i]:+.3f} s"
+        tripped = [name for name, f in trip_channels(trace) if f[i]]
+        if raised and tripped:
+            text += f" ({', '.join(tripped)})"
         events.append((int(i), text, "WARN" if raised else "INFO"))
     return events
 

@@ -219,6 +219,7 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
                     estimate=tr.diagnoser in estimates,
                     residual=has_res,
                     cusum=has_res,
+                    trips=bool(logger.trip_channels(tr)),
                 )
             )
         branches.append(bp.BranchView(section, tuple(views), estimates, scalars))
