@@ -1,11 +1,12 @@
 """The blueprint sent with a replay recording (see ``docs/replay.md``).
 
-Tabs: a campaign overview (every test aligned on ignition: chamber pressure, all flag lanes and
-fault lanes, alarm events), then one tab per test holding one tab per branch. A branch tab shows,
-per diagnoser, the measured-vs-estimated plot, the residual and the CUSUM with its threshold, one
-column per settings run (A | B side by side under one time cursor), above the branch's flag and
-fault lanes. Every time axis has an explicit ``view_range`` over the whole test (without one the
-viewer shows only about 60 s around the cursor).
+Tabs: a campaign overview (every test aligned on ignition: chamber pressure, one truth lane and
+one alarm lane per test and settings run, alarm events), then one tab per test holding one tab
+per branch and a combustion tab. A branch tab shows, per diagnoser, the measured-vs-estimated
+plot, the residual and the CUSUM with its threshold, one column per settings run (A | B side by
+side under one time cursor), above the branch's flag, trips and fault lanes. Every time axis has
+an explicit ``view_range`` over the whole test (without one the viewer shows only about 60 s
+around the cursor).
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import rerun.blueprint as rrb
 from workbench.errors import WorkbenchError
 from workbench.replay import layout
 
+__all__ = ["DiagView", "BranchView", "TestView", "COMBUSTION_TAB", "full_axis", "build_blueprint"]
+
 #: Line colours of the tests in the overview (RGB).
 _PALETTE = [
     [30, 136, 229],
@@ -33,8 +36,6 @@ _PALETTE = [
     [94, 53, 177],
     [255, 112, 67],
 ]
-
-__all__ = ["DiagView", "BranchView", "TestView", "full_axis", "build_blueprint"]
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ class TestView:
     branches: tuple[BranchView, ...] = ()
     channels: tuple[str, ...] = ()
     overview_channel: str | None = None
-    extra: dict[str, str] = field(default_factory=dict)
+    extra: dict[str, str] = field(default_factory=dict)  # fault_section: the tab to open
 
 
 def full_axis(start_s: float, stop_s: float) -> rrb.TimeAxis:
