@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -33,9 +33,11 @@ class Status(IntEnum):
     WARMUP = 3  # before the diagnoser is armed (before its start time or while converging)
 
 
-@dataclass(frozen=True)
-class Step:
-    """One sample's output. Units are those of the estimated quantity (see :class:`Trace`)."""
+class Step(NamedTuple):
+    """One sample's output. Units are those of the estimated quantity (see :class:`Trace`).
+
+    A named tuple: immutable and cheap to build on the streaming path (one per sample).
+    """
 
     estimate: float
     variance: float

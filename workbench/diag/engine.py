@@ -23,41 +23,21 @@ from workbench.record import TestRecord
 __all__ = ["KernelDiagnoser", "armed_seconds", "make_step"]
 
 _STATUS = tuple(Status)
-_STEP_FIELDS = (
-    "estimate",
-    "variance",
-    "residual",
-    "normalised",
-    "s1",
-    "s2",
-    "threshold",
-    "flag",
-    "status",
-)
 
 
 def make_step(row: list[float], threshold: float) -> Step:
-    """A :class:`Step` from a kernel output row (as a list), built without the frozen
-    dataclass' per-field ``__setattr__`` (the streaming path's largest cost)."""
-    step = object.__new__(Step)
-    step.__dict__.update(
-        zip(
-            _STEP_FIELDS,
-            (
-                row[k.OUT_EST],
-                row[k.OUT_VAR],
-                row[k.OUT_RES],
-                row[k.OUT_NORM],
-                row[k.OUT_S1],
-                row[k.OUT_S2],
-                threshold,
-                row[k.OUT_FLAG] > 0.5,
-                _STATUS[int(row[k.OUT_STATUS])],
-            ),
-            strict=True,
-        )
+    """A :class:`Step` from a kernel output row (as a list)."""
+    return Step(
+        row[k.OUT_EST],
+        row[k.OUT_VAR],
+        row[k.OUT_RES],
+        row[k.OUT_NORM],
+        row[k.OUT_S1],
+        row[k.OUT_S2],
+        threshold,
+        row[k.OUT_FLAG] > 0.5,
+        _STATUS[int(row[k.OUT_STATUS])],
     )
-    return step
 
 
 def armed_seconds(t: np.ndarray, general: General) -> float:
