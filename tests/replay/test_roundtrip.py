@@ -177,3 +177,19 @@ def test_open_tab_choices(tmp_path: Path) -> None:
     with pytest.raises(WorkbenchError, match="no tab 'V9'"):
         write_replay(tmp_path / "bad.rrd", source, runs, fake_diagnose, active="T02/V9")
     assert not (tmp_path / "bad.rrd").exists()
+
+
+def test_a_failure_midway_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> None:
+    camp = write_campaign(tmp_path / "camp", n_tests=2, n=1500)
+    out = tmp_path / "keep.rrd"
+    out.write_bytes(b"previous recording")
+
+    def broken(record, settings, sections):  # type: ignore[no-untyped-def]
+        if record.meta.test_id == "T02":
+            raise RuntimeError("diagnoser crashed")
+        return fake_diagnose(record, settings, sections)
+
+    with pytest.raises(RuntimeError, match="crashed"):
+        write_replay(out, open_source(camp), [SettingsRun("A", "a", 1.0)], broken)
+    assert out.read_bytes() == b"previous recording"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["camp", "keep.rrd"]

@@ -281,43 +281,47 @@ def write_replay(
             + (f" {source.single_test}" if source.single_test else "")
             + (" - " + " vs ".join(r.title for r in runs))
         )
-        properties.log_campaign(rec, source.facts)
-        properties.log_provenance(rec, {r.label: r.digest for r in runs})
-        for r in runs:
-            properties.log_settings(rec, r.label, r.source, r.digest, r.text)
-        order = range(len(source.tests))
-        for k in progress(iter(order), len(order)) if progress else order:
-            test_id, load, file = source.tests[k]
-            record = _with_id(load(), test_id)
-            properties.log_test(rec, record, file)
-            entities += logger.log_record(rec, record)
-            entities += logger.log_faults(rec, record, _sections_of(record))
-            summary = TestSummary(record.meta.test_id, _truth_text(record))
-            by_label: dict[str, Sequence[Trace]] = {}
+        try:
+            properties.log_campaign(rec, source.facts)
+            properties.log_provenance(rec, {r.label: r.digest for r in runs})
             for r in runs:
-                traces: list[Trace] = []
-                for section in _sections_of(record):
-                    # one branch at a time: Rerun encodes and compresses a branch's chunks in
-                    # its own threads while the next branch is diagnosed
-                    mine = list(diagnose(record, r.settings, [section]))
-                    entities += logger.log_section(
-                        rec, mine, record.meta.test_id, r.label, precision=precision
+                properties.log_settings(rec, r.label, r.source, r.digest, r.text)
+            order = range(len(source.tests))
+            for k in progress(iter(order), len(order)) if progress else order:
+                test_id, load, file = source.tests[k]
+                record = _with_id(load(), test_id)
+                properties.log_test(rec, record, file)
+                entities += logger.log_record(rec, record)
+                entities += logger.log_faults(rec, record, _sections_of(record))
+                summary = TestSummary(record.meta.test_id, _truth_text(record))
+                by_label: dict[str, Sequence[Trace]] = {}
+                for r in runs:
+                    traces: list[Trace] = []
+                    for section in _sections_of(record):
+                        # one branch at a time: Rerun encodes and compresses a branch's chunks in
+                        # its own threads while the next branch is diagnosed
+                        mine = list(diagnose(record, r.settings, [section]))
+                        entities += logger.log_section(
+                            rec, mine, record.meta.test_id, r.label, precision=precision
+                        )
+                        traces += mine
+                    by_label[r.label] = traces
+                    entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
+                    entities.append(
+                        logger.log_alarm_lane(rec, traces, record.meta.test_id, r.label)
                     )
-                    traces += mine
-                by_label[r.label] = traces
-                entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
-                entities.append(logger.log_alarm_lane(rec, traces, record.meta.test_id, r.label))
-                summary.traces[r.label] = _summaries(traces)
-            views.append(_test_view(record, by_label))
-            summaries.append(summary)
-            del by_label, record
-        rec.send_blueprint(
-            bp.build_blueprint(views, labels, [r.title for r in runs], active=active),
-            make_active=True,
-            make_default=True,
-        )
-        rec.flush()
-        rec.disconnect()
+                    summary.traces[r.label] = _summaries(traces)
+                views.append(_test_view(record, by_label))
+                summaries.append(summary)
+                del by_label, record
+            rec.send_blueprint(
+                bp.build_blueprint(views, labels, [r.title for r in runs], active=active),
+                make_active=True,
+                make_default=True,
+            )
+            rec.flush()
+        finally:
+            rec.disconnect()
     return ReplayResult(
         output, labels, summaries, time.perf_counter() - start, output.stat().st_size, entities
     )
