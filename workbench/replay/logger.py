@@ -40,6 +40,7 @@ __all__ = [
     "section_series",
     "log_section",
     "log_events",
+    "union_lane",
     "alarm_lane",
     "trip_channels",
     "trips_lane",
@@ -234,19 +235,24 @@ def _log_lane(
     )
 
 
-def alarm_lane(traces: Sequence[Trace]) -> tuple[np.ndarray, list[str]]:
-    """Transitions of a test's alarm lane: sample indices and ``ok`` / ``KF-P V2, PI V2``."""
-    if not traces:
+def union_lane(names: Sequence[str], flags: Sequence[np.ndarray]) -> tuple[np.ndarray, list[str]]:
+    """Transitions of a lane naming which of several flags are raised: sample indices and
+    ``"ok"`` or the raised names joined (``"KF-P V2, PI V2"``)."""
+    if not names:
         return np.zeros(0, dtype=np.int64), []
-    flags = np.vstack([np.asarray(tr.flag, dtype=bool) for tr in traces])
-    change = np.flatnonzero((flags[:, 1:] != flags[:, :-1]).any(axis=0)) + 1
+    raised = np.vstack([np.asarray(f, dtype=bool) for f in flags])
+    # a new code whenever any flag changes; the label is the set of raised names
+    change = np.flatnonzero((raised[:, 1:] != raised[:, :-1]).any(axis=0)) + 1
     idx = np.concatenate([[0], change]).astype(np.int64)
-    names = [f"{tr.diagnoser} {tr.section}" for tr in traces]
     labels = [
-        ", ".join(n for n, on in zip(names, flags[:, i], strict=True) if on) or "ok" for i in idx
+        ", ".join(n for n, on in zip(names, raised[:, i], strict=True) if on) or "ok" for i in idx
     ]
-    keep = np.concatenate([[True], np.array(labels[1:]) != np.array(labels[:-1])])
-    return idx[keep], [lab for lab, k in zip(labels, keep, strict=True) if k]
+    return idx, labels
+
+
+def alarm_lane(traces: Sequence[Trace]) -> tuple[np.ndarray, list[str]]:
+    """Transitions of a test's alarm lane: ``ok``, or the diagnosers in alarm (``KF-P V2``)."""
+    return union_lane([f"{tr.diagnoser} {tr.section}" for tr in traces], [tr.flag for tr in traces])
 
 
 def log_alarm_lane(
@@ -404,16 +410,7 @@ def trip_channels(trace: Trace) -> list[tuple[str, np.ndarray]]:
 def trips_lane(trace: Trace) -> tuple[np.ndarray, list[str]]:
     """Transitions of a redline's trips lane: ``ok``, or the tripped signals (``P2, Q``)."""
     trips = trip_channels(trace)
-    if not trips:
-        return np.zeros(0, dtype=np.int64), []
-    flags = np.vstack([f for _, f in trips])
-    change = np.flatnonzero((flags[:, 1:] != flags[:, :-1]).any(axis=0)) + 1
-    idx = np.concatenate([[0], change]).astype(np.int64)
-    labels = [
-        ", ".join(name for (name, _), on in zip(trips, flags[:, i], strict=True) if on) or "ok"
-        for i in idx
-    ]
-    return idx, labels
+    return union_lane([name for name, _ in trips], [f for _, f in trips])
 
 
 def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
