@@ -5,7 +5,8 @@ A grid of CUSUM settings (``lambda`` x ``delta`` in units of each residual's nom
 applied to base settings (a file, or calibrated on the campaign's nominal tests). Each test is
 one Dask job that runs every grid point. Per test, grid point and diagnoser (the OR of its flags
 over the five branches, plus ``all``: any diagnoser), the row holds the alarm events (rising
-edges) over the whole test, the flagged share and, for annotated anomalies, the detection delay.
+edges) over the whole test, the flagged share and, for annotated anomalies, the detection delay
+(dropout annotations are not counted, as in ``workbench check``).
 
 The summary per grid point: false alarm events per nominal firing (mean over the nominal
 tests), the share of annotated faults detected, and the median delay.
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from workbench.bench.check import NOT_JUDGED
 from workbench.bench.cluster import run_jobs
 from workbench.bench.metrics import alarm_events, any_flag, detection_delay
 from workbench.bench.settings_source import LabelledSettings
@@ -51,7 +53,8 @@ def parse_grid(text: str, name: str) -> tuple[float, ...]:
 
 
 def _rows_for(record: Any, traces: Sequence[Any], lam: float, ds: float) -> list[dict]:
-    faults = record.meta.faults
+    # dropouts are reported by `workbench check` but not judged: no setting can "detect" them
+    faults = [f for f in record.meta.faults if f.kind not in NOT_JUDGED]
     by_diag: dict[str, list[np.ndarray]] = {}
     for tr in traces:
         by_diag.setdefault(tr.diagnoser, []).append(np.asarray(tr.flag, dtype=bool))
