@@ -115,3 +115,16 @@ def test_bad_options_exit_2(tmp_path: Path) -> None:
     assert r.exit_code == 2 and "expected tcp://HOST:PORT" in r.output
     r = runner.invoke(app, ["benchmark", "--settings", str(tmp_path / "none.toml")])
     assert r.exit_code == 2 and "no such settings file" in r.output
+
+
+def test_existing_scheduler_equals_serial() -> None:
+    from distributed import LocalCluster
+
+    cells = parse_cells(["L3/quick/mid"])
+    kw = dict(cells=cells, seeds=1, config=SHORT, n_calibration=1, threshold_scales=(1.0,))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
+                      host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:  # fmt: skip
+        remote = run_benchmark(scheduler=cluster.scheduler_address, **kw)
+    serial = run_benchmark(workers=0, **kw)
+    pd.testing.assert_frame_equal(serial.results, remote.results)
+    assert remote.info["workers"] == cluster.scheduler_address
