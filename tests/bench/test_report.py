@@ -98,3 +98,12 @@ def test_write_report_files(tmp_path) -> None:
         assert (tmp_path / "out" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     leftovers = [p.name for p in (tmp_path / "out").iterdir() if p.name.endswith(".tmp")]
     assert leftovers == []
+
+
+def test_caveat_only_for_settings_with_repeated_false_alarms() -> None:
+    df = results_frame(fake_rows(), RESULT_COLUMNS)
+    text = summary_markdown(df, None, {})
+    paper = text.split("## Setting: paper")[1]
+    calibrated = text.split("## Setting: calibrated")[1].split("## Setting: paper")[0]
+    assert "**Caution:** alarm events per nominal firing: PI (2), KF-P (2)" in paper
+    assert "Caution" not in calibrated

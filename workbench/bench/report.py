@@ -165,6 +165,24 @@ def _false_alarm_table(df: pd.DataFrame) -> list[str]:
     return _md_table(header, rows)
 
 
+def _false_alarm_caveat(df: pd.DataFrame) -> list[str]:
+    """A warning when a diagnoser alarms repeatedly on the nominal runs: its delays and its
+    isolation column then show false alarms, not detections."""
+    nominal = df[(df.failure == NOMINAL) & (df.section == ANY_SECTION)]
+    if nominal.empty:
+        return []
+    rate = nominal.groupby("diagnoser").fa_firing.mean()
+    noisy = [f"{d} ({rate[d]:.0f})" for d in DIAGNOSERS if d in rate and rate[d] >= 1.0]
+    if not noisy:
+        return []
+    return [
+        f"**Caution:** alarm events per nominal firing: {', '.join(noisy)}. For these "
+        "diagnosers an alarm is always close at hand, so their delays, lead times and "
+        "isolation columns below reflect false alarms rather than detections.",
+        "",
+    ]
+
+
 def _isolation_table(df: pd.DataFrame, sections: Sequence[str]) -> list[str]:
     """Share [%] of runs in which each diagnoser/branch raised a flag in the failure window."""
     header = ["failure", *[f"{d}/{s}" for d in DIAGNOSERS for s in sections]]
@@ -196,6 +214,7 @@ def summary_markdown(
     for setting in sorted(set(results.setting)):
         df = results[results.setting == setting]
         out += [f"## Setting: {setting}", ""]
+        out += _false_alarm_caveat(df)
         for failure in FAILURES:
             if (df.failure == failure).any():
                 out += [f"### {failure}: gd and fd [%]", ""]
