@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Scheduler, Workers
+
 
 def benchmark(
     seeds: Annotated[int, typer.Option(help="Seeds (simulated tests) per cell.")] = 10,
@@ -30,13 +32,8 @@ def benchmark(
     calibration_runs: Annotated[
         int, typer.Option(help="Nominal runs (disjoint seeds) to calibrate on.")
     ] = 3,
-    workers: Annotated[
-        int | None,
-        typer.Option(help="Local Dask worker processes (default: one per core; 0: serial)."),
-    ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Use an existing Dask cluster at tcp://HOST:PORT.")
-    ] = None,
+    workers: Workers = None,
+    scheduler: Scheduler = None,
     spread_operating_point: Annotated[
         bool,
         typer.Option(help="Run every test at its own operating point (Pc 25-35 bar, MR 4-5.5)."),

@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Scheduler, Workers
+
 
 def check(
     campaign: Annotated[Path, typer.Argument(help="Campaign folder (campaign.toml + tests).")],
@@ -19,13 +21,8 @@ def check(
         Path | None, typer.Option(help="Also write both settings side by side to this .rrd.")
     ] = None,
     force: Annotated[bool, typer.Option(help="Replace an existing --rrd file.")] = False,
-    workers: Annotated[
-        int | None,
-        typer.Option(help="Local Dask worker processes (default: one per core; 0: serial)."),
-    ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Use an existing Dask cluster at tcp://HOST:PORT.")
-    ] = None,
+    workers: Workers = None,
+    scheduler: Scheduler = None,
 ) -> None:
     """Re-run every archived test under NEW and CURRENT; exit 0 when NEW raises no alarm on a
     nominal test and misses no annotated anomaly, 1 otherwise."""

@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Scheduler, Workers
+
 
 def sweep(
     campaign: Annotated[Path, typer.Argument(help="Campaign folder (campaign.toml + tests).")],
@@ -23,13 +25,8 @@ def sweep(
     out: Annotated[Path, typer.Option(help="Output folder (sweep.csv, summary, plot).")] = Path(
         "sweep"
     ),
-    workers: Annotated[
-        int | None,
-        typer.Option(help="Local Dask worker processes (default: one per core; 0: serial)."),
-    ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Use an existing Dask cluster at tcp://HOST:PORT.")
-    ] = None,
+    workers: Workers = None,
+    scheduler: Scheduler = None,
 ) -> None:
     """Run every test of CAMPAIGN at each (lambda, delta) and tabulate annotated faults
     detected against alarm events per nominal firing."""
