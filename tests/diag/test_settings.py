@@ -71,5 +71,6 @@ def test_with_cusum_paper_setting():
             assert p.delta == s.get(name, sec).sigma
     # the paper's setting gives many false alarms per firing at 1 kHz, the default design few
     assert min(paper.expected_false_alarms().values()) > 10
-    assert max(s.expected_false_alarms().values()) <= s.general.target_false_alarms * 1.0001
+    # the design target is bench-wide: the residuals' expected false alarms add up to it
+    assert sum(s.expected_false_alarms().values()) <= s.general.target_false_alarms * 1.0001
     assert s.with_cusum(persist_s=0.2).get("PI", "M").persist_s == 0.2

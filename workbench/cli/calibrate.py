@@ -14,7 +14,7 @@ def calibrate(
     force: Annotated[bool, typer.Option("--force", help="Replace an existing file.")] = False,
     target: Annotated[
         float | None,
-        typer.Option(help="Expected false alarms per firing per residual (design goal)."),
+        typer.Option(help="Expected false alarms per firing, all residuals together (design goal)."),
     ] = None,
 ) -> None:
     """Identify c0, noise sigmas, mu0, delta, lambda and redline bands on the nominal tests."""
@@ -37,7 +37,7 @@ def calibrate(
     g = settings.general
     typer.echo(
         f"design: at most {g.target_false_alarms:g} expected false alarm(s) per "
-        f"{g.firing_s:g} s firing per residual at {g.rate_hz:g} Hz"
+        f"{g.firing_s:g} s firing over all residuals at {g.rate_hz:g} Hz"
     )
     typer.echo(f"{'residual':<12} {'lambda':>9} {'expected/test':>14} {'observed/test':>14}")
     for row in report:

@@ -68,7 +68,9 @@ class General:
     start_s: float = 3.0  # steady state from about 5 s file time = 3 s after ignition
     stop_s: float = math.inf  # disarm at this test time; inf: never
     end_margin_s: float = 1.5  # archived tests: also disarm this long before the last sample
-    target_false_alarms: float = 0.05  # expected false alarms per firing, per residual
+    # expected false alarms per firing for the whole bench (all residuals of all branches
+    # together); each residual gets an equal share (union bound)
+    target_false_alarms: float = 0.05
     firing_s: float = 145.0  # armed duration of a firing used for the design [s]
     rate_hz: float = 1000.0  # sample rate used for the design [Hz]
 
@@ -232,9 +234,13 @@ class Settings:
 
     def with_designed_lambda(self, target: float | None = None) -> Settings:
         """A copy where every residual's ``lambda`` is the smallest (>= 2) giving at most
-        ``target`` expected false alarms per firing (default ``general.target_false_alarms``)."""
+        ``target`` expected false alarms per firing **over all residuals together** (default
+        ``general.target_false_alarms``): each of the n residuals is designed for target / n,
+        so by the union bound the bench-wide figure is at most ``target``."""
         g = self.general
-        goal = g.target_false_alarms if target is None else target
+        total = g.target_false_alarms if target is None else target
+        n_residuals = sum(len(self.table(name)) for name in ("PI", "KF-P", "KF-T"))
+        goal = total / max(n_residuals, 1)
         out = self
         for name in ("PI", "KF-P", "KF-T"):
             table = {
