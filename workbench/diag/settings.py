@@ -130,7 +130,7 @@ class KFTSettings(_Cusum):
     rho_v2_kg: float = _RHO_V2_KG  # rho V2 [kg]
     h0: float = 1.0  # initial H [s^-1]
     var_h0: float = 1.0  # initial variance of H [s^-2]
-    qh: float = 1e-2  # random walk of H: std after one second [s^-1 s^-0.5]
+    qh: float = 3e-4  # random walk of H: std after one second [s^-1 s^-0.5]
     qt: float = 0.05  # model error on T2: std after one second [K s^-0.5]
     sigma_q: float = 6e-3  # flow noise std [kg/s]
     sigma_t_in: float = _SIGMA_T_K  # T_in noise std [K]
