@@ -116,7 +116,7 @@ def _fx_kft(rho_v):
 
 @pytest.mark.parametrize("rate_hz", [1000.0, 100.0])
 def test_kft_matches_filterpy(rate_hz, make_synth):
-    rec = make_synth(n=int(6 * rate_hz), rate_hz=rate_hz, sections=("M",), seed=4)
+    rec = make_synth(n=int(10 * rate_hz), rate_hz=rate_hz, sections=("M",), seed=4)
     s = default_settings(rate_hz)
     k = s.get("KF-T", "M")
     tr = build("KF-T", "M", s).run(rec)
@@ -124,6 +124,8 @@ def test_kft_matches_filterpy(rate_hz, make_synth):
     q, ti, tw, to = (rec[c] for c in ("M.Q", "M.T_in", "M.T_wall", "M.T_out"))
     fx = _fx_kft(k.rho_v2_kg)
     ekf = _EKF(fx)
+    window = s.general  # build() arms from start_s to the end (no shutdown margin)
+    assert t[0] < window.start_s < t[-1]  # both regimes of qh are exercised
 
     def steps(i, x):
         dt = t[i] - t[i - 1]
@@ -147,7 +149,9 @@ def test_kft_matches_filterpy(rate_hz, make_synth):
         g = [dinput(0, 1e-6), dinput(1, 1e-3), dinput(2, 1e-3)]
         var_u = [k.sigma_q**2, k.sigma_t_in**2, k.sigma_t_wall**2]
         q00 = sum(gi * gi * v for gi, v in zip(g, var_u, strict=True)) + k.qt**2 * dt
-        return u, F, np.diag([q00, k.qh**2 * dt])
+        # H's random walk is fast outside the arming window, slow inside (both covered here)
+        qh = k.qh if window.start_s <= t[i] < window.stop_s else k.qh_warmup
+        return u, F, np.diag([q00, qh**2 * dt])
 
     ref = _drive(
         ekf, (to[0], k.h0), np.diag([k.sigma_t_out**2, k.var_h0]), to, k.sigma_t_out**2, steps

@@ -41,22 +41,26 @@ def test_l1_not_flagged_by_hydraulic_diagnosers(transient_s, simulate_fault, sim
 
 @pytest.mark.parametrize("transient_s", [0.01, 2.0])
 def test_kft_on_l1_as_measured(transient_s, simulate_fault, sim_settings):
-    """Measured (docs/diagnosers.md): T_wall is an input of Eq. 11, so the simulated L1 keeps
-    the thermal balance consistent. With calibrated settings KF-T at most blips on the quick
-    L1 (a few samples on one branch, within 1 s of onset: the lag between the wall
-    thermocouple and the water probes) and stays silent on the slow one. The redlines flag
-    the wall temperature."""
+    """Measured (docs/diagnosers.md): T_wall is an input of Eq. 11, but the water probes and
+    the wall thermocouple respond with different lags, so a max L1 leaves a transient in the
+    KF-T innovation on every branch: flagged within 1.5 s of the end of the ramp, quick or
+    slow (the paper: KF-T good on abrupt failures, on slow ones only for the most intense L1),
+    not for the whole test (H re-adapts). The redlines flag the wall temperature."""
     rec = simulate_fault("L1", transient_s, 0.5, ONSET_S)
     traces = _by_key(run_diagnosers(rec, sim_settings, diagnosers=["KF-T", "redline"]))
-    kft = [traces[f"KF-T/{s}"] for s in ("M", "V1", "V2", "V3", "T")]
-    if transient_s == 2.0:
-        assert not any(tr.flag.any() for tr in kft)
-    for tr in kft:
-        assert tr.flag.mean() < 0.005  # no sustained detection
-        if tr.first_alarm_s is not None:
-            assert ONSET_S <= tr.first_alarm_s <= ONSET_S + 1.0
+    for section in ("M", "V1", "V2", "V3", "T"):
+        tr = traces[f"KF-T/{section}"]
+        assert tr.first_alarm_s is not None, section
+        assert ONSET_S <= tr.first_alarm_s <= ONSET_S + transient_s + 1.5, section
+        assert tr.flag.mean() < 0.3, section  # a transient detection, not a sustained one
     assert traces["redline/V2"].first_alarm_s is not None
     assert traces["redline/V2"].first_alarm_s > ONSET_S
+
+
+def test_kft_silent_on_low_l1(simulate_fault, sim_settings):
+    """A 10 % L1 stays inside KF-T's threshold on every branch (measured: no flag)."""
+    rec = simulate_fault("L1", 0.01, 0.1, ONSET_S)
+    assert not any(tr.flag.any() for tr in run_diagnosers(rec, sim_settings, diagnosers=["KF-T"]))
 
 
 def test_kfp_at_100hz(simulate_fault):

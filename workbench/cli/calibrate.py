@@ -14,7 +14,7 @@ def calibrate(
     force: Annotated[bool, typer.Option("--force", help="Replace an existing file.")] = False,
     target: Annotated[
         float | None,
-        typer.Option(help="Expected false alarms per firing, all residuals together (design goal)."),
+        typer.Option(help="Expected false alarms per firing, all residuals together."),
     ] = None,
 ) -> None:
     """Identify c0, noise sigmas, mu0, delta, lambda and redline bands on the nominal tests."""

@@ -345,8 +345,8 @@ def kfp_run(
 # =========================================================================================
 # KF-T: EKF on dT2/dt = q (T_in - T2)/(rho V2) + H (T_wall - T2), dH/dt = 0 (paper Eq. 11)
 # =========================================================================================
-P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT = range(7, 16)
-N_KFT_P = 16
+P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT, P_QHW = range(7, 17)
+N_KFT_P = 17
 
 
 @njit(cache=True, nogil=True)
@@ -424,7 +424,9 @@ def kft_step(
                 + (g_tw * prm[P_SIGTW]) ** 2
                 + prm[P_QT] * dt
             )
-            _kf_propagate(state, x0_new, f00, f01, q00, prm[P_QH] * dt)
+            # H follows quickly while disarmed (start-up heating), slowly while monitoring
+            q11 = (prm[P_QH] if armed else prm[P_QHW]) * dt
+            _kf_propagate(state, x0_new, f00, f01, q00, q11)
         else:
             status = MISSING
         if math.isnan(t_out):

@@ -38,7 +38,7 @@ class KFT(KernelDiagnoser):
         prm = super().parameters()
         s = self.settings
         prm[k.P_RHOV], prm[k.P_H0], prm[k.P_VARH0] = s.rho_v2_kg, s.h0, s.var_h0
-        prm[k.P_QH], prm[k.P_QT] = s.qh**2, s.qt**2
+        prm[k.P_QH], prm[k.P_QHW], prm[k.P_QT] = s.qh**2, s.qh_warmup**2, s.qt**2
         prm[k.P_SIGQT], prm[k.P_SIGTIN] = s.sigma_q, s.sigma_t_in
         prm[k.P_SIGTW], prm[k.P_RTOUT] = s.sigma_t_wall, s.sigma_t_out**2
         return prm

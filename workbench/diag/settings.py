@@ -5,8 +5,8 @@ Layout (``docs/diagnosers.md`` lists every key)::
     [general]            start_s, stop_s, end_margin_s, target_false_alarms, firing_s, rate_hz
     [PI.V2]              c0, v0, c_ref, memory_s, sigma_y, + CUSUM keys
     [KF-P.V2]            b, d0, var_d0, qd_rel, sigma_q, sigma_p1, sigma_p2, + CUSUM keys
-    [KF-T.V2]            rho_v2_kg, h0, var_h0, qh, qt, sigma_q, sigma_t_in, sigma_t_wall,
-                         sigma_t_out, + CUSUM keys
+    [KF-T.V2]            rho_v2_kg, h0, var_h0, qh, qh_warmup, qt, sigma_q, sigma_t_in,
+                         sigma_t_wall, sigma_t_out, + CUSUM keys
     [redline.V2]         min_time_s, p1_min, p1_max, ..., t_wall_max
 
 CUSUM keys of every residual: ``mu0``, ``sigma`` (residual noise std on a nominal interval;
@@ -130,7 +130,8 @@ class KFTSettings(_Cusum):
     rho_v2_kg: float = _RHO_V2_KG  # rho V2 [kg]
     h0: float = 1.0  # initial H [s^-1]
     var_h0: float = 1.0  # initial variance of H [s^-2]
-    qh: float = 3e-4  # random walk of H: std after one second [s^-1 s^-0.5]
+    qh: float = 3e-4  # random walk of H while armed: std after one second [s^-1 s^-0.5]
+    qh_warmup: float = 1e-2  # the same outside the arming window (H converges in start-up)
     qt: float = 0.05  # model error on T2: std after one second [K s^-0.5]
     sigma_q: float = 6e-3  # flow noise std [kg/s]
     sigma_t_in: float = _SIGMA_T_K  # T_in noise std [K]
