@@ -210,6 +210,23 @@ def kfp_predict(
 
 
 @njit(cache=True, nogil=True)
+def _kf_start(
+    state: np.ndarray, z: float, x1_0: float, var_x1_0: float, r_meas: float, t: float
+) -> float:
+    """First measurement of a two-state filter: x = [z, x1_0], P = diag(R, var_x1_0).
+
+    Returns WARMUP (no innovation yet), or MISSING and no start when ``z`` is NaN.
+    """
+    if math.isnan(z):
+        return MISSING
+    state[X_X0], state[X_X1] = z, x1_0
+    state[X_P00], state[X_P01], state[X_P11] = r_meas, 0.0, var_x1_0
+    state[X_INIT] = 1.0
+    state[X_T] = t
+    return WARMUP
+
+
+@njit(cache=True, nogil=True)
 def _kf_update(state: np.ndarray, z: float, r_meas: float) -> tuple[float, float]:
     """Scalar measurement update with H = [1, 0], Joseph form; returns (y, S)."""
     p00, p01, p11 = state[X_P00], state[X_P01], state[X_P11]
@@ -259,14 +276,7 @@ def kfp_step(
     status = OK
     y, s = np.nan, np.nan
     if state[X_INIT] == 0.0:  # first measurement: x = [z, d0], no innovation yet
-        status = WARMUP
-        if math.isnan(p2):
-            status = MISSING
-        else:
-            state[X_X0], state[X_X1] = p2, prm[P_D0]
-            state[X_P00], state[X_P01], state[X_P11] = r_meas, 0.0, prm[P_VARD0]
-            state[X_INIT] = 1.0
-            state[X_T] = t
+        status = _kf_start(state, p2, prm[P_D0], prm[P_VARD0], r_meas, t)
         dt = 0.0
         qq, p1u = q, p1
     else:
@@ -396,14 +406,7 @@ def kft_step(
     status = OK
     y, s = np.nan, np.nan
     if state[X_INIT] == 0.0:  # first measurement: x = [z, H0], no innovation yet
-        status = WARMUP
-        if math.isnan(t_out):
-            status = MISSING
-        else:
-            state[X_X0], state[X_X1] = t_out, prm[P_H0]
-            state[X_P00], state[X_P01], state[X_P11] = r_meas, 0.0, prm[P_VARH0]
-            state[X_INIT] = 1.0
-            state[X_T] = t
+        status = _kf_start(state, t_out, prm[P_H0], prm[P_VARH0], r_meas, t)
         dt = 0.0
     else:
         dt = t - state[X_T]
