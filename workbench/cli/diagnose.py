@@ -33,12 +33,12 @@ def diagnose(
         refuse_overwrite(out, force)
     result = diagnose_path(path, settings_file)
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
+    skipped = dict(result.skipped)
     for test_id, rows in result.summaries:
         flagged = [r for r in rows if r["first_alarm_s"] is not None]
-        if not flagged:
-            typer.echo(f"{test_id}: no flag")
-            continue
-        typer.echo(f"{test_id}:")
+        typer.echo(f"{test_id}: no flag" if not flagged else f"{test_id}:")
+        if skipped.get(test_id):
+            typer.echo(f"  not run, channels missing: {_skipped_text(skipped[test_id])}")
         for r in flagged:
             typer.echo(
                 f"  {r['key']:<12} first alarm {r['first_alarm_s']:8.3f} s   "
@@ -49,3 +49,10 @@ def diagnose(
 
         write_traces_parquet(out, result.tables, result.settings)
         typer.echo(f"wrote {out}")
+
+
+def _skipped_text(missing: dict[str, tuple[str, ...]], most: int = 6) -> str:
+    """``PI/V2 (V2.P2, V2.Q), ...`` for the first ``most`` diagnosers, then a count."""
+    items = [f"{key} ({', '.join(chs)})" for key, chs in missing.items()]
+    more = f", and {len(items) - most} more" if len(items) > most else ""
+    return ", ".join(items[:most]) + more

@@ -22,7 +22,14 @@ from workbench.diag.settings import Settings, default_settings
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
-__all__ = ["DIAGNOSERS", "DiagnoseResult", "build", "diagnose_path", "run_diagnosers"]
+__all__ = [
+    "DIAGNOSERS",
+    "DiagnoseResult",
+    "build",
+    "diagnose_path",
+    "missing_inputs",
+    "run_diagnosers",
+]
 
 #: Registry: diagnoser name -> class (constructor ``(section, settings, general)``).
 DIAGNOSERS: dict[str, type] = {"PI": PI, "KF-P": KFP, "KF-T": KFT, "redline": Redline}
@@ -46,6 +53,44 @@ def build(
     return cls(section, settings.get(name, section), general)
 
 
+def _lacking(name: str, channels: Iterable[str], record: TestRecord) -> tuple[str, ...]:
+    """Channels a diagnoser needs that ``record`` lacks; () when it can run (a redline runs
+    on whatever of its channels are present, so it lacks something only when all are absent)."""
+    absent = tuple(c for c in channels if c not in record)
+    if name == "redline" and len(absent) < len(tuple(channels)):
+        return ()
+    return absent
+
+
+def _requested(
+    sections: Iterable[str] | None, diagnosers: Iterable[str] | None
+) -> tuple[list[str], list[str]]:
+    names = list(DIAGNOSERS) if diagnosers is None else list(diagnosers)
+    secs = list(SECTIONS) if sections is None else list(sections)
+    for sec in secs:
+        if sec not in SECTIONS:
+            raise WorkbenchError(None, f"unknown section {sec!r} (known: {', '.join(SECTIONS)})")
+    return names, secs
+
+
+def missing_inputs(
+    record: TestRecord,
+    sections: Iterable[str] | None = None,
+    diagnosers: Iterable[str] | None = None,
+) -> dict[str, tuple[str, ...]]:
+    """``"<diagnoser>/<section>"`` -> the channels it needs that ``record`` lacks: the
+    diagnosers :func:`run_diagnosers` skips on this record."""
+    names, secs = _requested(sections, diagnosers)
+    settings = default_settings()
+    out = {}
+    for name in names:
+        for sec in secs:
+            lacking = _lacking(name, build(name, sec, settings).channels, record)
+            if lacking:
+                out[f"{name}/{sec}"] = lacking
+    return out
+
+
 def run_diagnosers(
     record: TestRecord,
     settings: Settings | None = None,
@@ -59,19 +104,12 @@ def run_diagnosers(
     whatever channels are present). ``workers``: threads (default: one per core; the
     kernels release the GIL); ``1`` runs everything in the calling thread."""
     settings = default_settings(record.sample_rate_hz) if settings is None else settings
-    names = list(DIAGNOSERS) if diagnosers is None else list(diagnosers)
-    secs = list(SECTIONS) if sections is None else list(sections)
-    for sec in secs:
-        if sec not in SECTIONS:
-            raise WorkbenchError(None, f"unknown section {sec!r} (known: {', '.join(SECTIONS)})")
+    names, secs = _requested(sections, diagnosers)
     jobs = []
     for name in names:
         for sec in secs:
             d = build(name, sec, settings, record)
-            if name == "redline":
-                if any(c in record for c in d.channels):
-                    jobs.append(d)
-            elif all(c in record for c in d.channels):
+            if not _lacking(name, d.channels, record):
                 jobs.append(d)
     if workers is None:
         workers = min(len(jobs), os.cpu_count() or 1)
@@ -92,6 +130,8 @@ class DiagnoseResult:
     settings_hash: str
     summaries: list[tuple[str, list[dict[str, Any]]]] = field(default_factory=list)
     tables: list[dict[str, np.ndarray]] = field(default_factory=list)
+    #: per test, the diagnosers not run for lack of channels (see :func:`missing_inputs`)
+    skipped: list[tuple[str, dict[str, tuple[str, ...]]]] = field(default_factory=list)
 
 
 def _settings_for(path: Path, settings_file: Path | None) -> tuple[Settings, str]:
@@ -129,15 +169,23 @@ def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> 
     result = DiagnoseResult(settings, source, settings_hash(settings))
     if path.is_dir():
         campaign = open_campaign(path)
-        records: list[tuple[str, Callable[[], TestRecord]]] = [
-            (e.id, partial(campaign.load, e.id)) for e in campaign.entries
+        records: list[tuple[str, Path, Callable[[], TestRecord]]] = [
+            (e.id, campaign.path_of(e.id), partial(campaign.load, e.id)) for e in campaign.entries
         ]
     else:
-        records = [(path.stem, partial(load_test, path))]
-    for test_id, load in records:
+        records = [(path.stem, path, partial(load_test, path))]
+    for test_id, file, load in records:
         record = load()
         test_id = record.meta.test_id or test_id
         traces = run_diagnosers(record, settings)
+        if not traces:
+            raise WorkbenchError(
+                file,
+                "no diagnoser can run: no branch has the channels they need "
+                "(PI and KF-P: <branch>.P1, .P2, .Q; KF-T: .Q, .T_in, .T_wall, .T_out); "
+                "check the names or the campaign's [tags] mapping",
+            )
+        result.skipped.append((test_id, missing_inputs(record)))
         result.summaries.append((test_id, summary_rows(traces)))
         result.tables.append(traces_columns(test_id, traces))
     return result
