@@ -303,6 +303,8 @@ def kfp_step(
             status = MISSING
         elif status == OK and no_root:
             status = NO_ROOT
+        # the report-and-update tail is written out in each filter on purpose: moving it into
+        # a shared helper measured 25 % slower batch runs (benchmarks/diagnose.py)
         if status == OK:
             out[OUT_EST] = state[X_X0]
             out[OUT_VAR] = state[X_P00]
