@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 from workbench import diag
 from workbench.campaign import open_campaign
 from workbench.cli.main import app
+from workbench.diag.calibrate import calibrate_on_nominal
 from workbench.diag.settings import save_settings
 from workbench.record import Fault
 from workbench.replay import layout, logger, readback, viewer
@@ -81,7 +82,8 @@ def test_replay_campaign_default_output_and_summary(campaign: Path, tmp_path: Pa
 
     # the real diagnosers' outputs are in the file, on the same test_time, at float32
     camp = open_campaign(campaign)
-    settings = diag.calibrate([camp.load("T01")])
+    # the same settings as `workbench calibrate`: nominal tests plus the [reference] tables
+    settings, _ = calibrate_on_nominal(camp)
     props = readback.read_properties(rrd)
     assert props["settings_A"]["hash"] == diag.settings_hash(settings)
     assert props["settings_A"]["source"] == "calibrated on 1 nominal test"

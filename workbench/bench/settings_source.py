@@ -36,12 +36,11 @@ def settings_from_file(label: str, path: str | Path) -> LabelledSettings:
 def settings_for_campaign(label: str, campaign: Campaign) -> LabelledSettings:
     """Calibrated on the campaign's nominal tests, or the defaults when it has none."""
     from workbench import diag
+    from workbench.diag.calibrate import calibrate_on_nominal
 
-    nominal = [e.id for e in campaign.entries if e.nominal]
+    settings, nominal = calibrate_on_nominal(campaign)
     if nominal:
-        settings = diag.calibrate([campaign.load(tid) for tid in nominal])
         source = f"calibrated on {len(nominal)} nominal test" + ("s" if len(nominal) > 1 else "")
     else:
-        settings = diag.default_settings()
         source = "defaults (no nominal test to calibrate on)"
     return LabelledSettings(label, source, settings, diag.settings_hash(settings))

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,7 +31,16 @@ from workbench.diag.settings import Settings, default_settings
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
-__all__ = ["calibrate", "calibrate_campaign", "calibration_report", "noise_sigma"]
+if TYPE_CHECKING:
+    from workbench.campaign import Campaign
+
+__all__ = [
+    "calibrate",
+    "calibrate_campaign",
+    "calibrate_on_nominal",
+    "calibration_report",
+    "noise_sigma",
+]
 
 _TEMPERATURES = ("T_in", "T_out", "T_wall")
 
@@ -233,14 +242,26 @@ def calibration_report(records: Iterable[TestRecord], settings: Settings) -> lis
     return out
 
 
-def calibrate_campaign(folder: str | Path, **options: Any) -> tuple[Settings, list[str]]:
-    """Settings calibrated on a campaign's nominal tests (``nominal = true``) with its
-    ``[reference.<section>]`` tables; returns the settings and the ids of the tests used."""
-    from workbench.campaign import open_campaign
+def calibrate_on_nominal(campaign: Campaign, **options: Any) -> tuple[Settings, list[str]]:
+    """Settings for a campaign's tests: calibrated on its nominal tests (``nominal = true``)
+    with its ``[reference.<section>]`` tables, or the uncalibrated defaults when it has no
+    nominal test. Returns the settings and the ids of the tests used (empty: defaults).
 
-    campaign = open_campaign(folder)
+    The one place where ``replay``, ``diagnose``, ``check`` and ``sweep`` get their settings
+    when no settings file is given."""
     ids = [e.id for e in campaign.entries if e.nominal is True]
     if not ids:
-        raise WorkbenchError(Path(folder), "no test marked nominal = true to calibrate on")
+        return options.get("base") or default_settings(), []
     records = [campaign.load(i) for i in ids]
     return calibrate(records, reference=campaign.info.reference, **options), ids
+
+
+def calibrate_campaign(folder: str | Path, **options: Any) -> tuple[Settings, list[str]]:
+    """Settings calibrated on a campaign folder's nominal tests (see
+    :func:`calibrate_on_nominal`); a campaign without a nominal test is an error."""
+    from workbench.campaign import open_campaign
+
+    settings, ids = calibrate_on_nominal(open_campaign(folder), **options)
+    if not ids:
+        raise WorkbenchError(Path(folder), "no test marked nominal = true to calibrate on")
+    return settings, ids

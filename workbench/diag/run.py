@@ -135,25 +135,23 @@ class DiagnoseResult:
 
 
 def _settings_for(path: Path, settings_file: Path | None) -> tuple[Settings, str]:
-    from workbench.campaign import find_campaign_of
-    from workbench.diag.calibrate import calibrate_campaign
+    from workbench.campaign import find_campaign_of, open_campaign
+    from workbench.diag.calibrate import calibrate_on_nominal
     from workbench.diag.settings import load_settings
 
     if settings_file is not None:
         return load_settings(settings_file), str(settings_file)
-    folder: Path | None = None
     if path.is_dir():
-        folder = path
+        campaign = open_campaign(path)
     else:
         found = find_campaign_of(path)
-        folder = found[0].root if found is not None else None
-    if folder is not None:
-        from workbench.campaign import open_campaign
-
-        if any(e.nominal is True for e in open_campaign(folder).entries):
-            settings, ids = calibrate_campaign(folder)
-            return settings, f"calibrated on nominal test(s) {', '.join(ids)}"
-    return default_settings(), "defaults (uncalibrated)"
+        if found is None:
+            return default_settings(), "defaults (uncalibrated)"
+        campaign = found[0]
+    settings, ids = calibrate_on_nominal(campaign)
+    if not ids:
+        return settings, "defaults (uncalibrated)"
+    return settings, f"calibrated on nominal test(s) {', '.join(ids)}"
 
 
 def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> DiagnoseResult:

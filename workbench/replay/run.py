@@ -9,13 +9,13 @@ file is kept unless ``force``.
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from workbench.campaign import Campaign
 from workbench.channels import SECTIONS
 from workbench.diag.base import Trace
 from workbench.errors import WorkbenchError
@@ -110,7 +110,7 @@ class ReplaySource:
     tests: list[tuple[str, Callable[[], TestRecord], str]]
     facts: dict[str, object]
     single_test: str | None = None
-    nominal_loaders: list[Callable[[], TestRecord]] = field(default_factory=list)
+    campaign: Campaign | None = None  # the campaign the tests belong to (settings calibration)
 
 
 def open_source(path: str | Path) -> ReplaySource:
@@ -130,8 +130,7 @@ def open_source(path: str | Path) -> ReplaySource:
             return lambda: camp.load(tid)
 
         tests = [(e.id, loader(e.id), e.file) for e in camp.entries]
-        nominal = [loader(e.id) for e in camp.entries if e.nominal]
-        return ReplaySource(camp.name, tests, facts, nominal_loaders=nominal)
+        return ReplaySource(camp.name, tests, facts, campaign=camp)
     found = find_campaign_of(path)
     if found is None:
         return ReplaySource(
@@ -141,13 +140,12 @@ def open_source(path: str | Path) -> ReplaySource:
             single_test=path.stem,
         )
     camp, entry = found
-    nominal = [functools.partial(camp.load, e.id) for e in camp.entries if e.nominal]
     return ReplaySource(
         camp.name,
         [(entry.id, lambda: camp.load(entry.id), entry.file)],
         _campaign_facts(camp),
         single_test=entry.id,
-        nominal_loaders=nominal,
+        campaign=camp,
     )
 
 

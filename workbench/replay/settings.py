@@ -49,12 +49,14 @@ def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[
                 )
             )
         return runs
-    if source.nominal_loaders:
-        records = [load() for load in source.nominal_loaders]
-        settings = diag.calibrate(records)
-        origin = f"calibrated on {len(records)} nominal test" + ("s" if len(records) > 1 else "")
+    from workbench.diag.calibrate import calibrate_on_nominal
+
+    settings, ids = (
+        calibrate_on_nominal(source.campaign) if source.campaign else (diag.default_settings(), [])
+    )
+    if ids:
+        origin = f"calibrated on {len(ids)} nominal test" + ("s" if len(ids) > 1 else "")
     else:
-        settings = diag.default_settings()
         origin = "defaults"
     return [
         SettingsRun("A", origin, settings, diag.settings_hash(settings), settings_text(settings))
