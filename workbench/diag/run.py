@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.channels import SECTIONS
+from workbench.channels import SECTIONS, branch_channel
 from workbench.diag.base import Trace
 from workbench.diag.kfp import KFP
 from workbench.diag.kft import KFT
@@ -32,7 +32,12 @@ __all__ = [
 ]
 
 #: Registry: diagnoser name -> class (constructor ``(section, settings, general)``).
-DIAGNOSERS: dict[str, type] = {"PI": PI, "KF-P": KFP, "KF-T": KFT, "redline": Redline}
+DIAGNOSERS: dict[str, type[PI | KFP | KFT | Redline]] = {
+    "PI": PI,
+    "KF-P": KFP,
+    "KF-T": KFT,
+    "redline": Redline,
+}
 
 
 def build(
@@ -53,11 +58,13 @@ def build(
     return cls(section, settings.get(name, section), general)
 
 
-def _lacking(name: str, channels: Iterable[str], record: TestRecord) -> tuple[str, ...]:
-    """Channels a diagnoser needs that ``record`` lacks; () when it can run (a redline runs
-    on whatever of its channels are present, so it lacks something only when all are absent)."""
+def _lacking(name: str, section: str, record: TestRecord) -> tuple[str, ...]:
+    """Channels diagnoser ``name`` needs on ``section`` that ``record`` lacks; () when it can
+    run (a redline runs on whatever of its channels are present, so it lacks something only
+    when all are absent)."""
+    channels = [branch_channel(section, sig) for sig in DIAGNOSERS[name].signals]
     absent = tuple(c for c in channels if c not in record)
-    if name == "redline" and len(absent) < len(tuple(channels)):
+    if name == "redline" and len(absent) < len(channels):
         return ()
     return absent
 
@@ -67,6 +74,11 @@ def _requested(
 ) -> tuple[list[str], list[str]]:
     names = list(DIAGNOSERS) if diagnosers is None else list(diagnosers)
     secs = list(SECTIONS) if sections is None else list(sections)
+    for name in names:
+        if name not in DIAGNOSERS:
+            raise WorkbenchError(
+                None, f"unknown diagnoser {name!r} (known: {', '.join(DIAGNOSERS)})"
+            )
     for sec in secs:
         if sec not in SECTIONS:
             raise WorkbenchError(None, f"unknown section {sec!r} (known: {', '.join(SECTIONS)})")
@@ -81,11 +93,10 @@ def missing_inputs(
     """``"<diagnoser>/<section>"`` -> the channels it needs that ``record`` lacks: the
     diagnosers :func:`run_diagnosers` skips on this record."""
     names, secs = _requested(sections, diagnosers)
-    settings = default_settings()
     out = {}
     for name in names:
         for sec in secs:
-            lacking = _lacking(name, build(name, sec, settings).channels, record)
+            lacking = _lacking(name, sec, record)
             if lacking:
                 out[f"{name}/{sec}"] = lacking
     return out
@@ -105,12 +116,12 @@ def run_diagnosers(
     kernels release the GIL); ``1`` runs everything in the calling thread."""
     settings = default_settings(record.sample_rate_hz) if settings is None else settings
     names, secs = _requested(sections, diagnosers)
-    jobs = []
-    for name in names:
-        for sec in secs:
-            d = build(name, sec, settings, record)
-            if not _lacking(name, d.channels, record):
-                jobs.append(d)
+    jobs = [
+        build(name, sec, settings, record)
+        for name in names
+        for sec in secs
+        if not _lacking(name, sec, record)
+    ]
     if workers is None:
         workers = min(len(jobs), os.cpu_count() or 1)
     if workers <= 1 or len(jobs) <= 1:
