@@ -27,7 +27,13 @@ import numpy as np
 
 from workbench.channels import SECTIONS, branch_channel
 from workbench.diag.cusum import long_run_sigma
-from workbench.diag.settings import Settings, default_settings
+from workbench.diag.settings import (
+    NOMINAL_VOLUME2_M3,
+    NOMINAL_WAVE_SPEED_M_S,
+    WATER_DENSITY_KG_M3,
+    Settings,
+    default_settings,
+)
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
@@ -113,8 +119,8 @@ def _calibrate_models(
     kfp = s.get("KF-P", sec)
     b = kfp.b
     if "wave_speed_m_s" in ref or "volume2_m3" in ref:
-        a_m_s = ref.get("wave_speed_m_s", 1000.0)
-        b = a_m_s**2 / ref.get("volume2_m3", 3.0e-4)
+        a_m_s = ref.get("wave_speed_m_s", NOMINAL_WAVE_SPEED_M_S)
+        b = a_m_s**2 / ref.get("volume2_m3", NOMINAL_VOLUME2_M3)
     d0 = b * c_ls
     s = s.with_section(
         "KF-P",
@@ -129,7 +135,9 @@ def _calibrate_models(
     kft = s.get("KF-T", sec)
     rho_v = kft.rho_v2_kg
     if "volume2_m3" in ref or "density_kg_m3" in ref:
-        rho_v = ref.get("density_kg_m3", 1000.0) * ref.get("volume2_m3", 3.0e-4)
+        rho_v = ref.get("density_kg_m3", WATER_DENSITY_KG_M3) * ref.get(
+            "volume2_m3", NOMINAL_VOLUME2_M3
+        )
     okt = ok & np.isfinite(x["T_in"]) & np.isfinite(x["T_out"]) & np.isfinite(x["T_wall"])
     a = np.maximum(x["Q"][okt], 0.0) / rho_v
     dw = x["T_wall"][okt] - x["T_out"][okt]

@@ -55,8 +55,12 @@ NOMINAL_FLOW_KG_S: dict[str, float] = {"M": 1.5, "V1": 1.2, "V2": 1.2, "V3": 1.2
 _DP_NOM_PA = 15e5  # nominal orifice pressure drop P1 - P2 [Pa]
 _SIGMA_P_PA = 5000.0  # pressure sensor noise (0.05 bar)
 _SIGMA_T_K = 0.3  # temperature sensor noise
-_B_NOM = 1000.0**2 / 3.0e-4  # b = a^2 / V2 [Pa s^-1 (kg/s)^-1]
-_RHO_V2_KG = 1000.0 * 3.0e-4  # rho V2 [kg]
+#: A priori geometry when a campaign gives no ``[reference]``: SPEC section 1.
+NOMINAL_WAVE_SPEED_M_S = 1000.0  # effective wave speed a (hoses)
+NOMINAL_VOLUME2_M3 = 3.0e-4  # cavity 2 volume V2
+WATER_DENSITY_KG_M3 = 1000.0
+_B_NOM = NOMINAL_WAVE_SPEED_M_S**2 / NOMINAL_VOLUME2_M3  # b = a^2 / V2 [Pa s^-1 (kg/s)^-1]
+_RHO_V2_KG = WATER_DENSITY_KG_M3 * NOMINAL_VOLUME2_M3  # rho V2 [kg]
 #: The false-alarm design tolerates an error of mu0 of this many ``mu0_se``.
 MU0_MARGIN = 3.0
 
