@@ -15,6 +15,8 @@ are damped, not amplified.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -25,7 +27,7 @@ from workbench.sim.combustion import (
     chamber_rate_constant,
     interp_clamped,
 )
-from workbench.sim.sequence import supply_pressure_pa, valve_opening
+from workbench.sim.sequence import smoothstep, supply_pressure_pa, valve_opening
 from workbench.sim.thermal import gas_ha
 from workbench.sim.water import N_BRANCH_AUX, N_BRANCH_STATES, Q_NOM, branch_rhs
 
@@ -34,9 +36,15 @@ __all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT", "G"]
 # indices of the global parameter vector
 G_SUPPLY, G_DRAIN, G_TIN, G_WATER_RAMP, G_IGN, G_IGN_RAMP, G_SHUT, G_SHUT_RAMP = range(8)
 G_AMB, G_PC_REF, G_VC, G_AT, G_WALL_FRAC = range(8, 13)
-# per feed line (GOX at 13, GH2 at 18): RT/V, G_reg, k_valve = A Gamma / sqrt(RT), P_set, spare
+# per feed line (GOX at 13, GH2 at 18): RT/V, G_reg, k_valve = A Gamma / sqrt(RT), P_set,
+# P_set after the throttle step (equal to P_set without one)
 G_LINE0 = 13
-G_LEN = 23
+# realistic profile (all zero, the step at +inf, in the ideal one): supply drift [Pa/s], two
+# ripple components (amplitude [Pa], angular frequency [rad/s], phase), inlet temperature drift
+# [K/s], throttle step start and ramp [s] (file time)
+G_SUPPLY_DRIFT, G_RIP_A1, G_RIP_W1, G_RIP_PH1, G_RIP_A2, G_RIP_W2, G_RIP_PH2 = range(23, 30)
+G_TIN_DRIFT, G_STEP, G_STEP_RAMP = range(30, 33)
+G_LEN = 33
 G = {"len": G_LEN}
 
 N_TRUTH_PER_BRANCH = 6  # P1, P2, Q (inlet), T_in, T_out (= T2), T_wall
@@ -45,6 +53,25 @@ N_COMB_AUX = 3  # T_ad core, c*, T_gas at the wall
 
 # fault codes of the kernel's fault table rows [code, branch, onset_file_s, transient_s, intensity]
 CODE_L1, CODE_L2, CODE_L3 = 1.0, 2.0, 3.0
+
+
+@njit(cache=True)
+def _supply_pa(t_s: float, g) -> float:
+    """Supply pressure [Pa] at file time ``t_s``: the regulated set point with its ripple and
+    drift, established over the water valve's opening."""
+    varied = (
+        g[G_SUPPLY]
+        + g[G_SUPPLY_DRIFT] * t_s
+        + g[G_RIP_A1] * math.sin(g[G_RIP_W1] * t_s + g[G_RIP_PH1])
+        + g[G_RIP_A2] * math.sin(g[G_RIP_W2] * t_s + g[G_RIP_PH2])
+    )
+    return supply_pressure_pa(t_s, varied, g[G_DRAIN], g[G_WATER_RAMP])
+
+
+@njit(cache=True)
+def _water_in_k(t_s: float, g) -> float:
+    """Water inlet temperature [K] at file time ``t_s`` (with its drift)."""
+    return g[G_TIN] + g[G_TIN_DRIFT] * t_s
 
 
 @njit(cache=True)
@@ -110,16 +137,18 @@ def _fault_shares(t_s, faults, n_branch, leak, out_share):
 
 
 @njit(cache=True)
-def _combustion_step(comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, new):
+def _combustion_step(comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, step, new):
     """One implicit step of the feed lines and the chamber, in closed form (in place).
 
-    Returns the valve flows and the mixture ratio at the new time (m_ox, m_f, MR)."""
+    ``step`` (0..1) is the progress of the throttle step. Returns the valve flows and the
+    mixture ratio at the new time (m_ox, m_f, MR)."""
     for j in range(2):
         o = G_LINE0 + 5 * j
         share = opening * (fuel_share if j == 1 else 1.0)
         hst = c_n * comb[j] + c_p * comb_prev[j]
+        p_set = g[o + 3] + step * (g[o + 4] - g[o + 3])
         # P' = RT/V (G (P_set - P) - share k_v P), linear in P
-        new[j] = (hst + gam * h * g[o] * g[o + 1] * g[o + 3]) / (
+        new[j] = (hst + gam * h * g[o] * g[o + 1] * p_set) / (
             1.0 + gam * h * g[o] * (g[o + 1] + share * g[o + 2])
         )
     m_ox = opening * g[G_LINE0 + 2] * new[0]
@@ -214,16 +243,17 @@ def _sample(
     nb = bp.shape[0]
     f, aux, jac = ws[0], ws[6], ws[7]
     _fault_shares(t_s, faults, nb, leak, out_share)
-    ps = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
+    ps = _supply_pa(t_s, g)
+    t_in = _water_in_k(t_s, g)
     for b in range(nb):
         p = bp[b]
         ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
-        branch_rhs(x[b], p, ps, g[G_DRAIN], g[G_TIN], leak[b], out_share[b], ha, t_gas, f, jac, aux)
+        branch_rhs(x[b], p, ps, g[G_DRAIN], t_in, leak[b], out_share[b], ha, t_gas, f, jac, aux)
         r0 = b * N_TRUTH_PER_BRANCH
         truth[r0 + 0, k] = x[b, 0]
         truth[r0 + 1, k] = x[b, 2]
         truth[r0 + 2, k] = aux[0]
-        truth[r0 + 3, k] = g[G_TIN]
+        truth[r0 + 3, k] = t_in
         truth[r0 + 4, k] = x[b, 3]
         truth[r0 + 5, k] = x[b, 4]
         a0 = b * N_BRANCH_AUX
@@ -288,12 +318,13 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
                 gam, c_n, c_p = 2.0 / 3.0, 4.0 / 3.0, -1.0 / 3.0
             fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
             opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
+            step = smoothstep((t_s - g[G_STEP]) / g[G_STEP_RAMP])
             m_ox, m_f, mr = _combustion_step(
-                comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, new
+                comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, step, new
             )
             t_gas = interp_clamped(g[G_WALL_FRAC] * mr, MR_TABLE, T_AD_TABLE_K)
-            inputs[0] = supply_pressure_pa(t_s, g[G_SUPPLY], g[G_DRAIN], g[G_WATER_RAMP])
-            inputs[1], inputs[2], inputs[6] = g[G_DRAIN], g[G_TIN], t_gas
+            inputs[0] = _supply_pa(t_s, g)
+            inputs[1], inputs[2], inputs[6] = g[G_DRAIN], _water_in_k(t_s, g), t_gas
             for b in range(nb):
                 inputs[3], inputs[4] = leak[b], out_share[b]
                 inputs[5] = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], bp[b, 14])

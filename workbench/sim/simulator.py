@@ -26,16 +26,30 @@ from workbench.sim.integrate import (
     G_LEN,
     G_LINE0,
     G_PC_REF,
+    G_RIP_A1,
     G_SHUT,
     G_SHUT_RAMP,
+    G_STEP,
+    G_STEP_RAMP,
     G_SUPPLY,
+    G_SUPPLY_DRIFT,
     G_TIN,
+    G_TIN_DRIFT,
     G_VC,
     G_WALL_FRAC,
     G_WATER_RAMP,
     run_kernel,
 )
 from workbench.sim.params import BenchParams, default_bench
+from workbench.sim.profile import (
+    IDEAL,
+    ThrottleStep,
+    Variation,
+    check_profile,
+    draw_variation,
+    hold_slow_channels,
+    varied_bench,
+)
 from workbench.sim.sensors import apply_sensor_fault, first_order_lag, lag_tau_s, noise_sigma
 from workbench.sim.water import N_BRANCH_AUX, pack_branch
 
@@ -61,7 +75,10 @@ class SimSpec:
 
     ``duration_s`` is the test time after ignition; the record covers file time
     ``[0, ignition_s + duration_s]``. ``max_step_s`` bounds the integrator sub-step
-    (each sample is split into ``ceil(1 / (rate_hz max_step_s))`` sub-steps).
+    (each sample is split into ``ceil(1 / (rate_hz max_step_s))`` sub-steps). ``profile`` is
+    one of :data:`workbench.sim.profile.PROFILES` (``ideal``: the a-priori bench; the others
+    draw a test-to-test variation from ``seed``); ``throttle`` moves the operating point
+    within the firing.
     """
 
     test_id: str = "T01"
@@ -76,6 +93,8 @@ class SimSpec:
     max_step_s: float = 5.0e-4
     newton_tol: float = 1.0e-10
     noise: bool = True
+    profile: str = IDEAL
+    throttle: ThrottleStep | None = None
 
     @property
     def n_samples(self) -> int:
@@ -125,9 +144,25 @@ def _check_spec(spec: SimSpec) -> None:
             "outside the bench envelope (5-50 bar, MR 1-8)",
         )
     check_faults(spec.faults, where=where, duration_s=spec.duration_s)
+    check_profile(spec.profile)
+    step = spec.throttle
+    if step is not None:
+        to = step.to
+        if not (5.0 <= to.pc_bar <= 50.0 and 1.0 <= to.mr <= 8.0):
+            raise WorkbenchError(
+                None,
+                f"{where}: throttle step to Pc {to.pc_bar} bar, MR {to.mr} "
+                "outside the bench envelope (5-50 bar, MR 1-8)",
+            )
+        if not (0.0 <= step.at_s < spec.duration_s and step.ramp_s > 0.0):
+            raise WorkbenchError(
+                None,
+                f"{where}: throttle step at {step.at_s} s (ramp {step.ramp_s} s) must start "
+                f"within the test (0 to {spec.duration_s} s) with a positive ramp",
+            )
 
 
-def _globals(spec: SimSpec, bench: BenchParams) -> np.ndarray:
+def _globals(spec: SimSpec, bench: BenchParams, var: Variation | None = None) -> np.ndarray:
     g = np.zeros(G_LEN)
     seq, comb = bench.sequence, bench.combustion
     g[G_SUPPLY], g[G_DRAIN], g[G_TIN] = bench.supply_pa, bench.drain_pa, bench.water_in_k
@@ -143,8 +178,20 @@ def _globals(spec: SimSpec, bench: BenchParams) -> np.ndarray:
         comb.wall_mixture_fraction,
     )
     setpoints = regulator_setpoints_pa(spec.operating_point, comb)
+    stepped = setpoints
+    g[G_STEP], g[G_STEP_RAMP] = math.inf, 1.0
+    if spec.throttle is not None:
+        stepped = regulator_setpoints_pa(spec.throttle.to, comb)
+        g[G_STEP] = spec.throttle.at_s + spec.ignition_s
+        g[G_STEP_RAMP] = spec.throttle.ramp_s
+    if var is not None:
+        g[G_SUPPLY_DRIFT] = var.supply_drift_pa / end_s
+        for i, (amp_pa, f_hz, phase) in enumerate(var.ripple[:2]):
+            g[G_RIP_A1 + 3 * i : G_RIP_A1 + 3 * i + 3] = (amp_pa, 2.0 * math.pi * f_hz, phase)
+        g[G_TIN_DRIFT] = var.water_in_drift_k / end_s
     for j, (line, p_set) in enumerate(zip((comb.gox, comb.gh2), setpoints, strict=True)):
         o = G_LINE0 + 5 * j
+        g[o + 4] = stepped[j]
         rt = line.gas_constant_j_kg_k * line.temperature_k
         g[o] = rt / line.volume_m3
         g[o + 1] = line.regulator_conductance_s_m
@@ -163,16 +210,19 @@ def _feed_nominal(spec: SimSpec, bench: BenchParams) -> dict[str, float]:
     return {"GOX": m_tot * op.mr / (1 + op.mr), "GH2": m_tot / (1 + op.mr)}
 
 
-def integrate_truth(spec: SimSpec, bench: BenchParams) -> tuple[np.ndarray, np.ndarray, int, int]:
+def integrate_truth(
+    spec: SimSpec, bench: BenchParams, var: Variation | None = None
+) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Run the compiled integrator: (truth rows in :func:`truth_channels` order, internal rows,
-    Newton solves that did not converge, Newton iterations in all)."""
+    Newton solves that did not converge, Newton iterations in all). ``bench`` holds the true
+    parameters (already varied for a realistic test); ``var`` the supply and inlet variation."""
     bp = np.stack([pack_branch(b, bench) for b in bench.branches])
     n = spec.n_samples
     truth = np.empty((len(truth_channels()), n))
     aux = np.empty((len(SECTIONS) * N_BRANCH_AUX + len(_COMBUSTION_INTERNAL), n))
     failures, iterations = run_kernel(
         bp,
-        _globals(spec, bench),
+        _globals(spec, bench, var),
         fault_table(spec.faults, spec.ignition_s),
         n,
         1.0 / spec.rate_hz,
@@ -186,10 +236,16 @@ def integrate_truth(spec: SimSpec, bench: BenchParams) -> tuple[np.ndarray, np.n
 
 
 def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
-    """Simulate one test (see :class:`SimSpec`); deterministic for a given spec and seed."""
+    """Simulate one test (see :class:`SimSpec`); deterministic for a given spec and seed.
+
+    ``bench`` is the a-priori bench; a realistic profile simulates a variation of it drawn from
+    the seed (:attr:`SimResult.params` holds the true parameters of the test)."""
     _check_spec(spec)
     bench = bench or default_bench()
-    truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench)
+    var = draw_variation(spec.profile, spec.seed, bench)
+    if var is not None:
+        bench = varied_bench(bench, var)
+    truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench, var)
     order = truth_channels()
     index = {c: i for i, c in enumerate(order)}
     truth_data = truth_rows[[index[c] for c in ALL_CHANNELS]]
@@ -202,10 +258,10 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
         nominal=not spec.faults,
         operating_point=spec.operating_point,
         faults=spec.faults,
-        extra={"generator": "workbench.sim", "seed": spec.seed, "rate_hz": spec.rate_hz},
+        extra=_extra(spec, var),
     )
     truth = TestRecord(t, truth_data, ALL_CHANNELS, meta)
-    measured = _measure(spec, bench, t, truth)
+    measured = _measure(spec, bench, t, truth, var)
     internal_names = (
         tuple(f"{s}.{sig}" for s in SECTIONS for sig in INTERNAL_SIGNALS)
         + _COMBUSTION_INTERNAL
@@ -224,19 +280,50 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     )
 
 
-def _measure(spec: SimSpec, bench: BenchParams, t: np.ndarray, truth: TestRecord) -> np.ndarray:
-    """Sensor outputs: lag, noise (seeded, channel by channel), MR from the measured flows,
-    then the sensor faults."""
+def _extra(spec: SimSpec, var: Variation | None) -> dict[str, object]:
+    """``meta.extra`` of a simulated test (the ideal profile's keys are frozen)."""
+    extra: dict[str, object] = {
+        "generator": "workbench.sim",
+        "seed": spec.seed,
+        "rate_hz": spec.rate_hz,
+    }
+    if spec.profile != IDEAL:
+        extra["profile"] = spec.profile
+    if var is not None:
+        extra.update(var.summary())
+        if var.slow_rates_hz:
+            extra["channel_rates_hz"] = dict(var.slow_rates_hz)
+    if spec.throttle is not None:
+        to = spec.throttle.to
+        extra["throttle"] = {"at_s": spec.throttle.at_s, "ramp_s": spec.throttle.ramp_s,
+                             "pc_bar": to.pc_bar, "mr": to.mr}  # fmt: skip
+    return extra
+
+
+def _measure(
+    spec: SimSpec,
+    bench: BenchParams,
+    t: np.ndarray,
+    truth: TestRecord,
+    var: Variation | None = None,
+) -> np.ndarray:
+    """Sensor outputs: lag, noise (seeded, channel by channel), offsets, MR from the measured
+    flows, the sensor faults, then the acquisition of the slow channels (held samples)."""
     rng = np.random.default_rng(spec.seed)
     fault_rng = np.random.default_rng([spec.seed, 1])
     dt_s = 1.0 / spec.rate_hz
     feed_nom = _feed_nominal(spec, bench)
     out = np.empty_like(truth.data)
     for i, name in enumerate(ALL_CHANNELS):
-        y = first_order_lag(truth.data[i], dt_s, lag_tau_s(name, bench))
+        tau_s = lag_tau_s(name, bench) if var is None else var.lag_s.get(name, 0.0)
+        y = first_order_lag(truth.data[i], dt_s, tau_s)
         sigma = noise_sigma(name, bench, feed_nom)
+        if var is not None:
+            sigma *= var.noise_scale[name]
         if spec.noise and sigma > 0:
             y = y + rng.normal(0.0, sigma, y.size)
+        if var is not None:
+            y = y + var.offsets.get(name, 0.0)
         out[i] = y
     i_mr = ALL_CHANNELS.index("chamber.MR")
     q_ox = out[ALL_CHANNELS.index("GOX.Q")]
@@ -248,4 +335,6 @@ def _measure(spec: SimSpec, bench: BenchParams, t: np.ndarray, truth: TestRecord
             assert f.channel is not None
             i = ALL_CHANNELS.index(f.channel)
             out[i] = apply_sensor_fault(out[i], t, f, fault_rng)
+    if var is not None and var.slow_rates_hz:
+        out = hold_slow_channels(out, ALL_CHANNELS, spec.rate_hz, var.slow_rates_hz)
     return out
