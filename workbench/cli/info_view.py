@@ -19,7 +19,9 @@ def _num(x: float) -> str:
     return "-" if math.isnan(x) else f"{x:.6g}"
 
 
-def _channels_table(title: str, channels: tuple[ChannelSummary, ...]) -> Table:
+def _channels_table(
+    title: str, channels: tuple[ChannelSummary, ...], rates: tuple[dict[str, float], ...] = ()
+) -> Table:
     table = Table(title=title, title_justify="left")
     for name, justify in (
         ("channel", "left"),
@@ -27,10 +29,13 @@ def _channels_table(title: str, channels: tuple[ChannelSummary, ...]) -> Table:
         ("min", "right"),
         ("max", "right"),
         ("missing %", "right"),
+        ("rate Hz", "right"),
     ):
         table.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
     for c in channels:
-        table.add_row(c.name, c.unit or "-", _num(c.min), _num(c.max), f"{c.missing_pct:.2f}")
+        seen = sorted({f"{r[c.name]:.4g}" for r in rates if c.name in r}, key=float)
+        rate = "-" if not seen else seen[0] if len(seen) == 1 else f"{seen[0]}-{seen[-1]}"
+        table.add_row(c.name, c.unit or "-", _num(c.min), _num(c.max), f"{c.missing_pct:.2f}", rate)
     return table
 
 
@@ -70,7 +75,9 @@ def campaign_view(console: Console, d: Description) -> None:
         )
     console.print(tests)
     console.print(
-        _channels_table("channels (over all tests, SI units)", merge_channels(list(d.tests)))
+        _channels_table(
+            "channels (over all tests, SI units)", merge_channels(list(d.tests)), d.rates_hz
+        )
     )
 
 
@@ -88,4 +95,6 @@ def test_view(console: Console, d: Description) -> None:
         + (f"; operating point: {s.operating_point}" if s.operating_point else "")
     )
     console.print(f"ground truth: {_truth(s)}")
-    console.print(_channels_table(f"channels ({len(s.channels)}, SI units)", s.channels))
+    console.print(
+        _channels_table(f"channels ({len(s.channels)}, SI units)", s.channels, d.rates_hz)
+    )

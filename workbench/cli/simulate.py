@@ -32,8 +32,19 @@ def simulate(
     ] = None,
     fmt: Annotated[str, typer.Option("--format", help="mcap, parquet or csv.")] = "mcap",
     preset: Annotated[
-        str | None, typer.Option("--preset", help="A ready-made campaign (campaign_2014).")
+        str | None,
+        typer.Option(
+            "--preset", help="A ready-made campaign (campaign_2014, campaign_2015_realistic)."
+        ),
     ] = None,
+    profile: Annotated[
+        str,
+        typer.Option(
+            "--profile",
+            help="ideal, realistic (test-to-test variation) or realistic-held (slow channels "
+            "held on the record's time base); see docs/model.md.",
+        ),
+    ] = "ideal",
     force: Annotated[bool, typer.Option("--force", help="Replace existing files.")] = False,
 ) -> None:
     """Simulate tests (water circuit, feed lines, chamber, failures, sensors) into OUT_DIR."""
@@ -41,13 +52,15 @@ def simulate(
     from workbench.sim.campaign import simulate_campaign
     from workbench.sim.failures import parse_fault_spec
     from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
+    from workbench.sim.profile import check_profile
 
+    check_profile(profile)
     faults = tuple(parse_fault_spec(text) for text in fault or ())
     if preset is not None:
-        if faults or tests is not None or duration is not None:
+        if faults or tests is not None or duration is not None or profile != "ideal":
             raise WorkbenchError(
                 None,
-                "--preset fixes its tests: --tests, --duration and "
+                "--preset fixes its tests: --tests, --duration, --profile and "
                 "--fault cannot be combined with it",
             )
         specs = preset_specs(preset, rate_hz=rate, seed=seed)
@@ -62,6 +75,7 @@ def simulate(
             0 if seed is None else seed,
             faults,
             name,
+            profile,
         )
         description, date = "simulated tests (workbench simulate)", None
     toml_path = simulate_campaign(

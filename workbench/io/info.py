@@ -10,6 +10,7 @@ from workbench.campaign import CAMPAIGN_FILE, CampaignInfo, find_campaign_of, op
 from workbench.campaign import load_test as _load_test
 from workbench.errors import WorkbenchError
 from workbench.io.summary import TestSummary, summarise
+from workbench.record import TestRecord
 
 __all__ = ["Description", "describe"]
 
@@ -23,6 +24,7 @@ class Description:
     files: tuple[str, ...]
     tests: tuple[TestSummary, ...]
     in_campaign: str = ""
+    rates_hz: tuple[dict[str, float], ...] = ()  # per test: channel -> effective rate [Hz]
 
 
 def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
@@ -33,14 +35,13 @@ def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
         raise WorkbenchError(path, "no such file or folder")
     if path.is_dir():
         campaign = open_campaign(path)
-        summaries = tuple(
-            summarise(campaign.load(e.id, required=required)) for e in campaign.entries
-        )
+        records = [campaign.load(e.id, required=required) for e in campaign.entries]
         return Description(
             path=path,
             campaign=campaign.info,
             files=tuple(e.file for e in campaign.entries),
-            tests=summaries,
+            tests=tuple(summarise(r) for r in records),
+            rates_hz=tuple(_rates(r) for r in records),
         )
     record = _load_test(path, required=required)
     found = find_campaign_of(path)
@@ -49,5 +50,12 @@ def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
         campaign=None,
         files=(path.name,),
         tests=(summarise(record),),
+        rates_hz=(_rates(record),),
         in_campaign="" if found is None else f"{found[0].name} ({path.parent / CAMPAIGN_FILE})",
     )
+
+
+def _rates(record: TestRecord) -> dict[str, float]:
+    from workbench.rates import channel_rates
+
+    return {name: r.rate_hz for name, r in channel_rates(record).items()}

@@ -13,9 +13,17 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.record import Fault, OperatingPoint
+from workbench.sim.profile import REALISTIC, ThrottleStep
 from workbench.sim.simulator import SimSpec
 
-__all__ = ["PRESETS", "campaign_2014", "default_specs", "preset_specs", "PRESET_INFO"]
+__all__ = [
+    "PRESETS",
+    "campaign_2014",
+    "campaign_2015_realistic",
+    "default_specs",
+    "preset_specs",
+    "PRESET_INFO",
+]
 
 
 def campaign_2014(rate_hz: float = 100.0, seed: int = 2014) -> tuple[SimSpec, ...]:
@@ -88,14 +96,76 @@ def campaign_2014(rate_hz: float = 100.0, seed: int = 2014) -> tuple[SimSpec, ..
     )
 
 
+def campaign_2015_realistic(rate_hz: float = 500.0, seed: int = 2015) -> tuple[SimSpec, ...]:
+    """A bench-like campaign with the realistic profile: 60 s firings, six nominal ones at
+    different operating points (T06 with a throttle step 28 -> 36 bar at 30 s), L3 leaks on V1
+    and V3 at low, mid and max, quick and slow, one L2 on V2 and three sensor faults. Each test
+    draws its own orifice coefficients, supply, inlet temperature, offsets, noise and lags."""
+    op = OperatingPoint
+    nominal = [
+        (op(30.0, 4.5), "nominal, reference operating point"),
+        (op(25.0, 4.0), "nominal, low Pc"),
+        (op(36.0, 4.8), "nominal, high Pc, high MR"),
+        (op(27.0, 4.6), "nominal"),
+        (op(33.0, 4.2), "nominal"),
+    ]
+    rows: list[tuple[OperatingPoint, tuple[Fault, ...], str, ThrottleStep | None]] = [
+        (point, (), text, None) for point, text in nominal
+    ]
+    rows.append(
+        (op(28.0, 4.5), (), "nominal, throttle step 28 -> 36 bar at 30 s",
+         ThrottleStep(30.0, op(36.0, 4.5), 1.0))
+    )  # fmt: skip
+    points = [op(30.0, 4.5), op(27.0, 4.3), op(34.0, 4.7)]
+    k = 0
+    for section in ("V1", "V3"):
+        for transient, ramp_s in (("quick", 0.01), ("slow", 2.0)):
+            for level, intensity in (("low", 0.1), ("mid", 0.3), ("max", 0.5)):
+                onset = 20.0 + 5.0 * (k % 3)
+                fault = Fault("L3", section, onset, ramp_s, intensity)
+                text = f"L3 {section} cavity-1 leak, {level}, {transient}"
+                rows.append((points[k % 3], (fault,), text, None))
+                k += 1
+    rows += [
+        (op(31.0, 4.4), (Fault("L2", "V2", 25.0, 2.0, 0.3),), "L2 V2 outlet obstruction, mid, slow",
+         None),
+        (op(30.0, 4.5), (Fault("drift", "V3", 20.0, 0.0, 0.05, channel="V3.T_out"),),
+         "sensor fault: V3.T_out drifts 0.05 K/s", None),
+        (op(29.0, 4.6), (Fault("stuck", "V1", 25.0, 0.0, 0.0, channel="V1.P2"),),
+         "sensor fault: V1.P2 stuck", None),
+        (op(32.0, 4.4), (Fault("bias", "M", 30.0, 0.01, 0.05, channel="M.Q"),),
+         "sensor fault: M.Q bias +0.05 kg/s", None),
+    ]  # fmt: skip
+    return tuple(
+        SimSpec(
+            test_id=f"R{n + 1:02d}",
+            duration_s=60.0,
+            rate_hz=rate_hz,
+            seed=seed + n,
+            operating_point=point,
+            faults=faults,
+            campaign="campaign_2015_realistic",
+            description=text,
+            profile=REALISTIC,
+            throttle=step,
+        )
+        for n, (point, faults, text, step) in enumerate(rows)
+    )
+
+
 #: campaign-level metadata of each preset: (description, date)
 PRESET_INFO: dict[str, tuple[str, dt.date]] = {
     "campaign_2014": (
         "ATAC-HRM high mixture ratio tests (simulated demo archive)",
         dt.date(2014, 6, 12),
     ),
+    "campaign_2015_realistic": (
+        "bench-like campaign: test-to-test variation, operating points, a throttle step "
+        "(simulated, realistic profile)",
+        dt.date(2015, 5, 20),
+    ),
 }
-PRESETS = {"campaign_2014": campaign_2014}
+PRESETS = {"campaign_2014": campaign_2014, "campaign_2015_realistic": campaign_2015_realistic}
 
 
 def preset_specs(
@@ -119,10 +189,11 @@ def default_specs(
     seed: int,
     faults: tuple[Fault, ...],
     campaign: str,
+    profile: str = "ideal",
 ) -> tuple[SimSpec, ...]:
     """``n_tests`` tests ``T01``...; the first at the reference point (30 bar, MR 4.5), the
     others at operating points drawn from the seed (Pc 25-35 bar, MR 4.0-5.5); every test
-    carries ``faults``; test ``k`` has seed ``seed + k``."""
+    carries ``faults`` and runs the simulation ``profile``; test ``k`` has seed ``seed + k``."""
     specs = []
     for k in range(n_tests):
         if k == 0:
@@ -142,6 +213,7 @@ def default_specs(
                 operating_point=point,
                 faults=faults,
                 campaign=campaign,
+                profile=profile,
             )
         )
     return tuple(specs)
