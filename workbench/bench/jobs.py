@@ -25,9 +25,10 @@ from workbench.bench.metrics import (
     flag_share,
     good_detection_rate,
     lead_time,
+    pre_onset_alarms,
     sanity_check,
 )
-from workbench.bench.report import ANY_SECTION, scored_section
+from workbench.bench.report import ANY_SECTION, DIAGNOSERS, scored_section
 from workbench.bench.scenarios import BenchConfig, Job
 from workbench.record import TestRecord
 
@@ -46,6 +47,7 @@ class JobInput:
     settings: Mapping[str, Any]
     threshold_scales: tuple[float, ...] = ()
     tradeoff_setting: str = "calibrated"
+    record: TestRecord | None = None  # already simulated (a calibration run scored out of sample)
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,28 @@ class JobOutput:
     rows: list[dict[str, Any]]
     tradeoff: list[dict[str, Any]]
     cpu_s: float = 0.0  # CPU time the job took in its process [s] (not part of the results)
+    errors: tuple[str, ...] = ()  # diagnosers that raised on this test (not scored)
+
+
+def _diagnose(record: TestRecord, settings: Any) -> tuple[list[Any], list[str]]:
+    """Every diagnoser's traces; when one raises (a degenerate calibration, e.g. a zero noise
+    sigma on held samples), the others still run and the failure is reported, not scored."""
+    from workbench.channels import SECTIONS
+    from workbench.diag import run_diagnosers
+
+    try:
+        return run_diagnosers(record, settings), []
+    except ArithmeticError:
+        pass
+    traces: list[Any] = []
+    errors: list[str] = []
+    for name in DIAGNOSERS:
+        for section in SECTIONS:
+            try:
+                traces += run_diagnosers(record, settings, sections=[section], diagnosers=[name])
+            except ArithmeticError as e:
+                errors.append(f"{name}/{section}: {type(e).__name__}: {e}")
+    return traces, errors
 
 
 def simulate_job(job: Job) -> TestRecord:
@@ -70,6 +94,7 @@ def simulate_job(job: Job) -> TestRecord:
         faults=() if fault is None else (fault,),
         ignition_s=c.ignition_s,
         campaign="benchmark",
+        profile=c.profile,
     )
     return simulate(spec).record
 
@@ -90,7 +115,7 @@ def _flag_sets(traces: Sequence[Any]) -> dict[tuple[str, str], np.ndarray]:
 def _cell_fields(job: Job) -> dict[str, Any]:
     c = job.cell
     return {"failure": c.failure, "transient": c.transient, "intensity": c.intensity,
-            "seed": job.seed}  # fmt: skip
+            "seed": job.seed, "profile": job.config.profile}  # fmt: skip
 
 
 def _steady_window(config: BenchConfig) -> tuple[float, float]:
@@ -124,6 +149,7 @@ def score_traces(
             "redline_delay_s": redline_delay,
             "fa_events": alarm_events(flags, t, windows.nominal),
             "fa_firing": math.nan if faulty else alarm_events(flags, t, steady),
+            "fa_pre_onset": pre_onset_alarms(flags, t, job.fault, steady[0]),
             "flagged": bool(flag_share(flags, t, windows.failure) > 0.0),
             "first_alarm_s": float(t[raised[0]]) if raised.size else math.nan,
         })  # fmt: skip
@@ -196,9 +222,10 @@ def run_job(inp: JobInput) -> JobOutput:
     """Simulate, check the truth, diagnose under every setting and score (one Dask task)."""
     from workbench.diag import run_diagnosers
 
+    errors: list[str] = []
     cpu0_s = time.process_time()
     job = inp.job
-    record = simulate_job(job)
+    record = inp.record if inp.record is not None else simulate_job(job)
     windows = job.config.windows
     truth = record.meta.faults
     sanity_check(truth, record.t, windows if truth else Windows(windows.nominal),
@@ -208,7 +235,8 @@ def run_job(inp: JobInput) -> JobOutput:
     rows: list[dict[str, Any]] = []
     tradeoff: list[dict[str, Any]] = []
     for name, settings in inp.settings.items():
-        traces = run_diagnosers(record, settings)
+        traces, failed = _diagnose(record, settings)
+        errors += [f"{job.config.profile} {job.test_id} ({name}) {e}" for e in failed]
         rows += score_traces(traces, record.t, job, windows, name)
         if name != inp.tradeoff_setting or not inp.threshold_scales:
             continue
@@ -221,7 +249,7 @@ def run_job(inp: JobInput) -> JobOutput:
                       [tr for tr in run_diagnosers(record, scaled_settings(settings, scale))
                        if tr.diagnoser != REDLINE])  # fmt: skip
             tradeoff += _tradeoff_rows(scaled, record.t, job, windows, scale)
-    return JobOutput(rows, tradeoff, time.process_time() - cpu0_s)
+    return JobOutput(rows, tradeoff, time.process_time() - cpu0_s, tuple(errors))
 
 
 def simulate_nominal(job: Job) -> TestRecord:

@@ -36,6 +36,7 @@ __all__ = [
     "detection_delay",
     "lead_time",
     "alarm_events",
+    "pre_onset_alarms",
     "sanity_check",
 ]
 
@@ -163,6 +164,17 @@ def alarm_events(flags: np.ndarray, t: np.ndarray, window: tuple[float, float]) 
     if g.size == 0:
         return 0
     return int(g[0]) + int(np.count_nonzero(g[1:] & ~g[:-1]))
+
+
+def pre_onset_alarms(
+    flags: np.ndarray, t: np.ndarray, fault: Fault | None, armed_from_s: float
+) -> float:
+    """False alarms of a faulty test: alarm events in ``[armed_from_s, onset)`` (the test is
+    still nominal there; the bench would have been stopped). NaN for a test without a fault or
+    an onset before ``armed_from_s``."""
+    if fault is None or not fault.onset_s > armed_from_s:
+        return math.nan
+    return float(alarm_events(flags, t, (armed_from_s, fault.onset_s)))
 
 
 def sanity_check(

@@ -39,11 +39,12 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "failure", "transient", "intensity", "seed", "diagnoser", "section",
     "gd", "fd", "delay_s", "lead_s",
     "setting", "redline_delay_s", "fa_events", "fa_firing", "flagged", "first_alarm_s",
+    "profile", "fa_pre_onset",
 )  # fmt: skip
 #: Columns of ``tradeoff.csv`` (one row per threshold of the sweep).
 TRADEOFF_COLUMNS: tuple[str, ...] = (
     "failure", "transient", "intensity", "seed", "diagnoser", "section", "scale",
-    "gd", "fd", "fa_events", "fa_firing", "delay_s",
+    "gd", "fd", "fa_events", "fa_firing", "delay_s", "profile",
 )  # fmt: skip
 #: Diagnosers in display order.
 DIAGNOSERS: tuple[str, ...] = ("PI", "KF-P", "KF-T", "redline")
@@ -62,7 +63,7 @@ def scored_section(failure: str) -> str:
 def results_frame(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> pd.DataFrame:
     """Rows as a DataFrame with exactly ``columns``, sorted for a stable file."""
     df = pd.DataFrame(list(rows), columns=list(columns))
-    keys = [c for c in ("setting", "failure", "transient", "intensity", "scale", "seed",
+    keys = [c for c in ("profile", "setting", "failure", "transient", "intensity", "scale", "seed",
                         "diagnoser", "section") if c in df.columns]  # fmt: skip
     return df.sort_values(keys, kind="stable").reset_index(drop=True)
 
@@ -151,17 +152,48 @@ def _lead_table(df: pd.DataFrame, failure: str) -> list[str]:
 
 def _false_alarm_table(df: pd.DataFrame) -> list[str]:
     sub = df[(df.failure == NOMINAL) & (df.section == ANY_SECTION)]
+    pre = df[(df.failure != NOMINAL) & (df.section == ANY_SECTION)]
     header = ["diagnoser", "fd % (nominal window)", "alarm events per nominal firing",
-              "firings with an alarm"]  # fmt: skip
+              "firings with an alarm", "pre-onset alarm events in faulty tests"]  # fmt: skip
     rows = []
     for diag in DIAGNOSERS:
         d = sub[sub.diagnoser == diag]
         if d.empty:
             continue
+        p = pre[pre.diagnoser == diag].fa_pre_onset.dropna()
         rows.append([
             diag, _fmt(float(d.fd.mean()), 2), _fmt(float(d.fa_firing.mean()), 2),
             f"{int((d.fa_firing > 0).sum())}/{len(d)}",
+            f"{int(p.sum())} in {int((p > 0).sum())}/{len(p)} tests" if len(p) else "-",
         ])  # fmt: skip
+    return _md_table(header, rows)
+
+
+def _profiles(results: pd.DataFrame) -> list[str]:
+    """The simulation profiles of the rows, in order of appearance (none for older rows)."""
+    if "profile" not in results:
+        return []
+    return [p for p in dict.fromkeys(results.profile) if isinstance(p, str)]
+
+
+def _profiles_table(results: pd.DataFrame, setting: str) -> list[str]:
+    """L3 gd on V2 per profile beside the paper's Table 1, and the false alarms per firing."""
+    header = ["diagnoser", "profile", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS],
+              "alarms / nominal firing"]  # fmt: skip
+    rows: list[list[str]] = []
+    profiles = _profiles(results)
+    for diag in DIAGNOSERS:
+        if (diag, "gd") in TABLE1_L3:
+            paper = TABLE1_L3[(diag, "gd")]
+            rows.append([diag, "*paper*", *(f"*{v:g}*" for v in paper), ""])
+        for profile in profiles:
+            df = results[(results.profile == profile) & (results.setting == setting)
+                         & (results.diagnoser == diag)]  # fmt: skip
+            l3 = _scored(df, "L3").groupby(["intensity", "transient"]).gd.mean()
+            nominal = df[(df.failure == NOMINAL) & (df.section == ANY_SECTION)]
+            fa = float(nominal.fa_firing.mean()) if not nominal.empty else math.nan
+            rows.append([diag, profile, *(_fmt(l3.get((i, tr), math.nan))
+                                          for i, tr in TABLE1_COLUMNS), _fmt(fa, 2)])  # fmt: skip
     return _md_table(header, rows)
 
 
@@ -211,9 +243,20 @@ def summary_markdown(
         "",
     ]
     sections = [s for s in ("M", "V1", "V2", "V3", "T") if s in set(results.section)]
-    for setting in sorted(set(results.setting)):
+    profiles = _profiles(results)
+    if len(profiles) > 1:
+        for setting in sorted(set(results.setting)):
+            out += [f"## Profiles side by side: L3 gd [%] on V2, setting {setting}", ""]
+            out += _profiles_table(results, setting) + [""]
+    groups = [(p, s) for p in profiles or [None] for s in sorted(set(results.setting))]
+    for profile, setting in groups:
         df = results[results.setting == setting]
-        out += [f"## Setting: {setting}", ""]
+        if profile is not None:
+            df = df[df.profile == profile]
+        if df.empty:
+            continue
+        label = "" if len(profiles) < 2 else f" (profile {profile})"
+        out += [f"## Setting: {setting}{label}", ""]
         out += _false_alarm_caveat(df)
         for failure in FAILURES:
             if (df.failure == failure).any():
@@ -239,9 +282,12 @@ def summary_markdown(
             "",
         ]
         out += _isolation_table(df, sections) + [""]
+    if tradeoff is not None and "profile" in tradeoff and len(set(tradeoff.profile)) > 1:
+        tradeoff = tradeoff[tradeoff.profile == profiles[0]]  # the first profile's sweep
     if tradeoff is not None and not tradeoff.empty:
         out += [
-            "## Trade-off when the threshold varies",
+            "## Trade-off when the threshold varies"
+            + (f" (profile {profiles[0]})" if len(profiles) > 1 else ""),
             "",
             "Every CUSUM threshold lambda * delta of the calibrated setting multiplied by a "
             "scale (1 = calibrated); gd over the six L3 cells on V2, false alarms on the "
@@ -385,8 +431,15 @@ def write_report(
     with atomic_output(out_dir / "summary.md") as tmp:
         tmp.write_text(summary_markdown(results, tradeoff, info) + "\n", encoding="utf-8")
     paths.append(out_dir / "summary.md")
+    profiles = _profiles(results)
     for setting in sorted(set(results.setting)):
-        paths.append(plot_heatmap(results, setting, out_dir / f"heatmap_{setting}.png"))
+        for profile in profiles[1:]:  # the first profile keeps the plain name
+            name = f"heatmap_{profile}_{setting}.png"
+            paths.append(plot_heatmap(results[results.profile == profile], setting, out_dir / name))
+        first = results[results.profile == profiles[0]] if profiles else results
+        paths.append(plot_heatmap(first, setting, out_dir / f"heatmap_{setting}.png"))
     if tradeoff is not None and not tradeoff.empty:
+        if profiles and "profile" in tradeoff:
+            tradeoff = tradeoff[tradeoff.profile == profiles[0]]
         paths.append(plot_tradeoff(tradeoff, out_dir / "tradeoff.png"))
     return paths

@@ -8,13 +8,18 @@
    ``delta`` = each residual's nominal noise sigma, no persistence.
 3. Every job (cell x seed) simulates its test and scores every diagnoser under both settings,
    and re-decides the calibrated setting's CUSUMs with every threshold scaled (the trade-off).
+
+Each simulation profile (``ideal``, ``realistic``, ``realistic-held``) runs the whole matrix.
+A realistic profile is calibrated **leave-one-out**: the pool of nominal runs is the
+calibration runs and the nominal cell's runs; each of them is scored with settings calibrated
+on the others (out of sample), and the faulty runs with settings calibrated on the whole pool.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,10 +34,12 @@ from workbench.bench.scenarios import (
     PC_RANGE_BAR,
     BenchConfig,
     Cell,
+    Job,
     calibration_jobs,
     full_matrix,
     make_jobs,
 )
+from workbench.errors import WorkbenchError
 
 __all__ = ["DEFAULT_SCALES", "BenchmarkResult", "run_benchmark", "paper_setting"]
 
@@ -54,6 +61,36 @@ def paper_setting(settings: Any) -> Any:
     return settings.with_cusum(lambda_=2.0, delta_sigma=1.0, persist_s=0.0)
 
 
+def _leave_one_out_inputs(
+    run: Callable[..., Any],
+    jobs: Sequence[Job],
+    config: BenchConfig,
+    n_calibration: int,
+    scales: tuple[float, ...],
+) -> tuple[list[JobInput], Any, str]:
+    """Inputs of a realistic profile: the nominal pool (calibration runs + the nominal cell's
+    runs) each scored with settings calibrated on the rest of the pool; every faulty job with
+    settings calibrated on the whole pool. Returns (inputs, pool settings, their source)."""
+    from workbench import diag
+
+    nominal = [j for j in jobs if j.cell.is_nominal]
+    pool = list(calibration_jobs(n_calibration, config)) + nominal
+    if len(pool) < 2:
+        raise WorkbenchError(None, "leave-one-out calibration needs at least 2 nominal runs")
+    records = list(run(simulate_nominal, pool))
+    whole = diag.calibrate(records)
+    inputs = [JobInput(j, {"paper": paper_setting(whole), "calibrated": whole}, scales)
+              for j in jobs if not j.cell.is_nominal]  # fmt: skip
+    for k, job in enumerate(pool):
+        rest = diag.calibrate(records[:k] + records[k + 1 :])
+        settings = {"paper": paper_setting(rest), "calibrated": rest}
+        inputs.append(JobInput(job, settings, scales, record=records[k]))
+    source = (f"leave-one-out over {len(pool)} nominal runs ({n_calibration} calibration runs "
+              f"and {len(nominal)} of the nominal cell); faulty runs: calibrated on all of "
+              "them")  # fmt: skip
+    return inputs, whole, source
+
+
 def run_benchmark(
     *,
     cells: Sequence[Cell] | None = None,
@@ -64,36 +101,65 @@ def run_benchmark(
     threshold_scales: Sequence[float] = DEFAULT_SCALES,
     workers: int | None = None,
     scheduler: str | None = None,
+    profiles: Sequence[str] = ("ideal",),
 ) -> BenchmarkResult:
-    """Run the matrix (default: every cell with the nominal one) and return the tables."""
+    """Run the matrix (default: every cell with the nominal one) for every simulation profile
+    and return the tables (rows carry their ``profile``)."""
     from workbench import diag
+    from workbench.sim.profile import IDEAL, check_profile
 
     start = time.perf_counter()
     config = (config or BenchConfig()).validate()
     cells = tuple(cells) if cells is not None else full_matrix()
-    jobs = make_jobs(cells, seeds, config)
+    for p in profiles:
+        check_profile(p)
+    scales = tuple(threshold_scales)
+    outputs = []
+    setting_info: dict[str, str] = {}
+    n_tests = 0
     with job_runner(workers=workers, scheduler=scheduler) as run:
-        if settings_file is not None:
-            base = diag.load_settings(Path(settings_file))
-            base_name, base_source = "custom", str(settings_file)
-        else:
-            cal = calibration_jobs(n_calibration, config)
-            base = diag.calibrate(run(simulate_nominal, cal))
-            base_name = "calibrated"
-            base_source = (f"calibrated on {len(cal)} nominal runs, seeds "
-                           f"{cal[0].seed}..{cal[-1].seed}")  # fmt: skip
-        settings = {"paper": paper_setting(base), base_name: base}
-        inputs = [JobInput(j, settings, tuple(threshold_scales), base_name) for j in jobs]
-        outputs = run(run_job, inputs)
+        for profile in profiles:
+            pconfig = replace(config, profile=profile)
+            jobs = make_jobs(cells, seeds, pconfig)
+            if settings_file is not None:
+                base = diag.load_settings(Path(settings_file))
+                base_name, base_source = "custom", str(settings_file)
+                inputs = [JobInput(j, {"paper": paper_setting(base), base_name: base}, scales,
+                                   base_name) for j in jobs]  # fmt: skip
+            elif profile == IDEAL:
+                cal = calibration_jobs(n_calibration, pconfig)
+                base = diag.calibrate(run(simulate_nominal, cal))
+                base_name = "calibrated"
+                base_source = (f"calibrated on {len(cal)} nominal runs, seeds "
+                               f"{cal[0].seed}..{cal[-1].seed}")  # fmt: skip
+                settings = {"paper": paper_setting(base), base_name: base}
+                inputs = [JobInput(j, settings, scales, base_name) for j in jobs]
+            else:
+                base_name = "calibrated"
+                try:
+                    inputs, base, base_source = _leave_one_out_inputs(
+                        run, jobs, pconfig, n_calibration, scales
+                    )
+                except ArithmeticError as e:  # a degenerate calibration (zero noise sigma)
+                    setting_info[f"profile {profile}"] = (
+                        f"not scored: calibration raised {type(e).__name__}: {e}"
+                    )
+                    continue
+            n_tests += len(inputs)
+            setting_info[f"setting '{base_name}', profile {profile}"] = (
+                f"{base_source} [{diag.settings_hash(base)}]"
+            )
+            outputs += run(run_job, inputs)
     rows = [r for o in outputs for r in o.rows]
     trade = [r for o in outputs for r in o.tradeoff]
     wall_s = time.perf_counter() - start
     job_cpu_s = sum(o.cpu_s for o in outputs)
     w = config.windows
     info = {
+        "profiles": ", ".join(profiles),
         "cells": len(cells),
         "seeds per cell": seeds,
-        "simulated tests": len(jobs),
+        "simulated tests": n_tests,
         "test": f"{config.duration_s:g} s after ignition at {config.rate_hz:g} Hz "
         f"(ignition at {config.ignition_s:g} s file time)",
         "failure onset": f"{config.onset:g} s after ignition",
@@ -101,18 +167,28 @@ def run_benchmark(
             f"one per test, Pc uniform in {PC_RANGE_BAR} bar, MR uniform in {MR_RANGE}"
             if config.spread_operating_point
             else f"all tests at Pc {NOMINAL_POINT.pc_bar:g} bar, MR {NOMINAL_POINT.mr:g}"
+        )
+        + (
+            "; realistic profiles: one per test, Pc uniform in (25, 36) bar, MR in (4.0, 4.8)"
+            if any(p != IDEAL for p in profiles)
+            else ""
         ),
         "windows": f"nominal [{w.nominal[0]:g}, {w.nominal[1]:g}) s, failure "
         f"[{w.failure[0]:g}, {w.failure[1]:g}) s (test time)"
         if w.failure
         else "",
-        f"setting '{base_name}'": f"{base_source} [{diag.settings_hash(base)}]",
-        "setting 'paper'": f"lambda = 2, delta = noise sigma, no persistence "
-        f"[{diag.settings_hash(settings['paper'])}]",
+        **setting_info,
+        "setting 'paper'": "the calibrated references with lambda = 2, delta = noise sigma, "
+        "no persistence",
         "trade-off threshold scales": ", ".join(f"{v:g}" for v in threshold_scales),
         "workers": scheduler or (workers if workers is not None else default_workers()),
         "wall time": f"{wall_s:.1f} s (CPU time in the scored jobs: {job_cpu_s:.1f} s)",
     }
+    errors = [e for o in outputs for e in o.errors]
+    if errors:
+        info["diagnosers that raised (not scored)"] = f"{len(errors)} runs, e.g. " + "; ".join(
+            errors[:3]
+        )
     return BenchmarkResult(
         results_frame(rows, RESULT_COLUMNS),
         results_frame(trade, TRADEOFF_COLUMNS),

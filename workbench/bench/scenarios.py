@@ -140,7 +140,9 @@ class BenchConfig:
     steady state (from ``steady_from_s``, test time) and the failure window clear of the
     shutdown (the last ``shutdown_margin_s`` of the test). With ``spread_operating_point``
     every test runs at its own operating point (:data:`PC_RANGE_BAR`, :data:`MR_RANGE`), as
-    tests do in a real campaign; otherwise all run at :data:`NOMINAL_POINT`.
+    tests do in a real campaign; otherwise all run at :data:`NOMINAL_POINT`. ``profile`` is the
+    simulator's profile (:data:`workbench.sim.profile.PROFILES`); a realistic profile always
+    spreads the operating points over its own ranges (Pc 25-36 bar, MR 4.0-4.8).
     """
 
     duration_s: float = 30.0
@@ -151,6 +153,7 @@ class BenchConfig:
     shutdown_margin_s: float = 2.0
     onset_s: float | None = None
     spread_operating_point: bool = False
+    profile: str = "ideal"
 
     @property
     def onset(self) -> float:
@@ -204,6 +207,10 @@ class Job:
     @property
     def operating_point(self) -> OperatingPoint:
         """:data:`NOMINAL_POINT`, or a point drawn from the job's seed when spread."""
+        if self.config.profile != "ideal":
+            from workbench.sim.profile import draw_operating_point
+
+            return draw_operating_point(self.sim_seed)
         if not self.config.spread_operating_point:
             return NOMINAL_POINT
         rng = np.random.default_rng([self.sim_seed, 1])

@@ -38,6 +38,13 @@ def benchmark(
         bool,
         typer.Option(help="Run every test at its own operating point (Pc 25-35 bar, MR 4-5.5)."),
     ] = False,
+    profile: Annotated[
+        str,
+        typer.Option(
+            help="Simulation profiles, comma-separated: ideal, realistic, realistic-held "
+            "(realistic ones calibrated leave-one-out; see docs/benchmark.md)."
+        ),
+    ] = "ideal",
     force: Annotated[bool, typer.Option(help="Replace an existing results.csv in OUT.")] = False,
 ) -> None:
     """Simulate L1-L3 x quick/slow x low/mid/max (+ nominal) x seeds, run every diagnoser, and
@@ -46,6 +53,9 @@ def benchmark(
     from workbench.bench.scenarios import BenchConfig, parse_cells
     from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite
+    from workbench.sim.profile import check_profile
+
+    profiles = tuple(dict.fromkeys(check_profile(p.strip()) for p in profile.split(",")))
 
     if settings is not None and not settings.is_file():
         raise WorkbenchError(settings, "no such settings file")
@@ -65,6 +75,7 @@ def benchmark(
         n_calibration=calibration_runs,
         workers=workers,
         scheduler=scheduler,
+        profiles=profiles,
     )
     for path in write_benchmark(out, result):
         typer.echo(f"wrote {path}")
