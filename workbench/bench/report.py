@@ -248,7 +248,8 @@ def summary_markdown(
         for setting in sorted(set(results.setting)):
             out += [f"## Profiles side by side: L3 gd [%] on V2, setting {setting}", ""]
             out += _profiles_table(results, setting) + [""]
-    groups = [(p, s) for p in profiles or [None] for s in sorted(set(results.setting))]
+    some: list[str | None] = list(profiles) or [None]
+    groups = [(p, s) for p in some for s in sorted(set(results.setting))]
     for profile, setting in groups:
         df = results[results.setting == setting]
         if profile is not None:
