@@ -283,7 +283,7 @@ def summary_markdown(
             "",
         ]
         out += _isolation_table(df, sections) + [""]
-    if tradeoff is not None and "profile" in tradeoff and len(set(tradeoff.profile)) > 1:
+    if tradeoff is not None and len(profiles) > 1 and "profile" in tradeoff:
         tradeoff = tradeoff[tradeoff.profile == profiles[0]]  # the first profile's sweep
     if tradeoff is not None and not tradeoff.empty:
         out += [
