@@ -61,3 +61,24 @@ def test_realistic_preset_and_info_rates(tmp_path):
     d = describe(tmp_path)
     assert d.rates_hz[0]["V1.T_wall"] == pytest.approx(100.0)
     assert d.rates_hz[0]["V1.P1"] == pytest.approx(500.0)
+
+
+def test_held_test_in_tdms_is_natively_multirate_and_reads_back_held(tmp_path):
+    from nptdms import TdmsFile
+
+    from workbench.campaign import open_campaign
+    from workbench.io import adapter_for
+    from workbench.rates import stream_rates_hz
+
+    spec = SimSpec(test_id="H", duration_s=2.0, rate_hz=500.0, ignition_s=1.0, seed=2,
+                   profile="realistic-held")  # fmt: skip
+    simulate_campaign(tmp_path, "held", [spec], "tdms")
+    path = tmp_path / "H.tdms"
+    groups = {g.name: len(g["t"]) for g in TdmsFile.read(path).groups()}
+    assert groups == {"workbench": 1501, "rate_100Hz": 301}
+    content = adapter_for(path).read(path)
+    rates = stream_rates_hz(content.streams)
+    assert rates["V2.T_out"] == pytest.approx(100.0) and rates["V2.P2"] == pytest.approx(500.0)
+    back = open_campaign(tmp_path).load("H")
+    held = simulate(spec).record
+    assert np.array_equal(back.select(held.channels).data, held.data, equal_nan=True)

@@ -67,27 +67,36 @@ def _leave_one_out_inputs(
     config: BenchConfig,
     n_calibration: int,
     scales: tuple[float, ...],
+    twin: str | None = None,
 ) -> tuple[list[JobInput], Any, str]:
     """Inputs of a realistic profile: the nominal pool (calibration runs + the nominal cell's
     runs) each scored with settings calibrated on the rest of the pool; every faulty job with
-    settings calibrated on the whole pool. Returns (inputs, pool settings, their source)."""
+    settings calibrated on the whole pool. With ``twin`` (a profile name) the calibration sees
+    the pool simulated with that profile (the same seeds, so the same test-to-test variation)
+    and the scoring the job's own profile. Returns (inputs, pool settings, their source)."""
     from workbench import diag
 
     nominal = [j for j in jobs if j.cell.is_nominal]
     pool = list(calibration_jobs(n_calibration, config)) + nominal
     if len(pool) < 2:
         raise WorkbenchError(None, "leave-one-out calibration needs at least 2 nominal runs")
-    records = list(run(simulate_nominal, pool))
+    scored = list(run(simulate_nominal, pool))
+    records = scored
+    if twin is not None:
+        twins = [replace(j, config=replace(j.config, profile=twin)) for j in pool]
+        records = list(run(simulate_nominal, twins))
     whole = diag.calibrate(records)
     inputs = [JobInput(j, {"paper": paper_setting(whole), "calibrated": whole}, scales)
               for j in jobs if not j.cell.is_nominal]  # fmt: skip
     for k, job in enumerate(pool):
         rest = diag.calibrate(records[:k] + records[k + 1 :])
         settings = {"paper": paper_setting(rest), "calibrated": rest}
-        inputs.append(JobInput(job, settings, scales, record=records[k]))
+        inputs.append(JobInput(job, settings, scales, record=scored[k]))
     source = (f"leave-one-out over {len(pool)} nominal runs ({n_calibration} calibration runs "
               f"and {len(nominal)} of the nominal cell); faulty runs: calibrated on all of "
               "them")  # fmt: skip
+    if twin is not None:
+        source += f"; calibrated on the {twin} twins of those runs"
     return inputs, whole, source
 
 
@@ -106,7 +115,7 @@ def run_benchmark(
     """Run the matrix (default: every cell with the nominal one) for every simulation profile
     and return the tables (rows carry their ``profile``)."""
     from workbench import diag
-    from workbench.sim.profile import IDEAL, check_profile
+    from workbench.sim.profile import IDEAL, REALISTIC, REALISTIC_HELD, check_profile
 
     start = time.perf_counter()
     config = (config or BenchConfig()).validate()
@@ -142,9 +151,15 @@ def run_benchmark(
                     )
                 except ArithmeticError as e:  # a degenerate calibration (zero noise sigma)
                     setting_info[f"profile {profile}"] = (
-                        f"not scored: calibration raised {type(e).__name__}: {e}"
+                        f"calibration on its own runs raised {type(e).__name__}: {e}"
                     )
-                    continue
+                    if profile != REALISTIC_HELD:
+                        continue
+                    # score the held exports with settings calibrated on their natively sampled
+                    # twins (what a calibration on the acquisition's own rates would give)
+                    inputs, base, base_source = _leave_one_out_inputs(
+                        run, jobs, pconfig, n_calibration, scales, twin=REALISTIC
+                    )
             n_tests += len(inputs)
             setting_info[f"setting '{base_name}', profile {profile}"] = (
                 f"{base_source} [{diag.settings_hash(base)}]"

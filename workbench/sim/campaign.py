@@ -10,7 +10,9 @@ from workbench.campaign import CAMPAIGN_FILE, CampaignInfo, TestEntry, write_cam
 from workbench.errors import WorkbenchError
 from workbench.io import FORMATS, write_test_file
 from workbench.io.atomic import refuse_overwrite
+from workbench.sim.multirate import write_multirate_tdms
 from workbench.sim.params import BenchParams, default_bench
+from workbench.sim.profile import REALISTIC_HELD
 from workbench.sim.simulator import SimSpec, simulate
 
 __all__ = ["simulate_campaign", "reference_tables"]
@@ -46,7 +48,8 @@ def simulate_campaign(
 ) -> Path:
     """Simulate ``specs`` and write the campaign folder ``out_dir``; returns its ``campaign.toml``.
 
-    Files are ``<test_id>.<fmt>``; ground truth, operating points and seeds go into
+    Files are ``<test_id>.<fmt>`` (a ``realistic-held`` test in TDMS is written natively
+    multi-rate, :mod:`workbench.sim.multirate`); ground truth, operating points and seeds go into
     ``campaign.toml`` (fault onsets in file time). Existing files are refused unless ``force``.
     """
     out = Path(out_dir)
@@ -68,7 +71,10 @@ def simulate_campaign(
     for s in specs:
         result = simulate(s if s.campaign == name else _renamed(s, name), bench)
         file_name = f"{s.test_id}{_EXT[fmt]}"
-        write_test_file(result.record, out / file_name)
+        if fmt == "tdms" and s.profile == REALISTIC_HELD:
+            write_multirate_tdms(result.record, out / file_name)  # natively multi-rate
+        else:
+            write_test_file(result.record, out / file_name)
         entries.append(
             TestEntry.from_meta(
                 result.record.meta, file_name, description=s.description, seed=s.seed
