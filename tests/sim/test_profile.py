@@ -103,3 +103,13 @@ def test_bad_profile_and_step_are_refused():
         simulate(SimSpec(profile="real", **SHORT))
     with pytest.raises(WorkbenchError, match="throttle step"):
         simulate(SimSpec(throttle=ThrottleStep(9.0, OperatingPoint(30.0, 4.5)), **SHORT))
+
+
+def test_narrower_orifice_spread_is_an_option():
+    spec = SimSpec(test_id="N", seed=9, profile="realistic",
+                   ranges=RealisticRanges(orifice_spread=0.01), **SHORT)  # fmt: skip
+    bench = default_bench()
+    params = simulate(spec).params
+    for s in SECTIONS:
+        ratio = params.branch(s).c_orifice / bench.branch(s).c_orifice
+        assert 0.99 <= ratio <= 1.01

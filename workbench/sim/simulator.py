@@ -43,6 +43,7 @@ from workbench.sim.integrate import (
 from workbench.sim.params import BenchParams, default_bench
 from workbench.sim.profile import (
     IDEAL,
+    RealisticRanges,
     ThrottleStep,
     Variation,
     check_profile,
@@ -95,6 +96,7 @@ class SimSpec:
     noise: bool = True
     profile: str = IDEAL
     throttle: ThrottleStep | None = None
+    ranges: RealisticRanges | None = None  # the realistic profile's ranges (None: defaults)
 
     @property
     def n_samples(self) -> int:
@@ -242,7 +244,7 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     the seed (:attr:`SimResult.params` holds the true parameters of the test)."""
     _check_spec(spec)
     bench = bench or default_bench()
-    var = draw_variation(spec.profile, spec.seed, bench)
+    var = draw_variation(spec.profile, spec.seed, bench, spec.ranges)
     if var is not None:
         bench = varied_bench(bench, var)
     truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench, var)
