@@ -50,7 +50,7 @@ def test_summary_puts_profiles_side_by_side_with_the_paper():
                         "gd": gd if failure == "L3" else math.nan, "fd": 0.0,
                         "fa_firing": 1.0 if failure == "nominal" else math.nan,
                         "fa_pre_onset": 3.0 if failure == "L3" else math.nan,
-                        "profile": profile, "flagged": True,
+                        "profile": profile, "flagged": True, "gd_whole": gd,
                     })  # fmt: skip
     md = summary_markdown(results_frame(rows, RESULT_COLUMNS), None, {})
     side = md.split("## Profiles side by side")[1].split("## Setting")[0]
@@ -77,7 +77,7 @@ def test_leave_one_out_benchmark_scores_every_nominal_run_out_of_sample():
     assert sorted(set(nominal.seed)) == [0, 100_000, 100_001]  # the whole pool, each left out
     assert (
         "leave-one-out over 3 nominal runs"
-        in result.info["setting 'calibrated', profile realistic-held"]
+        in result.info["setting 'calibrated', profile realistic"]
     )
     faulty = df[df.failure == "L3"]
     assert faulty.fa_pre_onset.notna().any()

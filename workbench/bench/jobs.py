@@ -150,6 +150,8 @@ def score_traces(
             "fa_events": alarm_events(flags, t, windows.nominal),
             "fa_firing": math.nan if faulty else alarm_events(flags, t, steady),
             "fa_pre_onset": pre_onset_alarms(flags, t, job.fault, steady[0]),
+            "gd_whole": (100.0 * flag_share(flags, t, (onset, steady[1])) if faulty
+                         else math.nan),
             "flagged": bool(flag_share(flags, t, windows.failure) > 0.0),
             "first_alarm_s": float(t[raised[0]]) if raised.size else math.nan,
         })  # fmt: skip

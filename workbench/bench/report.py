@@ -39,7 +39,7 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "failure", "transient", "intensity", "seed", "diagnoser", "section",
     "gd", "fd", "delay_s", "lead_s",
     "setting", "redline_delay_s", "fa_events", "fa_firing", "flagged", "first_alarm_s",
-    "profile", "fa_pre_onset",
+    "profile", "fa_pre_onset", "gd_whole",
 )  # fmt: skip
 #: Columns of ``tradeoff.csv`` (one row per threshold of the sweep).
 TRADEOFF_COLUMNS: tuple[str, ...] = (
@@ -179,21 +179,23 @@ def _profiles(results: pd.DataFrame) -> list[str]:
 def _profiles_table(results: pd.DataFrame, setting: str) -> list[str]:
     """L3 gd on V2 per profile beside the paper's Table 1, and the false alarms per firing."""
     header = ["diagnoser", "profile", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS],
-              "alarms / nominal firing"]  # fmt: skip
+              "alarms / nominal firing", "lowest gd onset-to-disarm"]  # fmt: skip
     rows: list[list[str]] = []
     profiles = _profiles(results)
     for diag in DIAGNOSERS:
         if (diag, "gd") in TABLE1_L3:
             paper = TABLE1_L3[(diag, "gd")]
-            rows.append([diag, "*paper*", *(f"*{v:g}*" for v in paper), ""])
+            rows.append([diag, "*paper*", *(f"*{v:g}*" for v in paper), "", ""])
         for profile in profiles:
             df = results[(results.profile == profile) & (results.setting == setting)
                          & (results.diagnoser == diag)]  # fmt: skip
             l3 = _scored(df, "L3").groupby(["intensity", "transient"]).gd.mean()
+            whole = _scored(df, "L3").gd_whole.min()
             nominal = df[(df.failure == NOMINAL) & (df.section == ANY_SECTION)]
             fa = float(nominal.fa_firing.mean()) if not nominal.empty else math.nan
             rows.append([diag, profile, *(_fmt(l3.get((i, tr), math.nan))
-                                          for i, tr in TABLE1_COLUMNS), _fmt(fa, 2)])  # fmt: skip
+                                          for i, tr in TABLE1_COLUMNS), _fmt(fa, 2),
+                         _fmt(float(whole))])  # fmt: skip
     return _md_table(header, rows)
 
 
