@@ -30,7 +30,7 @@ def simulate(
             "bias:V2.P2:5000:quick@20 (repeatable; every test carries it).",
         ),
     ] = None,
-    fmt: Annotated[str, typer.Option("--format", help="mcap, parquet or csv.")] = "mcap",
+    fmt: Annotated[str, typer.Option("--format", help="mcap, parquet, csv or tdms.")] = "mcap",
     preset: Annotated[
         str | None,
         typer.Option(
