@@ -1,8 +1,11 @@
-"""Campaign folders: ``campaign.toml`` plus one file per test (SPEC section 3).
+"""Campaign folders: ``campaign.toml`` plus one file per test.
 
-``campaign.toml`` is validated strictly: an unknown or mistyped key, or a value of the wrong
-type, is an error naming the file and the key. Fault times in the file are in each test file's
-own time base; in memory (:class:`~workbench.record.Fault`) they are relative to ignition.
+``campaign.toml`` is validated strictly: an unknown or mistyped key, a value of the wrong type, a
+number that is not finite or out of its range, a test id that is not a simple name
+(:data:`workbench.checks.ID_PATTERN`) or a test file outside the campaign folder (unless
+``allow_external_files = true``) is an error naming the file and the key. Fault times in the file
+are in each test file's own time base; in memory (:class:`~workbench.record.Fault`) they are
+relative to ignition.
 """
 
 from __future__ import annotations
@@ -16,11 +19,12 @@ from typing import Any
 
 import tomli_w
 
+from workbench import checks
 from workbench.channels import SECTIONS, si_unit
 from workbench.errors import WorkbenchError
 from workbench.io import read_test_file
 from workbench.io.atomic import atomic_output
-from workbench.record import FAULT_KINDS, Fault, OperatingPoint, TestMeta, TestRecord
+from workbench.record import FAULT_KINDS, SENSOR_FAULTS, Fault, OperatingPoint, TestMeta, TestRecord
 from workbench.units import check_unit
 
 __all__ = [
@@ -38,7 +42,8 @@ __all__ = [
 
 CAMPAIGN_FILE = "campaign.toml"
 
-#: Keys allowed in ``[reference.<section>]``: geometry and reference parameters [SI units].
+#: Keys allowed in ``[reference.<section>]``: geometry and reference parameters [SI units]; each
+#: must be a finite number > 0.
 REFERENCE_KEYS: dict[str, str] = {
     "volume1_m3": "cavity 1 volume [m^3]",
     "volume2_m3": "cavity 2 volume [m^3]",
@@ -105,6 +110,7 @@ class CampaignInfo:
     units: Mapping[str, str] = field(default_factory=dict)
     reference: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     tests: tuple[TestEntry, ...] = ()
+    allow_external_files: bool = False
 
 
 # --- parsing ---------------------------------------------------------------------------------
@@ -131,7 +137,9 @@ class _Checker:
             if key not in allowed:
                 hint = _closest(key, allowed)
                 raise self.fail(
-                    where, f"unknown key {key!r}" + (f" (did you mean {hint!r}?)" if hint else "")
+                    where,
+                    f"unknown key {checks.excerpt(key)}"
+                    + (f" (did you mean {hint!r}?)" if hint else ""),
                 )
         for key in required:
             if key not in table:
@@ -147,7 +155,16 @@ class _Checker:
         return value
 
     def number(self, value: Any, where: str) -> float:
-        return float(self.typed(value, (int, float), where))
+        """A finite number of moderate magnitude (:func:`workbench.checks.finite`)."""
+        return checks.finite(self.typed(value, (int, float), where), where, self.path)
+
+    def positive(self, value: Any, where: str) -> float:
+        """A finite number > 0."""
+        return checks.positive(self.typed(value, (int, float), where), where, self.path)
+
+    def in_range(self, value: Any, where: str, low: float, high: float) -> float:
+        """A finite number in ``[low, high]``."""
+        return checks.in_range(self.typed(value, (int, float), where), where, low, high, self.path)
 
     def table(self, value: Any, where: str) -> Mapping[str, Any]:
         return self.typed(value, dict, where)
@@ -176,7 +193,16 @@ def _closest(key: str, allowed: Iterable[str]) -> str | None:
     return match[0] if match else None
 
 
-_CAMPAIGN_KEYS = ("name", "bench", "date", "description", "generator")
+_CAMPAIGN_KEYS = ("name", "bench", "date", "description", "generator", "allow_external_files")
+
+#: Ranges of the numbers of ``campaign.toml`` (beyond finiteness): transient [s], operating point.
+TRANSIENT_RANGE_S = (0.0, 1e4)
+PC_RANGE_BAR = (0.0, 1e3)
+MR_RANGE = (0.0, 1e2)
+#: L1-L3 intensity: a fraction of the nominal value, ``0 <= x < 1``.
+COMPONENT_INTENSITY_RANGE = (0.0, 0.999)
+#: A simulated test's seed: a non-negative 64-bit integer.
+SEED_RANGE = (0, 2**63 - 1)
 _TEST_KEYS = (
     "id",
     "file",
@@ -196,27 +222,32 @@ def _parse_fault(c: _Checker, raw: Any, where: str) -> Fault:
     kind = c.typed(f["kind"], str, f"{where}.kind")
     if kind not in FAULT_KINDS:
         raise c.fail(
-            f"{where}.kind", f"unknown fault kind {kind!r} (known: {', '.join(FAULT_KINDS)})"
+            f"{where}.kind",
+            f"unknown fault kind {checks.excerpt(kind)} (known: {', '.join(FAULT_KINDS)})",
         )
     section = c.typed(f["section"], str, f"{where}.section")
     if section not in SECTIONS and section not in ("chamber", "GH2", "GOX"):
-        raise c.fail(f"{where}.section", f"unknown section {section!r}")
+        raise c.fail(f"{where}.section", f"unknown section {checks.excerpt(section)}")
     channel = f.get("channel")
     if channel is not None:
         c.typed(channel, str, f"{where}.channel")
     if kind in ("bias", "drift", "stuck", "dropout") and channel is None:
         raise c.fail(where, f"a {kind} sensor fault needs the key 'channel'")
+    intensity = c.number(f.get("intensity", 0.5), f"{where}.intensity")
+    if kind not in SENSOR_FAULTS:
+        intensity = c.in_range(intensity, f"{where}.intensity", *COMPONENT_INTENSITY_RANGE)
     return Fault(
         kind=kind,
         section=section,
         onset_s=c.number(f["onset_s"], f"{where}.onset_s"),
-        transient_s=c.number(f.get("transient_s", 0.01), f"{where}.transient_s"),
-        intensity=c.number(f.get("intensity", 0.5), f"{where}.intensity"),
+        transient_s=c.in_range(f.get("transient_s", 0.01), f"{where}.transient_s",
+                               *TRANSIENT_RANGE_S),
+        intensity=intensity,
         channel=channel,
-    )
+    )  # fmt: skip
 
 
-def _parse_test(c: _Checker, raw: Any, k: int) -> TestEntry:
+def _parse_test(c: _Checker, raw: Any, k: int, external: bool) -> TestEntry:
     where = f"test[{k}]"
     t = c.table(raw, where)
     c.keys(t, where, _TEST_KEYS, required=("id", "file"))
@@ -225,8 +256,8 @@ def _parse_test(c: _Checker, raw: Any, k: int) -> TestEntry:
         o = c.table(t["operating_point"], f"{where}.operating_point")
         c.keys(o, f"{where}.operating_point", ("pc_bar", "mr"), required=("pc_bar", "mr"))
         op = OperatingPoint(
-            pc_bar=c.number(o["pc_bar"], f"{where}.operating_point.pc_bar"),
-            mr=c.number(o["mr"], f"{where}.operating_point.mr"),
+            pc_bar=c.in_range(o["pc_bar"], f"{where}.operating_point.pc_bar", *PC_RANGE_BAR),
+            mr=c.in_range(o["mr"], f"{where}.operating_point.mr", *MR_RANGE),
         )
     faults_raw = c.typed(t.get("fault", []), list, f"{where}.fault")
     nominal = t.get("nominal")
@@ -234,10 +265,16 @@ def _parse_test(c: _Checker, raw: Any, k: int) -> TestEntry:
         c.typed(nominal, bool, f"{where}.nominal")
     seed = t.get("seed")
     if seed is not None:
-        c.typed(seed, int, f"{where}.seed")
+        checks.integer(c.typed(seed, int, f"{where}.seed"), f"{where}.seed", *SEED_RANGE, c.path)
+    file = c.typed(t["file"], str, f"{where}.file")
+    if external:
+        if not file or "\0" in file:
+            raise c.fail(f"{where}.file", f"file {checks.excerpt(file)} is not a valid file name")
+    else:
+        checks.inside(file, c.path.parent, f"{where}.file", c.path)
     return TestEntry(
-        id=c.typed(t["id"], str, f"{where}.id"),
-        file=c.typed(t["file"], str, f"{where}.file"),
+        id=checks.simple_id(c.typed(t["id"], str, f"{where}.id"), f"{where}.id", c.path),
+        file=file,
         ignition_s=c.number(t.get("ignition_s", 0.0), f"{where}.ignition_s"),
         nominal=nominal,
         operating_point=op,
@@ -256,12 +293,17 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         raise WorkbenchError(path, "no such file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise WorkbenchError(path, f"not valid TOML: {e}") from None
+    except OSError as e:
+        raise WorkbenchError(path, f"cannot be read ({e.strerror or type(e).__name__})") from None
     c = _Checker(path)
     c.keys(
         doc, "top level", ("campaign", "tags", "units", "reference", "test"), required=("campaign",)
     )
     head = c.table(doc["campaign"], "campaign")
     c.keys(head, "campaign", _CAMPAIGN_KEYS, required=("name",))
+    external = c.typed(
+        head.get("allow_external_files", False), bool, "campaign.allow_external_files"
+    )
     date = head.get("date")
     if date is not None:
         c.typed(date, dt.date, "campaign.date")
@@ -274,13 +316,16 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         check_unit(unit, si_unit(name), channel=name, path=path)
     reference: dict[str, dict[str, float]] = {}
     for section, params in c.table(doc.get("reference", {}), "reference").items():
-        where = f"reference.{section}"
+        where = f"reference.{checks.excerpt(section, quoted=False)}"
         if section not in SECTIONS:
-            raise c.fail(where, f"unknown section {section!r} (known: {', '.join(SECTIONS)})")
+            raise c.fail(
+                where, f"unknown section {checks.excerpt(section)} (known: {', '.join(SECTIONS)})"
+            )
         c.keys(c.table(params, where), where, REFERENCE_KEYS)
-        reference[section] = {k: c.number(v, f"{where}.{k}") for k, v in params.items()}
+        reference[section] = {k: c.positive(v, f"{where}.{k}") for k, v in params.items()}
     tests = tuple(
-        _parse_test(c, raw, k) for k, raw in enumerate(c.typed(doc.get("test", []), list, "test"))
+        _parse_test(c, raw, k, external)
+        for k, raw in enumerate(c.typed(doc.get("test", []), list, "test"))
     )
     seen: set[str] = set()
     for entry in tests:
@@ -297,6 +342,7 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         units=dict(units),
         reference=reference,
         tests=tests,
+        allow_external_files=external,
     )
 
 
@@ -340,6 +386,8 @@ def campaign_toml_text(info: CampaignInfo) -> str:
         head["description"] = info.description
     if info.generator:
         head["generator"] = info.generator
+    if info.allow_external_files:
+        head["allow_external_files"] = True
     doc: dict[str, Any] = {"campaign": head}
     if info.tags:
         doc["tags"] = dict(info.tags)
