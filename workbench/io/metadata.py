@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from workbench import checks
 from workbench.channels import si_unit
 from workbench.errors import WorkbenchError
-from workbench.record import Fault, OperatingPoint, TestMeta
+from workbench.record import FAULT_KINDS, Fault, OperatingPoint, TestMeta
 
 __all__ = ["META_KEYS", "meta_to_fields", "meta_from_fields", "si_units_of"]
 
@@ -84,35 +85,90 @@ def meta_from_fields(
 ) -> tuple[TestMeta | None, dict[str, str]]:
     """Inverse of :func:`meta_to_fields`: ``(meta, units)``; ``(None, {})`` without metadata.
 
-    Malformed metadata is an error naming the file.
+    Every value is checked as strictly as in ``campaign.toml``: ``nominal`` is ``true``,
+    ``false`` or ``null`` (``"no"`` is an error, not a yes), numbers are finite and in range.
+    Malformed metadata is an error naming the file and the key.
     """
     if not any(k in fields for k in META_KEYS):
         return None, {}
-    try:
-        raw = {k: json.loads(fields[k]) for k in META_KEYS if k in fields}
-        op = raw.get("operating_point")
-        meta = TestMeta(
-            campaign=str(raw.get("campaign", "")),
-            test_id=str(raw.get("test_id", "")),
-            ignition_s=float(raw.get("ignition_s", 0.0)),
-            nominal=None if raw.get("nominal") is None else bool(raw["nominal"]),
-            operating_point=None
-            if op is None
-            else OperatingPoint(pc_bar=float(op["pc_bar"]), mr=float(op["mr"])),
-            faults=tuple(
-                Fault(
-                    kind=str(f["kind"]),
-                    section=str(f["section"]),
-                    onset_s=float(f["onset_s"]),
-                    transient_s=float(f["transient_s"]),
-                    intensity=float(f["intensity"]),
-                    channel=None if f.get("channel") is None else str(f["channel"]),
-                )
-                for f in raw.get("faults", [])
-            ),
-            extra=MappingProxyType(dict(raw.get("extra", {}))),
-        )
-        units = {str(k): str(v) for k, v in dict(raw.get("units", {})).items()}
-    except (ValueError, TypeError, KeyError, AttributeError) as e:
-        raise WorkbenchError(path, f"malformed embedded test metadata ({e})") from None
+    raw: dict[str, Any] = {}
+    for k in META_KEYS:
+        if k in fields:
+            try:
+                raw[k] = json.loads(fields[k], parse_constant=_no_constant)
+            except (ValueError, TypeError, RecursionError):
+                raise _bad(path, k, "is not valid JSON") from None
+    op = raw.get("operating_point")
+    nominal = raw.get("nominal")
+    meta = TestMeta(
+        campaign=_text(raw.get("campaign", ""), "campaign", path),
+        test_id=_text(raw.get("test_id", ""), "test_id", path),
+        ignition_s=checks.finite(raw.get("ignition_s", 0.0), _key("ignition_s"), path),
+        nominal=None if nominal is None else checks.strict_bool(nominal, _key("nominal"), path),
+        operating_point=None if op is None else _operating_point(op, path),
+        faults=tuple(
+            _fault(f, f"faults[{j}]", path)
+            for j, f in enumerate(_typed(raw.get("faults", []), list, "faults", path))
+        ),
+        extra=MappingProxyType(dict(_typed(raw.get("extra", {}), dict, "extra", path))),
+    )
+    units = {
+        str(name): _text(unit, f"units.{checks.excerpt(name, quoted=False)}", path)
+        for name, unit in _typed(raw.get("units", {}), dict, "units", path).items()
+    }
     return meta, units
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a number")
+
+
+def _key(key: str) -> str:
+    return f"embedded test metadata {key}"
+
+
+def _bad(path: Path, key: str, problem: str) -> WorkbenchError:
+    return WorkbenchError(path, f"{_key(key)}: {problem}")
+
+
+def _typed(value: Any, kind: type, key: str, path: Path) -> Any:
+    if not isinstance(value, kind):
+        names: dict[type, str] = {list: "a list", dict: "an object", str: "a string"}
+        raise _bad(
+            path, key, f"expected {names.get(kind, kind.__name__)}, got {type(value).__name__}"
+        )
+    return value
+
+
+def _text(value: Any, key: str, path: Path) -> str:
+    return str(_typed(value, str, key, path))
+
+
+def _operating_point(op: Any, path: Path) -> OperatingPoint:
+    op = _typed(op, dict, "operating_point", path)
+    for k in ("pc_bar", "mr"):
+        if k not in op:
+            raise _bad(path, "operating_point", f"missing {k!r}")
+    return OperatingPoint(
+        pc_bar=checks.in_range(op["pc_bar"], _key("operating_point.pc_bar"), 0.0, 1e3, path),
+        mr=checks.in_range(op["mr"], _key("operating_point.mr"), 0.0, 1e2, path),
+    )
+
+
+def _fault(f: Any, where: str, path: Path) -> Fault:
+    f = _typed(f, dict, where, path)
+    for k in ("kind", "section", "onset_s", "transient_s", "intensity"):
+        if k not in f:
+            raise _bad(path, where, f"missing {k!r}")
+    kind = _text(f["kind"], f"{where}.kind", path)
+    if kind not in FAULT_KINDS:
+        raise _bad(path, f"{where}.kind", f"unknown fault kind {checks.excerpt(kind)}")
+    channel = f.get("channel")
+    return Fault(
+        kind=kind,
+        section=_text(f["section"], f"{where}.section", path),
+        onset_s=checks.finite(f["onset_s"], _key(f"{where}.onset_s"), path),
+        transient_s=checks.in_range(f["transient_s"], _key(f"{where}.transient_s"), 0.0, 1e4, path),
+        intensity=checks.finite(f["intensity"], _key(f"{where}.intensity"), path),
+        channel=None if channel is None else _text(channel, f"{where}.channel", path),
+    )
