@@ -102,7 +102,7 @@ def in_range(
     value: Any, key: str, low: float, high: float, path: str | Path | None = None
 ) -> float:
     """A finite number with ``low <= value <= high``."""
-    x = finite(value, key, path, magnitude=max(abs(low), abs(high), MAX_MAGNITUDE))
+    x = finite(value, key, path, magnitude=math.inf)
     if not low <= x <= high:
         raise _where(path, key, f"{x:g} is out of range ({low:g} to {high:g})")
     return x

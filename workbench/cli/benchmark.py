@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from workbench.cli.options import Scheduler, Workers
+from workbench.cli.options import Scheduler, Workers, check_timing, check_workers
 
 
 def benchmark(
@@ -44,13 +44,17 @@ def benchmark(
     write results.csv, tradeoff.csv, summary.md and PNG plots into OUT."""
     from workbench.bench.run import run_benchmark, write_benchmark
     from workbench.bench.scenarios import BenchConfig, parse_cells
+    from workbench.checks import in_range, integer
     from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite
 
     if settings is not None and not settings.is_file():
         raise WorkbenchError(settings, "no such settings file")
-    if calibration_runs < 1:
-        raise WorkbenchError(None, f"--calibration-runs must be >= 1, got {calibration_runs}")
+    integer(calibration_runs, "--calibration-runs", 1, 1000)
+    integer(seeds, "--seeds", 1, 100_000)
+    check_timing(duration, rate)
+    in_range(window, "--window", 1e-3, 1e5)
+    check_workers(workers)
     refuse_overwrite(out / "results.csv", force)
     config = BenchConfig(
         duration_s=duration, rate_hz=rate, window_s=window,

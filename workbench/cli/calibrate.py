@@ -22,6 +22,10 @@ def calibrate(
     from workbench.diag.settings import default_settings, save_settings, settings_hash
     from workbench.io.atomic import refuse_overwrite
 
+    if target is not None:
+        from workbench.checks import in_range
+
+        in_range(target, "--target", 1e-9, 1e6)
     refuse_overwrite(out, force)
     base = default_settings()
     if target is not None:

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from workbench.cli.options import Scheduler, Workers
+from workbench.cli.options import Scheduler, Workers, check_workers
 
 
 def check(
@@ -31,6 +31,7 @@ def check(
     from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite
 
+    check_workers(workers)
     if rrd is not None:
         if rrd.suffix != ".rrd":
             raise WorkbenchError(rrd, "the --rrd output must be an .rrd file")

@@ -48,10 +48,13 @@ def replay(
     """Load a campaign or a test, run every diagnoser on every branch, write a .rrd recording."""
     from rich.console import Console
 
+    from workbench.checks import integer
     from workbench.replay import viewer
     from workbench.replay.run import replay as run_replay
     from workbench.replay.summary import summary_table
 
+    integer(web_port, "--web-port", 1, 65535)
+    integer(grpc_port, "--grpc-port", 1, 65535)
     err = Console(stderr=True)
 
     def progress(steps: Iterator[int], total: int) -> Iterator[int]:

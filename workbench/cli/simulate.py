@@ -37,12 +37,26 @@ def simulate(
     force: Annotated[bool, typer.Option("--force", help="Replace existing files.")] = False,
 ) -> None:
     """Simulate tests (water circuit, feed lines, chamber, failures, sensors) into OUT_DIR."""
+    from workbench.checks import finite, integer
+    from workbench.cli.options import check_timing
     from workbench.errors import WorkbenchError
     from workbench.sim.campaign import simulate_campaign
     from workbench.sim.failures import parse_fault_spec
     from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
 
+    if tests is not None:
+        integer(tests, "--tests", 1, 999)
+    if seed is not None:
+        integer(seed, "--seed", 0, 2**32 - 1)
+    check_timing(30.0 if duration is None else duration, 1000.0 if rate is None else rate)
     faults = tuple(parse_fault_spec(text) for text in fault or ())
+    for text, f in zip(fault or (), faults, strict=True):
+        for key, x in (
+            ("onset", f.onset_s),
+            ("transient", f.transient_s),
+            ("intensity", f.intensity),
+        ):
+            finite(x, f"--fault {text!r}: {key}")
     if preset is not None:
         if faults or tests is not None or duration is not None:
             raise WorkbenchError(

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from workbench.cli.options import Scheduler, Workers
+from workbench.cli.options import Scheduler, Workers, check_workers
 
 
 def sweep(
@@ -31,9 +31,14 @@ def sweep(
     """Run every test of CAMPAIGN at each (lambda, delta) and tabulate annotated faults
     detected against alarm events per nominal firing."""
     from workbench.bench.sweep import parse_grid, run_sweep
+    from workbench.checks import in_range
 
     grid_l = parse_grid(lambdas, "lambda")
     grid_d = parse_grid(deltas, "delta")
+    for name, grid in (("--lambda", grid_l), ("--delta", grid_d)):
+        for value in grid:
+            in_range(value, name, 1e-6, 1e6)
+    check_workers(workers)
     summary, paths = run_sweep(
         campaign, settings, grid_l, grid_d, out, workers=workers, scheduler=scheduler
     )
