@@ -9,9 +9,13 @@ option, when ``path`` is ``None``) and the key, so a bad value never travels fur
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
 import os
 import re
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +34,7 @@ __all__ = [
     "simple_id",
     "inside",
     "is_inside",
+    "library_messages",
 ]
 
 #: A test id is used as a file name: a letter or digit, then letters, digits, ``_ . -`` (at most
@@ -158,3 +163,35 @@ def inside(file: str, folder: Path, key: str, path: str | Path | None = None) ->
             "(set allow_external_files = true in [campaign] to allow it)",
         )
     return target
+
+
+@contextlib.contextmanager
+def library_messages(*loggers: logging.Handler | str) -> Iterator[list[str]]:
+    """Collect what a file library says while it reads, instead of printing it raw.
+
+    Python warnings and log records of level WARNING and above from the named loggers (or
+    through the given handlers) are caught and appended to the yielded list, one line each; the
+    caller turns them into its own one-line error. Nothing reaches the terminal.
+    """
+    said: list[str] = []
+
+    class _Collect(logging.Filter):
+        def filter(self, record: logging.LogRecord) -> bool:
+            if record.levelno >= logging.WARNING:
+                said.append(" ".join(record.getMessage().split()))
+            return False  # never printed
+
+    collect = _Collect()
+    targets: list[logging.Filterer] = [
+        logging.getLogger(x) if isinstance(x, str) else x for x in loggers
+    ]
+    for target in targets:
+        target.addFilter(collect)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            yield said
+        said.extend(" ".join(str(w.message).split()) for w in caught)
+    finally:
+        for target in targets:
+            target.removeFilter(collect)

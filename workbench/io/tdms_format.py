@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.checks import excerpt, finite, library_messages, positive
 from workbench.errors import WorkbenchError
 from workbench.io import FileContent
 from workbench.io.metadata import meta_from_fields, meta_to_fields, si_units_of
@@ -47,15 +48,29 @@ class TdmsAdapter:
     writable = True
 
     def read(self, path: Path) -> FileContent:
-        from nptdms import TdmsFile
-
+        if path.stat().st_size == 0:
+            raise WorkbenchError(path, "empty TDMS file (0 bytes)")
         try:
-            tdms = TdmsFile.read(path)
+            content = self._read(path)
+        except WorkbenchError:
+            raise
         except Exception as e:  # npTDMS raises several types on damaged input
-            detail = str(e).strip().splitlines()[0] if str(e).strip() else ""
             raise WorkbenchError(
-                path, f"truncated or corrupt TDMS file ({type(e).__name__}: {detail})"
+                path, f"truncated or corrupt TDMS file ({type(e).__name__}: {excerpt(e)})"
             ) from None
+        if not content.streams:
+            raise WorkbenchError(path, "no numeric channel in the TDMS file (truncated or empty?)")
+        return content
+
+    def _read(self, path: Path) -> FileContent:
+        from nptdms import TdmsFile
+        from nptdms.log import log_manager
+
+        # npTDMS logs damage (a truncated segment) and reads on: here it is an error
+        with library_messages(log_manager.console_handler) as said:
+            tdms = TdmsFile.read(path)
+        if said:
+            raise WorkbenchError(path, f"truncated or corrupt TDMS file ({excerpt(said[0])})")
         found: list[tuple[str, str, np.ndarray, np.ndarray, str | None]] = []
         time_channels = {
             g.name: next(
@@ -142,7 +157,9 @@ class TdmsAdapter:
 
 def _is_numeric(channel: Any) -> bool:
     dtype = getattr(channel, "dtype", None)
-    return dtype is not None and np.issubdtype(dtype, np.number)
+    return dtype is not None and (
+        np.issubdtype(dtype, np.floating) or np.issubdtype(dtype, np.integer)
+    )
 
 
 def _is_datetime(channel: Any) -> bool:
@@ -162,11 +179,15 @@ def _time_of(channel: Any, epoch: Any, path: Path) -> np.ndarray:
 
 
 def _waveform_time(props: Any, n: int, path: Path, name: str) -> np.ndarray:
-    increment = float(props["wf_increment"])
-    if not increment > 0:
-        raise WorkbenchError(path, f"channel {name!r} has wf_increment {increment!r} (must be > 0)")
-    offset = float(props.get("wf_start_offset", 0.0))
-    return offset + np.arange(n) * increment
+    """``wf_start_offset + i * wf_increment`` [s]; both must be finite numbers, the increment
+    > 0, and the last time stamp finite."""
+    where = f"channel {excerpt(name)}"
+    increment = positive(props["wf_increment"], f"{where} wf_increment", path)
+    offset = finite(props.get("wf_start_offset", 0.0), f"{where} wf_start_offset", path)
+    t = offset + np.arange(n) * increment
+    if n and not np.isfinite(t[-1]):
+        raise WorkbenchError(path, f"{where}: waveform time stamps overflow")
+    return t
 
 
 ADAPTER = TdmsAdapter()
