@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from workbench.checks import excerpt, library_messages
 from workbench.errors import WorkbenchError
 from workbench.io import FileContent
 from workbench.io.mcap_schema import (
@@ -54,16 +55,18 @@ class McapAdapter:
 
     def read(self, path: Path) -> FileContent:
         try:
-            blocks, fields = _read_raw(path)
+            with library_messages() as said:
+                blocks, fields = _read_raw(path)
         except WorkbenchError:
             raise
         except WireError as e:
-            raise WorkbenchError(path, f"corrupt MCAP sample block ({e})") from None
+            raise WorkbenchError(path, f"corrupt MCAP sample block ({excerpt(e, 80)})") from None
         except Exception as e:  # the mcap library raises many types on damaged input
-            detail = str(e).strip().splitlines()[0] if str(e).strip() else ""
             raise WorkbenchError(
-                path, f"truncated or corrupt MCAP file ({type(e).__name__}: {detail})"
+                path, f"truncated or corrupt MCAP file ({type(e).__name__}: {excerpt(e)})"
             ) from None
+        if said:
+            raise WorkbenchError(path, f"truncated or corrupt MCAP file ({excerpt(said[0])})")
         meta, units = meta_from_fields(fields, path)
         streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for topic, (t_parts, per_channel) in blocks.items():

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from workbench.checks import excerpt, library_messages
 from workbench.errors import WorkbenchError
 from workbench.io import FileContent
 from workbench.io.metadata import meta_from_fields, meta_to_fields, si_units_of
@@ -35,12 +36,21 @@ class ParquetAdapter:
         import pyarrow.parquet as pq
 
         try:
-            table = pq.read_table(path)
-        except (pa.ArrowException, OSError) as e:
-            raise WorkbenchError(path, f"truncated or corrupt Parquet file ({e})") from None
+            with library_messages() as said:
+                table = pq.read_table(path)
+        except Exception as e:  # pyarrow raises several types on damaged input
+            kind = "" if isinstance(e, pa.ArrowException | OSError) else f"{type(e).__name__}: "
+            raise WorkbenchError(
+                path, f"truncated or corrupt Parquet file ({kind}{excerpt(e, 80)})"
+            ) from None
+        if said:
+            raise WorkbenchError(path, f"truncated or corrupt Parquet file ({excerpt(said[0])})")
         names = table.column_names
         if "t" not in names:
             raise WorkbenchError(path, "no time column 't'")
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise WorkbenchError(path, f"column {excerpt(twice[0])} appears twice")
         t = _column(table, "t", path)
         skip = {"t"} | _pandas_index_columns(table.schema.metadata or {})
         streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -51,13 +61,15 @@ class ParquetAdapter:
             streams[name] = (t, _column(table, name, path))
             field_meta = table.schema.field(name).metadata or {}
             if b"unit" in field_meta:
-                units[name] = field_meta[b"unit"].decode()
+                units[name] = _text(field_meta[b"unit"], f"column {excerpt(name)} unit", path)
         raw_meta = table.schema.metadata or {}
         fields = {
-            k.decode()[len(_PREFIX) :]: v.decode()
+            _text(k, "schema metadata key", path)[len(_PREFIX) :]: _text(v, excerpt(k), path)
             for k, v in raw_meta.items()
-            if k.decode(errors="replace").startswith(_PREFIX)
+            if k.startswith(_PREFIX.encode())
         }
+        if not streams:
+            raise WorkbenchError(path, "no channel column besides the time column 't'")
         meta, embedded_units = meta_from_fields(fields, path)
         for name, unit in embedded_units.items():
             units.setdefault(name, unit)
@@ -79,6 +91,14 @@ class ParquetAdapter:
         schema_meta = {_PREFIX + k: v for k, v in meta_to_fields(record.meta, units).items()}
         table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=schema_meta))
         pq.write_table(table, path, compression="zstd")
+
+
+def _text(raw: bytes, key: str, path: Path) -> str:
+    """Metadata bytes as UTF-8 text; anything else is an error naming the key."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise WorkbenchError(path, f"{key}: metadata is not UTF-8 text") from None
 
 
 def _pandas_index_columns(schema_meta: dict[bytes, bytes]) -> set[str]:
