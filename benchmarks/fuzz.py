@@ -1,0 +1,450 @@
+"""Fuzz every loader and every command's input parsing with generated bad input (hypothesis).
+
+Targets: the four test-file formats (MCAP, Parquet, CSV, TDMS: random bytes, truncations, bit
+flips, overwritten and inserted bytes of real files written by the workbench), ``campaign.toml``
+(random values at random keys, random text), settings TOML (the same), ``convert`` of damaged
+files and campaigns, and command-line options (random numbers and text). A case passes when the
+workbench either succeeds or raises its one-line error; it *crashes* on any other exception, and
+it is also counted when it modifies an input or leaves a file behind.
+
+    python3 benchmarks/fuzz.py --cases 10000            # split evenly over the targets
+    python3 benchmarks/fuzz.py --cases 200 --target tdms --target campaign
+
+Prints, per target, the cases tried, the workbench errors, the crashes (with the first distinct
+ones), the inputs modified, the files left behind and the time. Exit 1 when any case crashed or
+modified an input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import math
+import shutil
+import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from workbench.errors import WorkbenchError  # noqa: E402
+from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord  # noqa: E402
+
+FORMATS = ("mcap", "parquet", "csv", "tdms")
+TARGETS = (*FORMATS, "campaign", "settings", "convert", "cli")
+
+
+# --- the real files everything starts from ---------------------------------------------------
+
+
+def base_record(n: int = 120, rate_hz: float = 100.0) -> TestRecord:
+    """A small test with every kind of value a file holds: four channels, a NaN, metadata."""
+    rng = np.random.default_rng(7)
+    t = np.arange(n) / rate_hz - 0.5
+    data = np.vstack(
+        [
+            45e5 + rng.normal(0, 5e3, n),
+            30e5 + rng.normal(0, 5e3, n),
+            1.2 + rng.normal(0, 0.006, n),
+            318.0 + rng.normal(0, 0.3, n),
+        ]
+    )
+    data[2, 10] = np.nan
+    meta = TestMeta(
+        campaign="fuzz",
+        test_id="T01",
+        ignition_s=0.5,
+        nominal=False,
+        operating_point=OperatingPoint(30.0, 4.5),
+        faults=(Fault("L3", "V2", 0.3, 0.01, 0.5),),
+    )
+    return TestRecord(t, data, ("V2.P1", "V2.P2", "V2.Q", "V2.T_out"), meta)
+
+
+def base_files(folder: Path) -> dict[str, bytes]:
+    """The bytes of :func:`base_record` written by the workbench in every format."""
+    from workbench.io import write_test_file
+
+    out = {}
+    for fmt in FORMATS:
+        path = write_test_file(base_record(), folder / f"base.{fmt}")
+        out[fmt] = path.read_bytes()
+        path.unlink()
+    return out
+
+
+def campaign_doc(file: str) -> dict[str, Any]:
+    """A valid ``campaign.toml`` document for one test file."""
+    return {
+        "campaign": {"name": "fuzz", "bench": "MASCOTTE", "description": "fuzzed"},
+        "units": {"V2.T_out": "K"},
+        "reference": {"V2": {"volume2_m3": 3e-4, "c0": 9.6e-4, "density_kg_m3": 1000.0}},
+        "test": [
+            {
+                "id": "T01",
+                "file": file,
+                "ignition_s": 0.5,
+                "nominal": False,
+                "operating_point": {"pc_bar": 30.0, "mr": 4.5},
+                "fault": [
+                    {"kind": "L3", "section": "V2", "onset_s": 0.8, "transient_s": 0.01,
+                     "intensity": 0.5}
+                ],
+            }
+        ],
+    }  # fmt: skip
+
+
+def settings_doc() -> dict[str, Any]:
+    from workbench.diag.settings import default_settings
+
+    return default_settings().to_dict()
+
+
+# --- generated damage -------------------------------------------------------------------------
+
+NASTY_NUMBERS = st.sampled_from(
+    [math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, 1e300, -1e300, 5e-324, 2**63, -(2**63), 1]
+)
+NASTY_TEXT = st.sampled_from(
+    ["", "no", "yes", "../x", "../../etc/passwd", "/etc/passwd", "a,b", "a\nb", "t", "T01",
+     "\x00", "é" * 50, "nan", "V2.P1", "bar", "L3", "V9"]
+)  # fmt: skip
+ANY_VALUE = st.one_of(
+    NASTY_NUMBERS,
+    NASTY_TEXT,
+    st.booleans(),
+    st.integers(),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=20),
+    st.lists(st.integers(), max_size=3),
+    st.dictionaries(st.text(max_size=5), st.integers(), max_size=2),
+)
+
+
+@st.composite
+def damaged(draw: st.DrawFn, base: bytes) -> bytes:
+    """``base`` with one or more kinds of damage, or random bytes."""
+    kind = draw(st.sampled_from(["truncate", "flip", "overwrite", "insert", "random", "empty"]))
+    if kind == "empty":
+        return b""
+    if kind == "random":
+        return draw(st.binary(max_size=4096))
+    data = bytearray(base)
+    n = len(data)
+    if kind == "truncate":
+        return bytes(data[: draw(st.integers(0, n - 1))])
+    if kind == "flip":
+        for _ in range(draw(st.integers(1, 8))):
+            i = draw(st.integers(0, n - 1))
+            data[i] ^= 1 << draw(st.integers(0, 7))
+        return bytes(data)
+    i = draw(st.integers(0, n - 1))
+    chunk = draw(st.binary(min_size=1, max_size=64))
+    if kind == "overwrite":
+        data[i : i + len(chunk)] = chunk
+        return bytes(data[:n])
+    return bytes(data[:i] + chunk + data[i:])
+
+
+def _paths(doc: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    """Every key path of a nested document (dicts and lists)."""
+    out = [prefix] if prefix else []
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            out += _paths(v, (*prefix, k))
+    elif isinstance(doc, list):
+        for k, v in enumerate(doc):
+            out += _paths(v, (*prefix, k))
+    return out
+
+
+@st.composite
+def edited_doc(draw: st.DrawFn, doc: dict[str, Any]) -> dict[str, Any]:
+    """``doc`` with 0-3 values replaced, keys added or keys removed."""
+    import copy
+
+    doc = copy.deepcopy(doc)
+    for _ in range(draw(st.integers(0, 3))):
+        paths = _paths(doc)
+        if not paths:
+            break
+        where = draw(st.sampled_from(paths))
+        parent: Any = doc
+        for k in where[:-1]:
+            parent = parent[k]
+        action = draw(st.sampled_from(["set", "set", "set", "delete", "add"]))
+        if action == "set":
+            parent[where[-1]] = draw(ANY_VALUE)
+        elif action == "delete" and isinstance(parent, dict):
+            del parent[where[-1]]
+        elif isinstance(parent, dict):
+            parent[draw(st.text(min_size=1, max_size=12))] = draw(ANY_VALUE)
+    return doc
+
+
+@st.composite
+def toml_text(draw: st.DrawFn, doc: dict[str, Any]) -> bytes:
+    """A TOML file: ``doc`` edited, sometimes damaged as bytes afterwards."""
+    import tomli_w
+
+    try:
+        text = tomli_w.dumps(draw(edited_doc(doc))).encode()
+    except (TypeError, ValueError):
+        text = tomli_w.dumps(doc).encode()
+    if draw(st.integers(0, 4)) == 0:
+        text = draw(damaged(text))
+    return text
+
+
+# --- running one case ------------------------------------------------------------------------
+
+
+@dataclass
+class Tally:
+    cases: int = 0
+    errors: int = 0
+    crashes: int = 0
+    modified: int = 0
+    left_behind: int = 0
+    seconds: float = 0.0
+    examples: dict[str, str] = field(default_factory=dict)
+
+
+def _hashes(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+def run_case(
+    tally: Tally, inputs: dict[str, bytes], action: Callable[[Path], Any], allowed: set[str]
+) -> None:
+    """Write ``inputs`` into a fresh folder, run ``action`` there and tally the outcome.
+
+    ``allowed`` are the paths (relative to the folder, or their first part) the action may
+    create; anything else new is a file left behind.
+    """
+    root = Path(tempfile.mkdtemp(prefix="wb-fuzz-"))
+    try:
+        for rel, data in inputs.items():
+            (root / rel).parent.mkdir(parents=True, exist_ok=True)
+            (root / rel).write_bytes(data)
+        before = _hashes(root)
+        t0 = time.perf_counter()
+        try:
+            action(root)
+        except WorkbenchError as e:
+            tally.errors += 1
+            if "\n" in str(e):
+                tally.crashes += 1
+                tally.examples.setdefault("multi-line error", str(e)[:200])
+        except Exception as e:  # a crash: anything but the workbench's one-line error
+            tally.crashes += 1
+            frames = traceback.extract_tb(e.__traceback__)
+            at = next((f for f in reversed(frames) if "workbench" in f.filename), frames[-1])
+            key = f"{type(e).__name__} at {Path(at.filename).name}:{at.lineno}"
+            tally.examples.setdefault(key, f"{str(e)[:160]!r}")
+        tally.seconds += time.perf_counter() - t0
+        tally.cases += 1
+        after = _hashes(root)
+        if any(after.get(k) != v for k, v in before.items()):
+            tally.modified += 1
+            tally.examples.setdefault("input modified", ", ".join(before))
+        new = [k for k in after if k not in before and k.split("/")[0] not in allowed]
+        if new:
+            tally.left_behind += 1
+            tally.examples.setdefault("left behind", ", ".join(new[:3]))
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+
+
+# --- the targets -----------------------------------------------------------------------------
+
+
+def _fuzz(strategy: st.SearchStrategy[Any], n: int, body: Callable[[Any], None]) -> None:
+    @settings(
+        max_examples=n,
+        deadline=None,
+        database=None,
+        phases=[Phase.generate],
+        suppress_health_check=list(HealthCheck),
+    )
+    @given(strategy)
+    def run(value: Any) -> None:
+        body(value)
+
+    run()
+
+
+def fuzz_target(name: str, n: int, base: dict[str, bytes]) -> Tally:
+    """Run ``n`` generated cases against target ``name``."""
+    from workbench.campaign import open_campaign
+    from workbench.diag.settings import load_settings
+    from workbench.io import read_test_file
+    from workbench.io.convert import convert_campaign, convert_file
+
+    tally = Tally()
+    if name in FORMATS:
+
+        def load(data: bytes) -> None:
+            run_case(
+                tally, {f"T01.{name}": data}, lambda r: read_test_file(r / f"T01.{name}"), set()
+            )
+
+        _fuzz(damaged(base[name]), n, load)
+    elif name == "campaign":
+        doc = campaign_doc("T01.mcap")
+
+        def open_all(root: Path) -> None:
+            campaign = open_campaign(root)
+            for test_id in campaign.test_ids:
+                campaign.load(test_id)
+
+        def campaign_case(text: bytes) -> None:
+            run_case(tally, {"campaign.toml": text, "T01.mcap": base["mcap"]}, open_all, set())
+
+        _fuzz(toml_text(doc), n, campaign_case)
+    elif name == "settings":
+        sdoc = settings_doc()
+
+        def settings_case(text: bytes) -> None:
+            run_case(tally, {"s.toml": text}, lambda r: load_settings(r / "s.toml"), set())
+
+        _fuzz(toml_text(sdoc), n, settings_case)
+    elif name == "convert":
+        formats = st.sampled_from(FORMATS)
+
+        @st.composite
+        def job(draw: st.DrawFn) -> tuple[str, str, bytes, bytes | None]:
+            src, dst = draw(formats), draw(formats)
+            if draw(st.booleans()):  # a damaged file
+                return src, dst, draw(damaged(base[src])), None
+            return src, dst, base[src], draw(toml_text(campaign_doc(f"T01.{src}")))
+
+        def convert_case(value: tuple[str, str, bytes, bytes | None]) -> None:
+            src, dst, data, toml = value
+            if toml is None:
+                inputs = {f"in/T01.{src}": data}
+                run_case(
+                    tally,
+                    inputs,
+                    lambda r: convert_file(r / f"in/T01.{src}", r / f"out.{dst}"),
+                    {f"out.{dst}"},
+                )
+            else:
+                inputs = {"in/campaign.toml": toml, f"in/T01.{src}": data}
+                run_case(
+                    tally, inputs, lambda r: convert_campaign(r / "in", r / "out", fmt=dst), {"out"}
+                )
+
+        _fuzz(job(), n, convert_case)
+    elif name == "cli":
+        _fuzz(cli_case_strategy(), n, lambda case: run_cli_case(tally, case))
+    else:
+        raise SystemExit(f"unknown target {name!r} (known: {', '.join(TARGETS)})")
+    return tally
+
+
+OPTION_VALUE = st.one_of(
+    NASTY_NUMBERS.map(repr),
+    NASTY_TEXT,
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.integers(-(2**70), 2**70).map(str),
+)
+#: command -> (options that take a number, how the command is pointed at a harmless input)
+CLI_OPTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "simulate": (("--duration", "--rate", "--seed", "--tests"), ("afile",)),
+    "benchmark": (
+        ("--seeds", "--duration", "--rate", "--window", "--calibration-runs", "--workers"),
+        ("--out", "bench"),
+    ),
+    "sweep": (("--lambda", "--delta", "--workers"), ("nocampaign",)),
+    "check": (("--workers",), ("nocampaign", "--settings", "s.toml")),
+    "calibrate": (("--target",), ("nocampaign", "-o", "s2.toml")),
+}
+
+
+@st.composite
+def cli_case_strategy(draw: st.DrawFn) -> list[str]:
+    command = draw(st.sampled_from(sorted(CLI_OPTIONS)))
+    options, fixed = CLI_OPTIONS[command]
+    args = [command, *fixed]
+    for option in draw(st.lists(st.sampled_from(options), min_size=1, max_size=3, unique=True)):
+        args += [option, draw(OPTION_VALUE)]
+    return args
+
+
+def run_cli_case(tally: Tally, args: list[str]) -> None:
+    """One command line, in-process; the inputs are a file, a results folder and settings."""
+    from typer.testing import CliRunner
+
+    from workbench.cli.main import app
+
+    def invoke(root: Path) -> None:
+        import os
+
+        cwd = os.getcwd()
+        os.chdir(root)
+        try:
+            result = CliRunner().invoke(app, args)
+        finally:
+            os.chdir(cwd)
+        if result.exception is not None and not isinstance(result.exception, SystemExit):
+            raise result.exception
+        if result.exit_code not in (0, 1, 2):
+            raise RuntimeError(f"exit code {result.exit_code}: {args}")
+        err = result.stderr.strip().splitlines()
+        if result.exit_code == 2 and err and err[0].startswith("workbench: error") and len(err) > 1:
+            raise RuntimeError(f"several lines for one error: {args}")
+        if result.exit_code == 2:
+            raise WorkbenchError(None, err[-1] if err else "exit 2")
+
+    inputs = {"afile": b"x", "bench/results.csv": b"x", "s.toml": b"[general]\n"}
+    run_case(tally, inputs, invoke, {"recordings"})
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", type=int, default=800, help="cases in all, split over targets")
+    parser.add_argument("--target", action="append", choices=TARGETS, help="repeatable")
+    args = parser.parse_args(argv)
+    targets = tuple(args.target or TARGETS)
+    per_target = max(1, args.cases // len(targets))
+    with tempfile.TemporaryDirectory() as d:
+        base = base_files(Path(d))
+    print(f"{'target':<10} {'cases':>7} {'errors':>7} {'crashes':>8} {'modified':>9} "
+          f"{'left':>5} {'time s':>8}")  # fmt: skip
+    total = Tally()
+    t0 = time.perf_counter()
+    examples: list[str] = []
+    for name in targets:
+        t = fuzz_target(name, per_target, base)
+        print(f"{name:<10} {t.cases:>7} {t.errors:>7} {t.crashes:>8} {t.modified:>9} "
+              f"{t.left_behind:>5} {t.seconds:>8.1f}", flush=True)  # fmt: skip
+        for k, v in (("cases", t.cases), ("errors", t.errors), ("crashes", t.crashes),
+                     ("modified", t.modified), ("left_behind", t.left_behind)):  # fmt: skip
+            setattr(total, k, getattr(total, k) + v)
+        examples += [f"  {name}: {k}: {v}" for k, v in t.examples.items()]
+    wall = time.perf_counter() - t0
+    print(f"{'total':<10} {total.cases:>7} {total.errors:>7} {total.crashes:>8} "
+          f"{total.modified:>9} {total.left_behind:>5} {wall:>8.1f}")  # fmt: skip
+    if examples:
+        print("first distinct problems:")
+        print("\n".join(examples))
+    return 1 if total.crashes or total.modified else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
