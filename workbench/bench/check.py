@@ -27,6 +27,7 @@ from workbench.bench.cluster import run_jobs
 from workbench.bench.metrics import alarm_events, detection_delay
 from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
+from workbench.errors import WorkbenchError
 from workbench.record import Fault
 
 #: Annotated fault kinds reported but not judged (see the module docstring).
@@ -265,6 +266,8 @@ def check(
     from workbench.bench.settings_source import settings_for_campaign, settings_from_file
 
     campaign = open_campaign(campaign_dir)
+    if not campaign.entries:
+        raise WorkbenchError(campaign.root / "campaign.toml", "no [[test]] to check")
     new = settings_from_file("NEW", new_settings)
     current = (settings_from_file("CURRENT", against) if against is not None
                else settings_for_campaign("CURRENT", campaign))  # fmt: skip

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 
@@ -34,9 +35,9 @@ def diagnose(
     result = diagnose_path(path, settings_file)
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
     skipped = dict(result.skipped)
-    for test_id, rows in result.summaries:
+    for (test_id, rows), table in zip(result.summaries, result.tables, strict=True):
         flagged = [r for r in rows if r["first_alarm_s"] is not None]
-        typer.echo(f"{test_id}: no flag" if not flagged else f"{test_id}:")
+        typer.echo(f"{test_id}: {_unusable(table) or 'no flag'}" if not flagged else f"{test_id}:")
         if skipped.get(test_id):
             typer.echo(f"  not run, channels missing: {_skipped_text(skipped[test_id])}")
         for r in flagged:
@@ -49,6 +50,18 @@ def diagnose(
 
         write_traces_parquet(out, result.tables, result.settings)
         typer.echo(f"wrote {out}")
+
+
+def _unusable(table: dict[str, Any]) -> str | None:
+    """Why no diagnoser could judge a test, or ``None`` when one used some sample: "no valid
+    samples" (every input sample missing or unusable) or "not armed" (too short to arm)."""
+    from workbench.diag.base import Status
+
+    status = [v for k, v in table.items() if k.endswith(".status")]
+    if not status or any(np.any(s == Status.OK) for s in status):
+        return None
+    bad = any(np.any((s == Status.MISSING) | (s == Status.NO_ROOT)) for s in status)
+    return "no valid samples (no diagnoser could use one)" if bad else "not armed (too short)"
 
 
 def _skipped_text(missing: dict[str, tuple[str, ...]], most: int = 6) -> str:
