@@ -21,6 +21,8 @@ from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from workbench.campaign import (
     CAMPAIGN_FILE,
     load_test,
@@ -70,6 +72,18 @@ def check_channel_names(channels: Iterable[str], fmt: str, path: Path) -> None:
             )
 
 
+def _check_float32(record: TestRecord, path: Path) -> None:
+    """Channels are stored as float32: a finite value beyond its range would become inf."""
+    big = np.isfinite(record.data) & (np.abs(record.data) > np.finfo(np.float32).max)
+    if big.any():
+        k = int(np.flatnonzero(big.any(axis=1))[0])
+        raise WorkbenchError(
+            path,
+            f"channel {excerpt(record.channels[k])} holds values beyond the float32 range "
+            f"(|x| > {np.finfo(np.float32).max:.3g}) that the file would store as inf",
+        )
+
+
 def _refuse_overlap(inputs: Iterable[Path], dst: Path) -> None:
     """The output must not be an input, lie inside one, or hold one (symlinks followed)."""
     for src in inputs:
@@ -100,6 +114,7 @@ def _write(record: TestRecord, path: Path, shown: Path) -> None:
     ``shown``, the output's final path."""
     adapter = adapter_for(path)
     check_channel_names(record.channels, adapter.name, shown)
+    _check_float32(record, shown)
     try:
         adapter.write(record, path)
     except (ValueError, OverflowError) as e:
