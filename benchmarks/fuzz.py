@@ -40,7 +40,7 @@ from workbench.errors import WorkbenchError  # noqa: E402
 from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord  # noqa: E402
 
 FORMATS = ("mcap", "parquet", "csv", "tdms")
-TARGETS = (*FORMATS, "campaign", "settings", "convert", "cli")
+TARGETS = (*FORMATS, "campaign", "settings", "convert", "channels", "cli")
 
 
 # --- the real files everything starts from ---------------------------------------------------
@@ -350,12 +350,42 @@ def fuzz_target(name: str, n: int, base: dict[str, bytes]) -> Tally:
                 )
 
         _fuzz(job(), n, convert_case)
+    elif name == "channels":
+
+        def channels_case(value: tuple[list[str], list[float], str]) -> None:
+            names, values, dst = value
+            n_samples = len(values)
+            record = TestRecord(np.arange(n_samples) * 0.01,
+                                np.tile(np.asarray(values, dtype=np.float64), (len(names), 1)),
+                                names)  # fmt: skip
+            mcap = base_files_cache.setdefault("dir", Path(tempfile.mkdtemp(prefix="wb-fuzz-")))
+            src = mcap / "src.mcap"
+            from workbench.io import write_test_file
+
+            with np.errstate(over="ignore"):  # MCAP holds any name: the source of odd names
+                write_test_file(record, src)
+
+            def convert_and_read(root: Path) -> None:
+                out = convert_file(root / "src.mcap", root / f"out.{dst}")
+                read_test_file(out)  # what convert writes, info reads
+
+            run_case(tally, {"src.mcap": src.read_bytes()}, convert_and_read, {f"out.{dst}"})
+
+        names = st.lists(st.one_of(NASTY_TEXT, st.text(min_size=1, max_size=12)),
+                         min_size=1, max_size=4, unique=True)  # fmt: skip
+        values = st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64),
+                          min_size=1, max_size=30)  # fmt: skip
+        _fuzz(st.tuples(names, values, st.sampled_from(FORMATS)), n, channels_case)
+        if "dir" in base_files_cache:
+            shutil.rmtree(base_files_cache.pop("dir"), ignore_errors=True)
     elif name == "cli":
         _fuzz(cli_case_strategy(), n, lambda case: run_cli_case(tally, case))
     else:
         raise SystemExit(f"unknown target {name!r} (known: {', '.join(TARGETS)})")
     return tally
 
+
+base_files_cache: dict[str, Path] = {}
 
 OPTION_VALUE = st.one_of(
     NASTY_NUMBERS.map(repr),
