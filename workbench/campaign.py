@@ -309,10 +309,10 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         c.typed(date, dt.date, "campaign.date")
     tags = c.table(doc.get("tags", {}), "tags")
     for tag, name in tags.items():
-        c.typed(name, str, f"tags.{tag}")
+        c.typed(name, str, f"tags.{checks.excerpt(tag, quoted=False)}")
     units = c.table(doc.get("units", {}), "units")
     for name, unit in units.items():
-        c.typed(unit, str, f"units.{name}")
+        c.typed(unit, str, f"units.{checks.excerpt(name, quoted=False)}")
         check_unit(unit, si_unit(name), channel=name, path=path)
     reference: dict[str, dict[str, float]] = {}
     for section, params in c.table(doc.get("reference", {}), "reference").items():
