@@ -441,13 +441,14 @@ class Campaign:
     def load(self, test_id: str, *, required: Iterable[str] = ()) -> TestRecord:
         """Load one test with the campaign's tag mapping, units and metadata applied."""
         e = self.entry(test_id)
-        return read_test_file(
+        record = read_test_file(
             self.root / e.file,
             tags=self.info.tags,
             units=self.info.units,
             meta=e.meta(self.info.name),
             required=required,
         )
+        return _with_channels(record, self.root / e.file)
 
     def __iter__(self) -> Iterator[TestRecord]:
         for test_id in self.test_ids:
@@ -485,6 +486,13 @@ def find_campaign_of(test_file: Path) -> tuple[Campaign, TestEntry] | None:
     return None
 
 
+def _with_channels(record: TestRecord, path: Path) -> TestRecord:
+    """``record``, which must hold at least one channel besides its time base."""
+    if not record.channels:
+        raise WorkbenchError(path, "no channel besides the time base")
+    return record
+
+
 def load_test(path: str | Path, *, required: Iterable[str] = ()) -> TestRecord:
     """Open a single test file; inside a campaign folder that lists it, the campaign's tag
     mapping, units and metadata apply."""
@@ -493,6 +501,6 @@ def load_test(path: str | Path, *, required: Iterable[str] = ()) -> TestRecord:
         raise WorkbenchError(path, "no such file")
     found = find_campaign_of(path)
     if found is None:
-        return read_test_file(path, required=required)
+        return _with_channels(read_test_file(path, required=required), path)
     campaign, e = found
     return campaign.load(e.id, required=required)

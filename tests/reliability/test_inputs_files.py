@@ -112,3 +112,10 @@ def test_what_convert_writes_info_reads(tmp_path: Path, fmt: str) -> None:
     result = CliRunner().invoke(app, ["info", str(out)])
     assert result.exit_code == 0, result.output
     assert "V2.P2" in result.output
+
+
+def test_a_csv_with_only_a_time_column_is_one_line_in_info_and_replay(tmp_path: Path) -> None:
+    path = tmp_path / "only_t.csv"
+    path.write_text("t\n0\n0.01\n0.02\n")
+    for command in (["info", path], ["replay", path, "-o", tmp_path / "x.rrd"]):
+        assert_refused(tmp_path, command, "only_t.csv", "no channel")
