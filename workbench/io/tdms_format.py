@@ -51,7 +51,10 @@ class TdmsAdapter:
         if path.stat().st_size == 0:
             raise WorkbenchError(path, "empty TDMS file (0 bytes)")
         try:
-            content = self._read(path)
+            with library_messages() as said:  # numpy's, on garbage values
+                content = self._read(path)
+            if said:
+                raise WorkbenchError(path, f"corrupt TDMS channel data ({excerpt(said[0])})")
         except WorkbenchError:
             raise
         except Exception as e:  # npTDMS raises several types on damaged input
