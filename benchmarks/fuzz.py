@@ -11,8 +11,9 @@ it is also counted when it modifies an input or leaves a file behind.
     python3 benchmarks/fuzz.py --cases 200 --target tdms --target campaign
 
 Prints, per target, the cases tried, the workbench errors, the crashes (with the first distinct
-ones), the inputs modified, the files left behind and the time. Exit 1 when any case crashed or
-modified an input.
+ones), the cases where a raw warning escaped, the inputs modified, the files left behind and the
+time. Exit 1 when any case crashed or
+modified an input or let a warning through.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -214,6 +216,7 @@ class Tally:
     cases: int = 0
     errors: int = 0
     crashes: int = 0
+    warned: int = 0
     modified: int = 0
     left_behind: int = 0
     seconds: float = 0.0
@@ -244,7 +247,14 @@ def run_case(
         before = _hashes(root)
         t0 = time.perf_counter()
         try:
-            action(root)
+            with warnings.catch_warnings(record=True) as raw:
+                warnings.simplefilter("always")
+                try:
+                    action(root)
+                finally:
+                    if raw:  # a warning that would have reached the terminal
+                        tally.warned += 1
+                        tally.examples.setdefault("raw warning", str(raw[0].message)[:160])
         except WorkbenchError as e:
             tally.errors += 1
             if "\n" in str(e):
@@ -454,26 +464,27 @@ def main(argv: list[str] | None = None) -> int:
     per_target = max(1, args.cases // len(targets))
     with tempfile.TemporaryDirectory() as d:
         base = base_files(Path(d))
-    print(f"{'target':<10} {'cases':>7} {'errors':>7} {'crashes':>8} {'modified':>9} "
-          f"{'left':>5} {'time s':>8}")  # fmt: skip
+    print(f"{'target':<10} {'cases':>7} {'errors':>7} {'crashes':>8} {'warned':>7} "
+          f"{'modified':>9} {'left':>5} {'time s':>8}")  # fmt: skip
     total = Tally()
     t0 = time.perf_counter()
     examples: list[str] = []
     for name in targets:
         t = fuzz_target(name, per_target, base)
-        print(f"{name:<10} {t.cases:>7} {t.errors:>7} {t.crashes:>8} {t.modified:>9} "
-              f"{t.left_behind:>5} {t.seconds:>8.1f}", flush=True)  # fmt: skip
+        print(f"{name:<10} {t.cases:>7} {t.errors:>7} {t.crashes:>8} {t.warned:>7} "
+              f"{t.modified:>9} {t.left_behind:>5} {t.seconds:>8.1f}", flush=True)  # fmt: skip
         for k, v in (("cases", t.cases), ("errors", t.errors), ("crashes", t.crashes),
-                     ("modified", t.modified), ("left_behind", t.left_behind)):  # fmt: skip
+                     ("warned", t.warned), ("modified", t.modified),
+                     ("left_behind", t.left_behind)):  # fmt: skip
             setattr(total, k, getattr(total, k) + v)
         examples += [f"  {name}: {k}: {v}" for k, v in t.examples.items()]
     wall = time.perf_counter() - t0
     print(f"{'total':<10} {total.cases:>7} {total.errors:>7} {total.crashes:>8} "
-          f"{total.modified:>9} {total.left_behind:>5} {wall:>8.1f}")  # fmt: skip
+          f"{total.warned:>7} {total.modified:>9} {total.left_behind:>5} {wall:>8.1f}")  # fmt: skip
     if examples:
         print("first distinct problems:")
         print("\n".join(examples))
-    return 1 if total.crashes or total.modified else 0
+    return 1 if total.crashes or total.warned or total.modified else 0
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ def base() -> dict[str, bytes]:
 def test_fuzzed_inputs_never_crash_nor_get_modified(base: dict[str, bytes], target: str) -> None:
     tally = fuzz.fuzz_target(target, BUDGET[target], base)
     assert tally.cases == BUDGET[target]
-    assert tally.crashes == 0, tally.examples
+    assert tally.crashes == 0 and tally.warned == 0, tally.examples
     assert tally.modified == 0 and tally.left_behind == 0, tally.examples
 
 
