@@ -12,8 +12,7 @@ it is also counted when it modifies an input or leaves a file behind.
 
 Prints, per target, the cases tried, the workbench errors, the crashes (with the first distinct
 ones), the cases where a raw warning escaped, the inputs modified, the files left behind and the
-time. Exit 1 when any case crashed or
-modified an input or let a warning through.
+time. Exit 1 when any case crashed, modified an input or let a warning through.
 """
 
 from __future__ import annotations
