@@ -2,23 +2,57 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
 
-import cloudpickle
 import numpy as np
 import pytest
 
-from workbench.bench.cluster import check_scheduler_address, default_workers, run_jobs
+from workbench.bench.cluster import (
+    WORKER_DEATHS,
+    check_scheduler_address,
+    default_workers,
+    local_cluster,
+    run_jobs,
+)
 from workbench.errors import WorkbenchError
 
-# The worker processes cannot import this test module (importlib import mode): ship it by value.
-cloudpickle.register_pickle_by_value(sys.modules[__name__])
+# No cloudpickle registration here: the worker processes cannot import this test module (pytest's
+# importlib mode, the `pytest` console script), and run_jobs must ship it by value on its own.
 
 
 def seeded_job(seed: int) -> tuple[int, float]:
     """A pure job: a seeded random walk's final value (slow enough to interleave on workers)."""
     rng = np.random.default_rng(seed)
     return seed, float(np.cumsum(rng.standard_normal(20_000))[-1])
+
+
+def failing_job(seed: int) -> int:
+    """Raises for seed 2."""
+    if seed == 2:
+        raise ValueError(f"seed {seed} is cursed")
+    return seed
+
+
+def crashing_job(seed: int) -> int:
+    """Kills the worker process running it for seed 1 (as a segfault or the OOM killer would)."""
+    if seed == 1:
+        os._exit(3)
+    return seed
+
+
+def identity_job(item: object) -> object:
+    return item
+
+
+@pytest.fixture(scope="module")
+def cluster_address() -> Iterator[str]:
+    """One real two-process cluster shared by the failure tests."""
+    with local_cluster(2) as cluster:
+        yield cluster.scheduler_address
 
 
 def test_default_workers_is_the_core_count() -> None:
@@ -68,3 +102,36 @@ def test_unreachable_scheduler_is_one_line_error() -> None:
 def test_negative_workers() -> None:
     with pytest.raises(WorkbenchError, match="--workers must be >= 0"):
         run_jobs(seeded_job, [1], workers=-1)
+
+
+def test_job_that_raises_names_the_job(cluster_address: str) -> None:
+    with pytest.raises(WorkbenchError, match=r"job 3/4 failing_job\(2\) raised ValueError: seed 2"):
+        run_jobs(failing_job, [0, 1, 2, 3], scheduler=cluster_address)
+
+
+def test_job_the_workers_cannot_import(
+    cluster_address: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A class importable here only (its module's folder is on this process's sys.path, not on
+    # the already running workers'): the item travels by reference and cannot be loaded there.
+    (tmp_path / "wb_client_only.py").write_text("class Point:\n    x = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import wb_client_only  # type: ignore[import-not-found]
+
+    monkeypatch.delitem(sys.modules, "wb_client_only")  # at teardown
+    sys.modules["wb_client_only"] = wb_client_only
+    t0 = time.monotonic()
+    with pytest.raises(WorkbenchError, match=r"job 1/1 identity_job\(.*cannot be loaded.*"
+                       r"No module named 'wb_client_only'"):  # fmt: skip
+        run_jobs(identity_job, [wb_client_only.Point()], scheduler=cluster_address)
+    assert time.monotonic() - t0 < 30
+
+
+def test_job_that_kills_its_worker_ends_with_an_error(cluster_address: str) -> None:
+    t0 = time.monotonic()
+    with pytest.raises(WorkbenchError, match=rf"job 2/3 crashing_job\(1\) killed its worker "
+                       rf"process {WORKER_DEATHS} times"):  # fmt: skip
+        run_jobs(crashing_job, [0, 1, 2], scheduler=cluster_address)
+    assert time.monotonic() - t0 < 60
+    # the cluster has recovered (fresh workers) and runs the next jobs
+    assert run_jobs(failing_job, [0, 1], scheduler=cluster_address) == [0, 1]

@@ -3,13 +3,26 @@
 ``run_jobs(fn, items, workers=..., scheduler=...)``:
 
 - ``scheduler="tcp://HOST:PORT"``: an existing Dask cluster (its workers must import
-  ``workbench``);
+  ``workbench`` and the packages the jobs use);
 - otherwise ``workers=0``: serial, in this process (no Dask at all);
 - otherwise a :class:`distributed.LocalCluster` of ``workers`` single-threaded worker processes
   (default: one per core of this machine), started for the call and closed after it.
 
-``fn`` must be a module-level function (it is pickled by reference) and each job pure: the
-results are the same, in the same order, whichever way they run.
+Each job must be pure: the results are the same, in the same order, whichever way they run.
+
+How jobs travel and how failures end (nothing waits forever):
+
+- ``fn`` and each item are serialised here with cloudpickle, so that a worker never has to import
+  the caller's module: a function defined outside any installed package (a test module, a script,
+  ``__main__``) is shipped *by value*, one of ``workbench`` or an installed package by reference.
+- A job that raises, that cannot be loaded on the worker (a class the workers cannot import), or
+  whose worker process dies :data:`WORKER_DEATHS` times ends the run with a
+  :class:`~workbench.errors.WorkbenchError` naming the job; the other jobs are cancelled.
+- Results are collected with deadlines: no worker in the cluster for :data:`NO_WORKER_S` seconds,
+  a result that cannot be fetched in :data:`FETCH_S` seconds, or (when given) a job running
+  longer than ``job_timeout_s`` is an error.
+- Local worker processes start with SIGINT and SIGTERM blocked: Ctrl-C in a terminal reaches the
+  whole process group, and only this process must react (it closes the cluster on its way out).
 """
 
 from __future__ import annotations
@@ -17,17 +30,42 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import signal
+import sys
+import sysconfig
+import time
 from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from types import ModuleType
 from typing import Any, TypeVar
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["default_workers", "check_scheduler_address", "job_runner", "run_jobs"]
+__all__ = [
+    "default_workers",
+    "check_scheduler_address",
+    "local_cluster",
+    "job_runner",
+    "run_jobs",
+    "WORKER_DEATHS",
+    "NO_WORKER_S",
+    "FETCH_S",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
 
+#: A job whose worker process dies this many times is an error (not retried forever).
+WORKER_DEATHS = 2
+#: Seconds the cluster may have no worker at all before the run is an error.
+NO_WORKER_S = 60.0
+#: Seconds to fetch one finished job's result from its worker.
+FETCH_S = 60.0
+#: Seconds between two looks at the jobs' states (Ctrl-C is handled at least this often).
+_POLL_S = 0.5
+
 _ADDRESS = re.compile(r"^tcp://(?P<host>[A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(?P<port>\d{1,5})$")
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 def default_workers() -> int:
@@ -46,22 +84,206 @@ def check_scheduler_address(address: str) -> str:
     return address
 
 
+# ---------------------------------------------------------------- shipping jobs to the workers
+
+
+def _installed_roots() -> tuple[Path, ...]:
+    paths = sysconfig.get_paths()
+    return tuple(Path(paths[k]).resolve() for k in ("stdlib", "platstdlib", "purelib", "platlib"))
+
+
+def _needs_by_value(module: ModuleType | None) -> bool:
+    """Whether the workers may be unable to import ``module`` (so it must travel by value)."""
+    if module is None or module.__name__ == "__main__":
+        return False  # cloudpickle already ships __main__ by value
+    if module.__name__.partition(".")[0] == "workbench":
+        return False
+    file = getattr(module, "__file__", None)
+    if file is None:
+        return False  # built-in
+    here = Path(file).resolve()
+    return not any(here.is_relative_to(root) for root in _installed_roots())
+
+
+def _dumps_job(fn: Callable[[Any], Any], item: Any) -> bytes:
+    """``(fn, item)`` as cloudpickle bytes, ``fn``'s module by value when it needs to be."""
+    import cloudpickle
+
+    module = sys.modules.get(getattr(fn, "__module__", "") or "")
+    by_value = (
+        module is not None
+        and _needs_by_value(module)
+        and module.__name__ not in cloudpickle.list_registry_pickle_by_value()
+    )
+    if by_value:
+        cloudpickle.register_pickle_by_value(module)
+    try:
+        return bytes(cloudpickle.dumps((fn, item)))
+    finally:
+        if by_value:
+            cloudpickle.unregister_pickle_by_value(module)
+
+
+def _run_shipped(payload: bytes) -> tuple[bool, Any]:
+    """Worker side of a job: ``(True, result)`` or ``(False, one-line reason)``.
+
+    Every failure is turned into a reason here, so the client never has to unpickle an exception
+    of a class it may not know.
+    """
+    import cloudpickle
+
+    try:
+        fn, item = cloudpickle.loads(payload)
+    except Exception as e:
+        return False, f"cannot be loaded on the worker ({type(e).__name__}: {e})"
+    try:
+        return True, fn(item)
+    except WorkbenchError as e:
+        return False, str(e)
+    except Exception as e:
+        return False, f"raised {type(e).__name__}: {e}"
+
+
+def _job_name(fn: Callable[[Any], Any], index: int, n: int, item: Any) -> str:
+    text = " ".join(repr(item).split())
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"job {index + 1}/{n} {getattr(fn, '__qualname__', fn)}({text})"
+
+
+# ---------------------------------------------------------------- running and collecting
+
+
 def _run_serial(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
     return [fn(item) for item in items]
 
 
-def _run_on_client(client: Any, fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
+def _n_workers(client: Any) -> int:
+    return len(client.scheduler_info().get("workers", {}))
+
+
+def _failure(future: Any) -> str:
+    """One line saying why a Dask future ended in error."""
+    from distributed import CancelledError
+    from distributed.scheduler import KilledWorker
+
+    try:
+        exc = future.exception(timeout=FETCH_S)
+    except CancelledError:
+        return "was cancelled by the cluster"
+    except Exception as e:  # the exception itself could not be fetched or loaded
+        return f"failed, and its error could not be read ({type(e).__name__}: {e})"
+    if isinstance(exc, KilledWorker):
+        return f"killed its worker process {WORKER_DEATHS} times (crashed, killed or out of memory)"
+    return f"failed on the cluster ({type(exc).__name__}: {exc})"
+
+
+def _run_on_client(
+    client: Any,
+    fn: Callable[[T], R],
+    items: Sequence[T],
+    *,
+    job_timeout_s: float | None = None,
+) -> list[R]:
+    from distributed import wait
+
+    n = len(items)
+    payloads = []
+    for i, item in enumerate(items):
+        try:
+            payloads.append(_dumps_job(fn, item))
+        except Exception as e:
+            name = _job_name(fn, i, n, item)
+            raise WorkbenchError(
+                None, f"{name} cannot be sent to the workers ({type(e).__name__}: {e})"
+            ) from None
     # pure=False: every item is its own task even if two items compare equal.
-    futures = client.map(fn, list(items), pure=False)
-    return list(client.gather(futures))
+    futures = client.map(_run_shipped, payloads, pure=False)
+    results: dict[int, R] = {}
+    pending = set(range(n))
+    start = last_worker = time.monotonic()
+    try:
+        while pending:
+            with contextlib.suppress(TimeoutError):
+                wait([futures[i] for i in pending], timeout=_POLL_S, return_when="FIRST_COMPLETED")
+            for i in sorted(pending):
+                status = futures[i].status
+                if status == "pending":
+                    continue
+                name = _job_name(fn, i, n, items[i])
+                if status != "finished":
+                    raise WorkbenchError(None, f"{name} {_failure(futures[i])}")
+                try:
+                    ok, value = futures[i].result(timeout=FETCH_S)
+                except TimeoutError:
+                    raise WorkbenchError(
+                        None, f"{name}: result not received within {FETCH_S:.0f} s"
+                    ) from None
+                if not ok:
+                    raise WorkbenchError(None, f"{name} {value}")
+                results[i] = value
+                pending.discard(i)
+            now = time.monotonic()
+            if pending and _n_workers(client) == 0:
+                if now - last_worker > NO_WORKER_S:
+                    raise WorkbenchError(
+                        None, f"the Dask cluster has had no worker for {NO_WORKER_S:.0f} s"
+                    )
+            else:
+                last_worker = now
+            if pending and job_timeout_s is not None and now - start > job_timeout_s:
+                name = _job_name(fn, min(pending), n, items[min(pending)])
+                raise WorkbenchError(None, f"{name} not finished after {job_timeout_s:g} s")
+    finally:
+        if pending:
+            client.cancel([futures[i] for i in pending])
+        del futures
+    return [results[i] for i in range(n)]
+
+
+@contextlib.contextmanager
+def local_cluster(n_workers: int) -> Iterator[Any]:
+    """A loopback :class:`distributed.LocalCluster` of single-threaded worker processes.
+
+    The cluster's threads and worker processes are started with SIGINT and SIGTERM blocked (the
+    mask is inherited), so a Ctrl-C sent to the terminal's process group reaches only this
+    process; a job is retried on a fresh worker until it has killed :data:`WORKER_DEATHS`.
+    """
+    from distributed import LocalCluster
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        cluster = LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",  # loopback only
+            # The scheduler's HTTP server always starts; on a free loopback port it cannot
+            # collide with another cluster on this machine (8787 is the default).
+            dashboard_address="127.0.0.1:0",
+            silence_logs=50,  # logging.CRITICAL: failures are reported by run_jobs, one line
+            scheduler_kwargs={"allowed_failures": WORKER_DEATHS - 1},
+        )
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    with cluster:
+        yield cluster
 
 
 @contextlib.contextmanager
 def job_runner(
-    *, workers: int | None = None, scheduler: str | None = None, timeout_s: float = 10.0
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    timeout_s: float = 10.0,
+    job_timeout_s: float | None = None,
 ) -> Iterator[Callable[[Callable[[T], R], Sequence[T]], list[R]]]:
     """A ``map(fn, items) -> list`` usable several times on one cluster (see the module
-    docstring); the cluster (if any) is closed when the block ends."""
+    docstring); the cluster (if any) is closed when the block ends.
+
+    ``timeout_s`` bounds the connection to ``scheduler`` [s]; ``job_timeout_s`` (optional) bounds
+    each ``map`` call [s].
+    """
     if scheduler is not None:
         check_scheduler_address(scheduler)
         from distributed import Client
@@ -71,7 +293,7 @@ def job_runner(
         except (OSError, TimeoutError) as e:
             raise WorkbenchError(None, f"--scheduler {scheduler}: cannot connect ({e})") from None
         with client:
-            yield lambda fn, items: _run_on_client(client, fn, items)
+            yield lambda fn, items: _run_on_client(client, fn, items, job_timeout_s=job_timeout_s)
         return
     n_workers = default_workers() if workers is None else workers
     if n_workers < 0:
@@ -79,22 +301,10 @@ def job_runner(
     if n_workers == 0:
         yield _run_serial
         return
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    with (
-        LocalCluster(
-            n_workers=n_workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",  # loopback only
-            # The scheduler's HTTP server always starts; on a free loopback port it cannot
-            # collide with another cluster on this machine (8787 is the default).
-            dashboard_address="127.0.0.1:0",
-            silence_logs=40,  # logging.ERROR: keep the command's output readable
-        ) as cluster,
-        Client(cluster) as client,
-    ):
-        yield lambda fn, items: _run_on_client(client, fn, items)
+    with local_cluster(n_workers) as cluster, Client(cluster) as client:
+        yield lambda fn, items: _run_on_client(client, fn, items, job_timeout_s=job_timeout_s)
 
 
 def run_jobs(
@@ -104,9 +314,12 @@ def run_jobs(
     workers: int | None = None,
     scheduler: str | None = None,
     timeout_s: float = 10.0,
+    job_timeout_s: float | None = None,
 ) -> list[R]:
     """``[fn(item) for item in items]``, serially or on Dask (see the module docstring)."""
     if not items and scheduler is None:
         return []
-    with job_runner(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as run:
+    with job_runner(
+        workers=workers, scheduler=scheduler, timeout_s=timeout_s, job_timeout_s=job_timeout_s
+    ) as run:
         return run(fn, items)
