@@ -1,39 +1,344 @@
-"""Atomic output: write to a temporary file beside the target, then rename into place."""
+"""Publishing outputs: complete or absent, never clobbered without ``--force``.
+
+Every file a command writes goes through :func:`atomic_output` (one file) or
+:func:`atomic_folder` (a whole new folder, e.g. a converted campaign):
+
+1. the content is written to a temporary beside the target, named recognisably
+   ``.<name>.<pid>.<random>.wbtmp``; on any error or signal it is removed;
+2. it is *published* in one step. Without ``force`` the step cannot replace anything: a file is
+   hard-linked to its name (``os.link`` fails if the name exists), a folder renamed with
+   ``renameat2(RENAME_NOREPLACE)``; so of two commands writing the same output at once, one
+   wins and the other fails with one line (exit 2). With ``force`` the last writer wins
+   atomically (``os.replace``; a folder is swapped with ``RENAME_EXCHANGE``).
+3. the first publication in a folder takes that folder's lock (filelock; the lock files live in
+   the system's temporary folder, ``workbench-locks/``, named after the folder's resolved path,
+   so that output folders hold only outputs) until the command ends, so the several files of
+   one command (a benchmark's CSVs, summary and plots) come from one writer.
+
+Temporaries left by a killed process (SIGKILL) are removed by the next writer in that folder
+once their process is gone. The command line sets ``force`` and the lifetime of the locks with
+:func:`publishing` around each command; library code outside it replaces existing files (the
+library's callers check with :func:`refuse_overwrite` first).
+"""
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
+import ctypes
+import errno
+import hashlib
 import os
+import re
+import secrets
+import shutil
 import tempfile
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["atomic_output", "refuse_overwrite"]
+__all__ = [
+    "TMP_SUFFIX",
+    "lock_file",
+    "atomic_output",
+    "atomic_folder",
+    "publishing",
+    "refuse_overwrite",
+    "check_output_file",
+    "check_output_folder",
+    "temp_path",
+    "remove_stale_temporaries",
+]
+
+TMP_SUFFIX = ".wbtmp"
+#: Seconds a command waits for another one to finish publishing into the same folder.
+LOCK_WAIT_S = 120.0
+_TMP = re.compile(r"^\..+\.(?P<pid>\d+)\.[0-9a-f]{8}" + re.escape(TMP_SUFFIX) + r"$")
+
+
+@dataclass
+class _Publishing:
+    force: bool
+    locks: contextlib.ExitStack = field(default_factory=contextlib.ExitStack)
+    locked: set[Path] = field(default_factory=set)
+
+
+#: Set by :func:`publishing` for the length of a command; ``None`` in library use.
+_CURRENT: contextvars.ContextVar[_Publishing | None] = contextvars.ContextVar(
+    "workbench_publishing", default=None
+)
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path in ``path``'s folder; on success it is renamed to ``path``.
+def publishing(*, force: bool) -> Iterator[None]:
+    """The publication rule of one command: ``force`` or no-clobber; folder locks released at
+    the end of the block."""
+    state = _Publishing(force=force)
+    token = _CURRENT.set(state)
+    try:
+        with state.locks:
+            yield
+    finally:
+        _CURRENT.reset(token)
 
-    On any exception the temporary file is removed and ``path`` is left as it was.
-    """
+
+def _force(force: bool | None) -> bool:
+    if force is not None:
+        return force
+    state = _CURRENT.get()
+    return True if state is None else state.force
+
+
+def lock_file(folder: str | Path) -> Path:
+    """The lock file guarding ``folder`` (in the system's temporary folder)."""
+    key = hashlib.sha256(os.fsencode(Path(folder).resolve())).hexdigest()[:24]
+    return Path(tempfile.gettempdir()) / "workbench-locks" / f"{key}.lock"
+
+
+def _lock_folder(folder: Path) -> None:
+    """Hold ``folder``'s lock until the current command ends (no-op outside a command, and for
+    a temporary folder of this process)."""
+    state = _CURRENT.get()
+    key = folder.resolve()
+    if state is None or key in state.locked or _TMP.match(key.name):
+        return
+    import filelock
+
+    path = lock_file(key)
+    if not path.parent.is_dir():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with contextlib.suppress(OSError):
+            os.chmod(path.parent, 0o1777)  # shared by every user, like /tmp
+    lock = filelock.FileLock(str(path), mode=0o666)
+    try:
+        lock.acquire(timeout=LOCK_WAIT_S)
+    except filelock.Timeout:
+        raise WorkbenchError(
+            folder, f"another command has been writing here for {LOCK_WAIT_S:.0f} s; try again"
+        ) from None
+    state.locks.callback(lock.release)
+    state.locked.add(key)
+
+
+# ---------------------------------------------------------------- checks before writing
+
+
+def _existing_ancestor(path: Path) -> Path:
+    p = path.parent if str(path.parent) else Path(".")
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _check_location(path: Path) -> None:
+    """The nearest existing ancestor of ``path`` must be a writable folder."""
+    anc = _existing_ancestor(path)
+    if not anc.is_dir():
+        raise WorkbenchError(anc, f"is a file, not a folder (cannot write {path})")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise WorkbenchError(anc, f"folder is not writable (cannot write {path})")
+
+
+def check_output_file(path: str | Path) -> Path:
+    """``path`` can be written as a file: not a folder, inside a writable folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise WorkbenchError(path, "is a folder; expected a file name")
+    _check_location(path)
+    return path
+
+
+def check_output_folder(path: str | Path) -> Path:
+    """``path`` can be used as an output folder: not a file, inside (or itself) a writable one."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise WorkbenchError(path, "is a file; expected a folder")
+    if path.is_dir():
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise WorkbenchError(path, "folder is not writable")
+    else:
+        _check_location(path)
+    return path
+
+
+def refuse_overwrite(path: str | Path, force: bool) -> None:
+    """Fail early unless ``path`` may be written: absent (or ``force``), not a folder, in a
+    writable location. The publication itself checks again (:func:`atomic_output`)."""
+    path = check_output_file(path)
+    if path.exists() and not force:
+        raise WorkbenchError(path, "already exists; pass --force to replace it")
+
+
+# ---------------------------------------------------------------- temporaries
+
+
+def temp_path(target: Path) -> Path:
+    """``.<name>.<pid>.<random>.wbtmp`` beside ``target``."""
+    folder = target.parent if str(target.parent) else Path(".")
+    return folder / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{TMP_SUFFIX}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's process
+    return True
+
+
+def remove_stale_temporaries(folder: str | Path) -> list[Path]:
+    """Remove the temporaries in ``folder`` whose writing process is gone; returns them."""
+    removed: list[Path] = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        m = _TMP.match(name)
+        if m is None or _alive(int(m.group("pid"))):
+            continue
+        p = Path(folder) / name
+        with contextlib.suppress(OSError):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+            removed.append(p)
+    return removed
+
+
+def _remove(p: Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+
+
+# ---------------------------------------------------------------- publishing
+
+
+def _publish_file(tmp: Path, path: Path, force: bool) -> None:
+    if path.is_dir():
+        raise WorkbenchError(path, "is a folder; expected a file name")
+    if force:
+        os.replace(tmp, path)
+        return
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise WorkbenchError(path, "already exists; pass --force to replace it") from None
+    except OSError as e:
+        if e.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+            raise
+        # no hard links here: claim the name exclusively, then rename the content onto it
+        try:
+            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            raise WorkbenchError(path, "already exists; pass --force to replace it") from None
+        os.replace(tmp, path)
+        return
+    tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path, *, force: bool | None = None) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; once the block succeeds it is published as
+    ``path`` (see the module docstring for the rule; ``force=None``: the command's). On any
+    exception or signal the temporary is removed and ``path`` is left as it was."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
+    if not folder.exists():
         raise WorkbenchError(path, f"output folder {str(folder)!r} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    check_output_file(path)
+    remove_stale_temporaries(folder)
+    tmp = temp_path(path)
+    try:
+        os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))  # umask applies
+        yield tmp
+        _lock_folder(folder)
+        _publish_file(tmp, path, _force(force))
+    except OSError as e:
+        if e.filename is not None and os.fspath(e.filename) in (str(tmp), str(path)):
+            raise WorkbenchError(path, f"cannot be written: {e.strerror or e}") from None
+        raise
+    finally:
+        _remove(tmp)
+
+
+_libc: ctypes.CDLL | None = None
+_RENAME_NOREPLACE, _RENAME_EXCHANGE, _AT_FDCWD = 1, 2, -100
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """Linux ``renameat2``; ``False`` when the system or the file system lacks it."""
+    global _libc
+    try:
+        if _libc is None:
+            _libc = ctypes.CDLL(None, use_errno=True)
+        fn = _libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    rc = fn(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), ctypes.c_uint(flags))
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(src), None, str(dst))
+
+
+def _publish_folder(tmp: Path, path: Path, force: bool) -> None:
+    if path.exists() and not path.is_dir():
+        raise WorkbenchError(path, "is a file; expected a folder")
+    if not force:
+        try:
+            if _renameat2(tmp, path, _RENAME_NOREPLACE):
+                return
+        except FileExistsError:
+            raise WorkbenchError(path, "already exists; pass --force to replace it") from None
+        if path.exists():  # fallback without renameat2: a small window remains
+            raise WorkbenchError(path, "already exists; pass --force to replace it")
+        os.rename(tmp, path)
+        return
+    if path.exists() and _renameat2(tmp, path, _RENAME_EXCHANGE):
+        _remove(tmp)  # now holds the previous folder
+        return
+    if path.exists():
+        old = temp_path(path)
+        os.rename(path, old)
+        os.rename(tmp, path)
+        _remove(old)
+    else:
+        os.rename(tmp, path)
+
+
+@contextlib.contextmanager
+def atomic_folder(path: str | Path, *, force: bool | None = None) -> Iterator[Path]:
+    """Yield a new empty temporary folder beside ``path``; once the block succeeds it is
+    published as ``path`` (no-clobber, or swapped in with ``force``; ``None``: the command's).
+    On failure nothing is left."""
+    path = Path(path)
+    check_output_folder(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise WorkbenchError(path, f"output folder {str(parent)!r} does not exist")
+    remove_stale_temporaries(parent)
+    tmp = temp_path(path)
+    try:
+        os.mkdir(tmp, 0o777)  # umask applies
+    except OSError as e:
+        raise WorkbenchError(path, f"cannot be written: {e.strerror or e}") from None
     try:
         yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+        _lock_folder(parent)
+        _publish_folder(tmp, path, _force(force))
+    finally:
+        _remove(tmp)
 
 
 def _umask() -> int:
@@ -41,10 +346,3 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
-
-
-def refuse_overwrite(path: str | Path, force: bool) -> None:
-    """Raise unless ``path`` is absent or ``force`` is set (never clobber an output silently)."""
-    path = Path(path)
-    if path.exists() and not force:
-        raise WorkbenchError(path, "already exists; pass --force to replace it")

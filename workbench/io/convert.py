@@ -8,17 +8,13 @@ never replace an existing file unless ``force`` is set.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import shutil
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 from workbench.campaign import CAMPAIGN_FILE, load_test, open_campaign, write_campaign_toml
 from workbench.errors import WorkbenchError
 from workbench.io import FORMATS, adapter_for, write_test_file
-from workbench.io.atomic import _umask, refuse_overwrite
+from workbench.io.atomic import atomic_folder, refuse_overwrite
 
 __all__ = ["convert_file", "convert_campaign", "writable_formats"]
 
@@ -60,12 +56,7 @@ def convert_campaign(
             raise WorkbenchError(dst, "exists and is not a campaign folder; not replacing it")
         if dst.resolve() == src.resolve():
             raise WorkbenchError(dst, "input and output are the same folder")
-    parent = dst.parent if str(dst.parent) else Path(".")
-    if not parent.is_dir():
-        raise WorkbenchError(dst, f"output folder {str(parent)!r} does not exist")
-    build = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=parent))
-    os.chmod(build, 0o777 & ~_umask())  # mkdtemp makes 0700; give the usual folder mode
-    try:
+    with atomic_folder(dst, force=force) as build:  # no-clobber, or swapped in whole with force
         entries = []
         for e in campaign.entries:
             file = f"{e.id}.{fmt}"
@@ -73,15 +64,4 @@ def convert_campaign(
             entries.append(replace(e, file=file))
         info = replace(campaign.info, tags={}, units={}, tests=tuple(entries))
         write_campaign_toml(info, build / CAMPAIGN_FILE)
-        if dst.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=parent))
-            os.replace(dst, old / dst.name)
-            os.replace(build, dst)
-            shutil.rmtree(old)
-        else:
-            os.replace(build, dst)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            shutil.rmtree(build)
-        raise
     return dst
