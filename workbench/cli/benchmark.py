@@ -9,6 +9,9 @@ import typer
 
 from workbench.cli.options import Scheduler, Workers
 
+#: The files ``benchmark`` writes into OUT (globs); none is replaced without ``--force``.
+BENCHMARK_OUTPUTS = ("results.csv", "tradeoff.csv", "summary.md", "heatmap_*.png", "tradeoff.png")
+
 
 def benchmark(
     seeds: Annotated[int, typer.Option(help="Seeds (simulated tests) per cell.")] = 10,
@@ -38,20 +41,22 @@ def benchmark(
         bool,
         typer.Option(help="Run every test at its own operating point (Pc 25-35 bar, MR 4-5.5)."),
     ] = False,
-    force: Annotated[bool, typer.Option(help="Replace an existing results.csv in OUT.")] = False,
+    force: Annotated[
+        bool, typer.Option(help="Replace the results of an earlier benchmark in OUT.")
+    ] = False,
 ) -> None:
     """Simulate L1-L3 x quick/slow x low/mid/max (+ nominal) x seeds, run every diagnoser, and
     write results.csv, tradeoff.csv, summary.md and PNG plots into OUT."""
     from workbench.bench.run import run_benchmark, write_benchmark
     from workbench.bench.scenarios import BenchConfig, parse_cells
     from workbench.errors import WorkbenchError
-    from workbench.io.atomic import refuse_overwrite
+    from workbench.io.atomic import refuse_overwrite_in
 
     if settings is not None and not settings.is_file():
         raise WorkbenchError(settings, "no such settings file")
     if calibration_runs < 1:
         raise WorkbenchError(None, f"--calibration-runs must be >= 1, got {calibration_runs}")
-    refuse_overwrite(out / "results.csv", force)
+    refuse_overwrite_in(out, BENCHMARK_OUTPUTS, force)
     config = BenchConfig(
         duration_s=duration, rate_hz=rate, window_s=window,
         spread_operating_point=spread_operating_point,

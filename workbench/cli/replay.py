@@ -25,7 +25,6 @@ def replay(
             "-o",
             "--output",
             help="Output .rrd (default recordings/<campaign>.rrd).",
-            dir_okay=False,
         ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,

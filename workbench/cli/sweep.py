@@ -9,6 +9,9 @@ import typer
 
 from workbench.cli.options import Scheduler, Workers
 
+#: The files ``sweep`` writes into OUT; none is replaced without ``--force``.
+SWEEP_OUTPUTS = ("sweep.csv", "sweep_summary.csv", "sweep.png")
+
 
 def sweep(
     campaign: Annotated[Path, typer.Argument(help="Campaign folder (campaign.toml + tests).")],
@@ -27,11 +30,16 @@ def sweep(
     ),
     workers: Workers = None,
     scheduler: Scheduler = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace the results of an earlier sweep in OUT.")
+    ] = False,
 ) -> None:
     """Run every test of CAMPAIGN at each (lambda, delta) and tabulate annotated faults
     detected against alarm events per nominal firing."""
     from workbench.bench.sweep import parse_grid, run_sweep
+    from workbench.io.atomic import refuse_overwrite_in
 
+    refuse_overwrite_in(out, SWEEP_OUTPUTS, force)
     grid_l = parse_grid(lambdas, "lambda")
     grid_d = parse_grid(deltas, "delta")
     summary, paths = run_sweep(

@@ -33,7 +33,7 @@ import re
 import secrets
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +46,7 @@ __all__ = [
     "atomic_folder",
     "publishing",
     "refuse_overwrite",
+    "refuse_overwrite_in",
     "check_output_file",
     "check_output_folder",
     "temp_path",
@@ -132,13 +133,24 @@ def _existing_ancestor(path: Path) -> Path:
     return p
 
 
+def _probe_writable(folder: Path, target: Path) -> None:
+    """Create and remove a temporary in ``folder`` (permissions alone do not tell: root, a
+    read-only mount, a full disk)."""
+    probe = temp_path(folder / "probe")
+    try:
+        os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+    except OSError as e:
+        raise WorkbenchError(target, f"cannot be written in {folder}: {e.strerror or e}") from None
+    with contextlib.suppress(OSError):
+        probe.unlink()
+
+
 def _check_location(path: Path) -> None:
     """The nearest existing ancestor of ``path`` must be a writable folder."""
     anc = _existing_ancestor(path)
     if not anc.is_dir():
         raise WorkbenchError(anc, f"is a file, not a folder (cannot write {path})")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise WorkbenchError(anc, f"folder is not writable (cannot write {path})")
+    _probe_writable(anc, path)
 
 
 def check_output_file(path: str | Path) -> Path:
@@ -156,8 +168,7 @@ def check_output_folder(path: str | Path) -> Path:
     if path.exists() and not path.is_dir():
         raise WorkbenchError(path, "is a file; expected a folder")
     if path.is_dir():
-        if not os.access(path, os.W_OK | os.X_OK):
-            raise WorkbenchError(path, "folder is not writable")
+        _probe_writable(path, path)
     else:
         _check_location(path)
     return path
@@ -169,6 +180,18 @@ def refuse_overwrite(path: str | Path, force: bool) -> None:
     path = check_output_file(path)
     if path.exists() and not force:
         raise WorkbenchError(path, "already exists; pass --force to replace it")
+
+
+def refuse_overwrite_in(folder: str | Path, patterns: Sequence[str], force: bool) -> None:
+    """Fail early unless output folder ``folder`` may be written: a folder (or absent) in a
+    writable location, holding no file matching ``patterns`` (globs) unless ``force``."""
+    folder = check_output_folder(folder)
+    if force or not folder.is_dir():
+        return
+    found = sorted({p.name for pattern in patterns for p in folder.glob(pattern)})
+    if found:
+        shown = ", ".join(found[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
+        raise WorkbenchError(folder, f"already holds {shown}; pass --force to replace them")
 
 
 # ---------------------------------------------------------------- temporaries
