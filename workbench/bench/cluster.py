@@ -21,8 +21,8 @@ How jobs travel and how failures end (nothing waits forever):
 - Results are collected with deadlines: no worker in the cluster for :data:`NO_WORKER_S` seconds,
   a result that cannot be fetched in :data:`FETCH_S` seconds, or (when given) a job running
   longer than ``job_timeout_s`` is an error.
-- Local worker processes start with SIGINT and SIGTERM blocked: Ctrl-C in a terminal reaches the
-  whole process group, and only this process must react (it closes the cluster on its way out).
+- Local worker processes start with SIGINT ignored: Ctrl-C in a terminal reaches the whole
+  process group, and only this process must react (it closes the cluster on its way out).
 """
 
 from __future__ import annotations
@@ -245,13 +245,18 @@ def _run_on_client(
 def local_cluster(n_workers: int) -> Iterator[Any]:
     """A loopback :class:`distributed.LocalCluster` of single-threaded worker processes.
 
-    The cluster's threads and worker processes are started with SIGINT and SIGTERM blocked (the
-    mask is inherited), so a Ctrl-C sent to the terminal's process group reaches only this
-    process; a job is retried on a fresh worker until it has killed :data:`WORKER_DEATHS`.
+    The worker processes are started with SIGINT ignored, so a Ctrl-C sent to the terminal's
+    process group reaches only this process; a job is retried on a fresh worker until it has
+    killed :data:`WORKER_DEATHS`.
     """
     from distributed import LocalCluster
 
+    # Worker processes are spawned (exec), which resets the signal mask but keeps an *ignored*
+    # disposition, and Python leaves an ignored SIGINT ignored: so SIGINT is ignored while the
+    # workers start. It is also blocked here meanwhile, so a Ctrl-C in that window stays pending
+    # and is handled as soon as the previous handler is back.
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         cluster = LocalCluster(
             n_workers=n_workers,
@@ -265,6 +270,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
             scheduler_kwargs={"allowed_failures": WORKER_DEATHS - 1},
         )
     finally:
+        signal.signal(signal.SIGINT, previous)
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     with cluster:
         yield cluster

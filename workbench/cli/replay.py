@@ -75,4 +75,7 @@ def replay(
     if spawn:
         viewer.spawn_viewer(result.output)
     if serve:
+        from workbench.cli import signals
+
         viewer.serve_web(result.output, bind=bind, web_port=web_port, grpc_port=grpc_port)
+        signals.raise_if_received()  # stopped by SIGINT / SIGTERM: exit 130 / 143

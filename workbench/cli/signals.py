@@ -17,7 +17,15 @@ from __future__ import annotations
 import signal
 from types import FrameType
 
-__all__ = ["Interrupted", "install", "quiet_library_handlers", "exit_code", "describe"]
+__all__ = [
+    "Interrupted",
+    "install",
+    "received",
+    "raise_if_received",
+    "quiet_library_handlers",
+    "exit_code",
+    "describe",
+]
 
 _HANDLED = (signal.SIGINT, signal.SIGTERM)
 _received: int | None = None
@@ -45,6 +53,18 @@ def install() -> None:
     _received = None
     for signum in _HANDLED:
         signal.signal(signum, _handler)
+
+
+def received() -> int | None:
+    """The signal received since :func:`install`, if any."""
+    return _received
+
+
+def raise_if_received() -> None:
+    """Raise :class:`Interrupted` again for a signal that a callee caught and handled as the
+    end of its work (the web server stops on Ctrl-C and returns normally)."""
+    if _received is not None:
+        raise Interrupted(_received)
 
 
 def quiet_library_handlers() -> None:
