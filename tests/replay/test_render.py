@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import glob
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +31,10 @@ def test_render_replay_saves_a_picture(tmp_path: Path) -> None:
         rrd, open_source(camp), [SettingsRun("A", "a.toml", 1.0)], fake_diagnose, active="T02/V2"
     )
     png = tmp_path / "shot.png"
+    # the viewer installed with this interpreter (the venv's bin/, activated or not)
+    viewer = Path(sys.executable).parent / "rerun"
+    assert viewer.is_file(), f"no rerun viewer beside {sys.executable}"
+    env = dict(os.environ, PATH=os.defpath)  # not found through an activated venv's PATH
     done = subprocess.run(
         [
             sys.executable,
@@ -42,7 +47,10 @@ def test_render_replay_saves_a_picture(tmp_path: Path) -> None:
             "9897",
             "--settle",
             "4",
+            "--viewer",
+            str(viewer),
         ],
+        env=env,
         capture_output=True,
         text=True,
         timeout=120,
