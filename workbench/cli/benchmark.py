@@ -9,6 +9,9 @@ import typer
 
 from workbench.cli.options import Scheduler, Workers, check_timing, check_workers
 
+#: The files ``benchmark`` writes into OUT (globs); none is replaced without ``--force``.
+BENCHMARK_OUTPUTS = ("results.csv", "tradeoff.csv", "summary.md", "heatmap_*.png", "tradeoff.png")
+
 
 def benchmark(
     seeds: Annotated[int, typer.Option(help="Seeds (simulated tests) per cell.")] = 10,
@@ -45,7 +48,9 @@ def benchmark(
             "(realistic ones calibrated leave-one-out; see docs/benchmark.md)."
         ),
     ] = "ideal",
-    force: Annotated[bool, typer.Option(help="Replace an existing results.csv in OUT.")] = False,
+    force: Annotated[
+        bool, typer.Option(help="Replace the results of an earlier benchmark in OUT.")
+    ] = False,
 ) -> None:
     """Simulate L1-L3 x quick/slow x low/mid/max (+ nominal) x seeds, run every diagnoser, and
     write results.csv, tradeoff.csv, summary.md and PNG plots into OUT."""
@@ -53,7 +58,7 @@ def benchmark(
     from workbench.bench.scenarios import BenchConfig, parse_cells
     from workbench.checks import in_range, integer
     from workbench.errors import WorkbenchError
-    from workbench.io.atomic import refuse_overwrite
+    from workbench.io.atomic import refuse_overwrite_in
     from workbench.sim.profile import check_profile
 
     profiles = tuple(dict.fromkeys(check_profile(p.strip()) for p in profile.split(",")))
@@ -65,7 +70,7 @@ def benchmark(
     check_timing(duration, rate)
     in_range(window, "--window", 1e-3, 1e5)
     check_workers(workers)
-    refuse_overwrite(out / "results.csv", force)
+    refuse_overwrite_in(out, BENCHMARK_OUTPUTS, force)
     config = BenchConfig(
         duration_s=duration, rate_hz=rate, window_s=window,
         spread_operating_point=spread_operating_point,

@@ -25,7 +25,6 @@ def replay(
             "-o",
             "--output",
             help="Output .rrd (default recordings/<campaign>.rrd).",
-            dir_okay=False,
         ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
@@ -79,4 +78,7 @@ def replay(
     if spawn:
         viewer.spawn_viewer(result.output)
     if serve:
+        from workbench.cli import signals
+
         viewer.serve_web(result.output, bind=bind, web_port=web_port, grpc_port=grpc_port)
+        signals.raise_if_received()  # stopped by SIGINT / SIGTERM: exit 130 / 143

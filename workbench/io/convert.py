@@ -13,9 +13,7 @@ before it is published, so ``convert`` never leaves a file that ``info`` rejects
 
 from __future__ import annotations
 
-import contextlib
 import os
-import shutil
 import tempfile
 from collections.abc import Iterable
 from dataclasses import replace
@@ -33,7 +31,7 @@ from workbench.campaign import (
 from workbench.checks import excerpt, is_inside
 from workbench.errors import WorkbenchError
 from workbench.io import FORMATS, adapter_for, read_test_file
-from workbench.io.atomic import _umask, atomic_output, refuse_overwrite
+from workbench.io.atomic import atomic_folder, atomic_output, refuse_overwrite
 from workbench.record import TestRecord
 
 __all__ = ["convert_file", "convert_campaign", "writable_formats", "check_channel_names"]
@@ -170,12 +168,9 @@ def convert_campaign(
             raise WorkbenchError(dst, "already exists; pass --force to replace it")
         if not (dst / CAMPAIGN_FILE).is_file():
             raise WorkbenchError(dst, "exists and is not a campaign folder; not replacing it")
-    parent = dst.parent if str(dst.parent) else Path(".")
-    if not parent.is_dir():
-        raise WorkbenchError(dst, f"output folder {str(parent)!r} does not exist")
-    build = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".tmp", dir=parent))
-    os.chmod(build, 0o777 & ~_umask())  # mkdtemp makes 0700; give the usual folder mode
-    try:
+        if dst.resolve() == src.resolve():
+            raise WorkbenchError(dst, "input and output are the same folder")
+    with atomic_folder(dst, force=force) as build:  # no-clobber, or swapped in whole with force
         entries = []
         for e in campaign.entries:
             file = f"{e.id}.{fmt}"  # ids are simple names: the file stays inside the folder
@@ -188,15 +183,4 @@ def convert_campaign(
         )
         write_campaign_toml(info, build / CAMPAIGN_FILE)
         read_campaign_toml(build / CAMPAIGN_FILE)
-        if dst.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=parent))
-            os.replace(dst, old / dst.name)
-            os.replace(build, dst)
-            shutil.rmtree(old)
-        else:
-            os.replace(build, dst)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            shutil.rmtree(build)
-        raise
     return dst
