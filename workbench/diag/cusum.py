@@ -22,6 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
+from workbench.diag.slots import Block, Layout
+
 __all__ = [
     "cusum_update",
     "siegmund_arl",
@@ -31,9 +33,11 @@ __all__ = [
     "long_run_sigma",
 ]
 
-# Layout of the CUSUM part of a kernel's state vector (offset given by the caller).
-S1, S2, ABOVE_S, FLAG = 0, 1, 2, 3
-N_STATE = 4
+#: The CUSUM part of a kernel's state vector (its offset is given by the caller).
+CUSUM_STATE = Block("cusum", ("s1", "s2", "above_s", "flag"))
+_STATE = Layout("CUSUM state", CUSUM_STATE)
+S1, S2, ABOVE_S, FLAG = _STATE.indices(*CUSUM_STATE.slots)
+N_STATE = _STATE.size
 
 
 @njit(cache=True, nogil=True)
@@ -47,9 +51,8 @@ def cusum_update(
     persist_s: float,
     dt_s: float,
 ) -> bool:
-    """Advance the sums stored at ``state[k:k+4]`` by one residual ``r``; returns the flag.
-
-    ``state[k+2]`` is the time [s] the decision rule has held without interruption.
+    """Advance the sums stored at ``state[k:k+N_STATE]`` by one residual ``r``; returns the
+    flag. ``state[k+ABOVE_S]`` is the time [s] the decision rule has held without interruption.
     """
     # paper Eq. 12
     s1 = max(state[k + S1] + r - mu0 - delta, 0.0)

@@ -4,7 +4,8 @@ Each diagnoser has one ``*_step`` function (one sample in; the state vector upda
 one output row written) and one ``*_run`` loop that calls the same step over a whole test and
 stores each output row as a column of an ``(N_OUT, n)`` array, so streaming and batch give
 bit-identical numbers. Parameters and state are flat float64 vectors
-whose layouts are the index constants below (``P_*`` parameters, ``X_*`` state).
+whose layouts are built from named blocks (:mod:`workbench.diag.slots`); the index constants
+below (``P_*`` parameters, ``X_*`` state, ``OUT_*`` output row) are read off those layouts.
 
 Output row (``OUT_*``): estimate, its variance, residual, normalised residual, S1, S2, flag,
 status, and two diagnoser-specific extras (KF-P: d and its variance; KF-T: H and its variance;
@@ -18,37 +19,60 @@ import math
 import numpy as np
 from numba import njit
 
-from workbench.diag.cusum import cusum_update
+from workbench.diag.base import Status
+from workbench.diag.cusum import CUSUM_STATE, FLAG, N_STATE, S1, S2, cusum_update
+from workbench.diag.slots import Block, Layout
 
 # --- output row --------------------------------------------------------------------------
-OUT_EST, OUT_VAR, OUT_RES, OUT_NORM, OUT_S1, OUT_S2, OUT_FLAG, OUT_STATUS = range(8)
-OUT_X1, OUT_X1VAR = 8, 9
-N_OUT = 10
+OUT = Layout(
+    "output row",
+    Block(
+        "out",
+        ("estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status",
+         "x1", "x1var"),
+    ),
+)  # fmt: skip
+OUT_EST, OUT_VAR, OUT_RES, OUT_NORM, OUT_S1, OUT_S2, OUT_FLAG, OUT_STATUS = OUT.indices(
+    "estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status"
+)
+OUT_X1, OUT_X1VAR = OUT.indices("x1", "x1var")
+N_OUT = OUT.size
 
-# Status codes (same values as workbench.diag.base.Status)
-OK, MISSING, NO_ROOT, WARMUP = 0.0, 1.0, 2.0, 3.0
+# Status codes, read off the enum (floats in the output row, ints in the redline status array)
+OK, MISSING, NO_ROOT, WARMUP = (float(s) for s in (Status.OK, Status.MISSING,
+                                                   Status.NO_ROOT, Status.WARMUP))  # fmt: skip
+OK_CODE, MISSING_CODE, WARMUP_CODE = int(Status.OK), int(Status.MISSING), int(Status.WARMUP)
 
 #: Smallest pressure drop used inside the orifice law [Pa] (keeps the Jacobian finite).
 DP_MIN_PA = 100.0
 
-# --- common CUSUM parameter block (same offsets in every parameter vector) ---------------
-P_MU0, P_DELTA, P_LAM, P_PERSIST, P_START, P_STOP, P_SIGMA = range(7)
-N_CUSUM_P = 7
+# --- common CUSUM parameter block (first in every parameter vector: same offsets) --------
+CUSUM_PRM = Block("cusum", ("mu0", "delta", "lambda", "persist_s", "start_s", "stop_s", "sigma"))
+
+
+def with_cusum(title: str, own: Block) -> Layout:
+    """A parameter layout: the CUSUM block first (offset 0), then the diagnoser's own."""
+    return Layout(title, CUSUM_PRM, own)
+
+
+_CUSUM = with_cusum("CUSUM parameters", Block("none", ()))
+P_MU0, P_DELTA, P_LAM, P_PERSIST, P_START, P_STOP, P_SIGMA = _CUSUM.indices(*CUSUM_PRM.slots)
+N_CUSUM_P = len(CUSUM_PRM)
 
 
 @njit(cache=True, nogil=True)
 def _hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
     """Output for a sample that does not advance the CUSUM: sums and flag held."""
-    out[OUT_S1] = state[kc]
-    out[OUT_S2] = state[kc + 1]
-    out[OUT_FLAG] = state[kc + 3]
+    out[OUT_S1] = state[kc + S1]
+    out[OUT_S2] = state[kc + S2]
+    out[OUT_FLAG] = state[kc + FLAG]
     out[OUT_STATUS] = status
 
 
 @njit(cache=True, nogil=True)
 def _warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
     """Output before arming: sums at zero, no flag."""
-    for j in range(4):
+    for j in range(N_STATE):
         state[kc + j] = 0.0
     out[OUT_S1] = 0.0
     out[OUT_S2] = 0.0
@@ -61,8 +85,8 @@ def _cusum_out(
     out: np.ndarray, state: np.ndarray, kc: int, prm: np.ndarray, r: float, dt: float
 ) -> None:
     flag = cusum_update(state, kc, r, prm[P_MU0], prm[P_DELTA], prm[P_LAM], prm[P_PERSIST], dt)
-    out[OUT_S1] = state[kc]
-    out[OUT_S2] = state[kc + 1]
+    out[OUT_S1] = state[kc + S1]
+    out[OUT_S2] = state[kc + S2]
     out[OUT_FLAG] = 1.0 if flag else 0.0
     out[OUT_STATUS] = OK
 
@@ -77,11 +101,17 @@ def _store(out: np.ndarray, i: int, buf: np.ndarray) -> None:
 # =========================================================================================
 # PI: recursive least squares of c in y = h c (paper section VI.A)
 # =========================================================================================
-P_C0, P_V0, P_MEM, P_R, P_CREF = 7, 8, 9, 10, 11
-N_PI_P = 12
-X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF, X_TUPD = 0, 1, 2, 3, 4, 5, 6
-X_PI_CUSUM = 7
-N_PI_X = 11
+PI_PRM = with_cusum("PI parameters", Block("rls", ("c0", "v0", "memory_s", "r", "c_ref")))
+P_C0, P_V0, P_MEM, P_R, P_CREF = PI_PRM.indices("c0", "v0", "memory_s", "r", "c_ref")
+N_PI_P = PI_PRM.size
+PI_X = Layout(
+    "PI state",
+    Block("rls", ("c", "v", "t_last", "started", "dt", "lam_f", "t_upd")),
+    CUSUM_STATE,
+)
+X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF, X_TUPD = PI_X.indices(*PI_X.blocks[0].slots)
+X_PI_CUSUM = PI_X.offset("cusum")
+N_PI_X = PI_X.size
 
 
 @njit(cache=True, nogil=True)
@@ -159,12 +189,21 @@ def pi_run(
 # =========================================================================================
 # KF-P: EKF on dP2/dt = -b q + d q^0.125 sqrt(P1 - P2), dd/dt = 0 (paper Eq. 10)
 # =========================================================================================
-P_B, P_D0, P_VARD0, P_QD, P_SIGQ, P_SIGP1, P_RP2 = 7, 8, 9, 10, 11, 12, 13
-N_KFP_P = 14
-# state: x = [P2, d], P (symmetric 2x2: P00, P01, P11), held inputs
-X_X0, X_X1, X_P00, X_P01, X_P11, X_T, X_INIT, X_U0, X_U1, X_U2 = range(10)
-X_KF_CUSUM = 10
-N_KF_X = 14
+KFP_PRM = with_cusum(
+    "KF-P parameters",
+    Block("kfp", ("b", "d0", "var_d0", "qd", "sigma_q", "sigma_p1", "r_p2")),
+)
+P_B, P_D0, P_VARD0, P_QD, P_SIGQ, P_SIGP1, P_RP2 = KFP_PRM.indices(*KFP_PRM.blocks[1].slots)
+N_KFP_P = KFP_PRM.size
+# state of both filters: x = [x0, x1], P (symmetric 2x2: P00, P01, P11), held inputs u
+KF_X = Layout(
+    "KF state",
+    Block("kf", ("x0", "x1", "p00", "p01", "p11", "t", "init", "u0", "u1", "u2")),
+    CUSUM_STATE,
+)
+X_X0, X_X1, X_P00, X_P01, X_P11, X_T, X_INIT, X_U0, X_U1, X_U2 = KF_X.indices(*KF_X.blocks[0].slots)
+X_KF_CUSUM = KF_X.offset("cusum")
+N_KF_X = KF_X.size
 
 
 @njit(cache=True, nogil=True)
@@ -357,8 +396,18 @@ def kfp_run(
 # =========================================================================================
 # KF-T: EKF on dT2/dt = q (T_in - T2)/(rho V2) + H (T_wall - T2), dH/dt = 0 (paper Eq. 11)
 # =========================================================================================
-P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT, P_QHW = range(7, 17)
-N_KFT_P = 17
+KFT_PRM = with_cusum(
+    "KF-T parameters",
+    Block(
+        "kft",
+        ("rho_v", "h0", "var_h0", "qh", "qt", "sigma_q", "sigma_t_in", "sigma_t_wall",
+         "r_t_out", "qh_warmup"),
+    ),
+)  # fmt: skip
+P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT, P_QHW = KFT_PRM.indices(
+    *KFT_PRM.blocks[1].slots
+)
+N_KFT_P = KFT_PRM.size
 
 
 @njit(cache=True, nogil=True)
@@ -466,7 +515,8 @@ def kft_run(
 # =========================================================================================
 # Redlines: min/max per channel, tripped after min_time_s outside the band
 # =========================================================================================
-R_MIN_TIME, R_START, R_STOP = 0, 1, 2
+REDLINE_PRM = Layout("redline parameters", Block("redline", ("min_time_s", "start_s", "stop_s")))
+R_MIN_TIME, R_START, R_STOP = REDLINE_PRM.indices("min_time_s", "start_s", "stop_s")
 
 
 @njit(cache=True, nogil=True)
@@ -537,7 +587,7 @@ def redline_run(
     t_prev = state[0]
     for i in range(n):
         flag[i] = False
-        status[i] = 0
+        status[i] = OK_CODE
     for j in range(n_ch):
         time_out = state[1 + j]
         tl = t_prev
@@ -548,11 +598,11 @@ def redline_run(
             if not (prm[R_START] <= t[i] < prm[R_STOP]):
                 time_out = 0.0
                 trips[j, i] = False
-                status[i] = 3  # WARMUP
+                status[i] = WARMUP_CODE
                 continue
             v = data[row, i] if row >= 0 else np.nan
-            if math.isnan(v) and status[i] == 0:
-                status[i] = 1  # MISSING
+            if math.isnan(v) and status[i] == OK_CODE:
+                status[i] = MISSING_CODE
             time_out, trip = redline_channel(time_out, v, lo[j], hi[j], dt, prm[R_MIN_TIME])
             trips[j, i] = trip > 0.5
             if trip > 0.5:
