@@ -37,7 +37,7 @@ def settings_files(small_campaign: Path, tmp_path_factory: pytest.TempPathFactor
     camp = open_campaign(small_campaign)
     calibrated = diag.calibrate([camp.load("N01"), camp.load("N02")])
     blind = calibrated.with_cusum(lambda_=1e12)
-    for section in calibrated.redline:
+    for section in calibrated.table("redline"):
         blind = blind.with_section("redline", section, min_time_s=math.inf)
     folder = tmp_path_factory.mktemp("settings")
     paths = {

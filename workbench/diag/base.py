@@ -1,31 +1,43 @@
-"""The diagnoser protocol and its outputs.
+"""The diagnoser contract and its outputs.
 
-Every diagnoser (PI, KF-P, KF-T, redlines) runs on one branch (section) of a test, either sample by
-sample (:meth:`Diagnoser.update`, for live use at the bench) or over a whole test
-(:meth:`Diagnoser.run`), with the same numbers either way; both paths share one compiled kernel.
+Every diagnoser (PI, KF-P, KF-T, redlines, ...) is a subclass of :class:`Diagnoser` and runs on
+one branch (section) of a test, either sample by sample (:meth:`Diagnoser.update`, for live use
+at the bench) or over a whole test (:meth:`Diagnoser.run`), with the same numbers either way.
+The class declares what the rest of the workbench needs to know about it (its name, the branch
+signals it reads, its settings type, whether it has a CUSUM, its default settings for a branch
+and a rate, its calibration hooks and which channels it needs); the registry
+(:mod:`workbench.diag.registry`) lists the classes and everything else is derived from it.
 
 Output per sample (:class:`Step`) and per test (:class:`Trace`): the estimate (with its
 variance where the method has one), the residual, the normalised residual, the CUSUM sums S1 and
-S2 (paper Eq. 12), the threshold ``lambda * delta`` and the flag, plus a status code saying
-whether the sample could be used.
+S2 (paper Eq. 12), the threshold ``lambda * delta``, the flag, a status code saying whether the
+sample could be used, and the diagnoser's further per-sample series (``extra``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Container, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import NamedTuple, Protocol
+from functools import cached_property
+from typing import Any, ClassVar, Generic, NamedTuple, TypeVar
 
 import numpy as np
 
+from workbench.channels import branch_channel
+from workbench.diag.settings_base import General
 from workbench.record import TestRecord
 
-__all__ = ["Status", "Step", "Trace", "Diagnoser"]
+__all__ = ["Status", "Step", "Trace", "Diagnoser", "NominalBranch"]
+
+S = TypeVar("S")
 
 
 class Status(IntEnum):
-    """Why a sample was (not) used. Stored as int8 in a :class:`Trace`."""
+    """Why a sample was (not) used. Stored as int8 in a :class:`Trace`; the compiled kernels
+    use the same values (:mod:`workbench.diag.kernels` reads them off this enum)."""
 
     OK = 0
     MISSING = 1  # an input sample is NaN: the step is skipped (prediction only), no flag change
@@ -34,7 +46,7 @@ class Status(IntEnum):
 
 
 class Step(NamedTuple):
-    """One sample's output. Units are those of the estimated quantity (see :class:`Trace`).
+    """One sample's output: every per-sample field of :class:`Trace` (units as there).
 
     A named tuple: immutable and cheap to build on the streaming path (one per sample).
     """
@@ -48,6 +60,13 @@ class Step(NamedTuple):
     threshold: float
     flag: bool
     status: Status
+    extra: Mapping[str, float] = {}
+
+
+#: Per-sample fields shared by :class:`Step` and :class:`Trace` (``extra`` aside).
+SAMPLE_FIELDS: tuple[str, ...] = (
+    "estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status"
+)  # fmt: skip
 
 
 @dataclass
@@ -107,21 +126,105 @@ class Trace:
             threshold=self.threshold,
             flag=bool(self.flag[i]),
             status=Status(int(self.status[i])),
+            extra={k: float(v[i]) for k, v in self.extra.items()},
         )
 
 
-class Diagnoser(Protocol):
-    """Per-sample protocol. Constructor arguments are settings only; learned state is private
-    and rebuilt by :meth:`reset`."""
+@dataclass(frozen=True)
+class NominalBranch:
+    """What calibration knows about one branch on the nominal tests: every branch signal's
+    samples in the armed window (all tests end to end, SI), each signal's white-noise sigma
+    (from first differences), the campaign's ``[reference.<section>]`` figures, and the
+    armed-window records themselves, and the calibration options."""
 
-    name: str
     section: str
+    data: Mapping[str, np.ndarray]
+    sigma: Mapping[str, float]
+    reference: Mapping[str, float]
+    windows: Sequence[TestRecord]
+    test_ids: tuple[str, ...] = ()
+    #: calibration options (``redline_margin``, ``redline_margin_k``, ...)
+    options: Mapping[str, float] = field(default_factory=dict)
 
+    @cached_property
+    def orifice_c(self) -> float:
+        """Closed-form least squares of the orifice law ``y = h c`` (``y = q``,
+        ``h = q^0.125 sqrt(P1 - P2)``) on the samples with ``P1 > P2``."""
+        x = self.data
+        ok = np.isfinite(x["Q"]) & np.isfinite(x["P1"]) & np.isfinite(x["P2"])
+        ok &= x["P1"] > x["P2"]
+        q, dp = x["Q"][ok], (x["P1"] - x["P2"])[ok]
+        h = np.maximum(q, 0.0) ** 0.125 * np.sqrt(dp)
+        hh = float(np.dot(h, h))
+        return float(np.dot(h, q) / hh) if hh > 0.0 else math.nan
+
+
+class Diagnoser(ABC, Generic[S]):
+    """A diagnoser of one branch. Constructor arguments are settings only (its settings block
+    of type ``settings_type`` and the arming window); learned state is private and rebuilt by
+    :meth:`reset`. Subclasses declare the class attributes and implement the abstract methods;
+    the hooks have defaults."""
+
+    #: Registry key and TOML table name (``"KF-P"``).
+    name: ClassVar[str]
+    #: Branch signals read (``"Q"``, ``"P1"``, ...), in the kernel's argument order.
+    signals: ClassVar[tuple[str, ...]]
+    #: The settings block of one branch (a frozen dataclass; fields declared with ``num``).
+    settings_type: ClassVar[type[Any]]
+    #: Whether the flag comes from a CUSUM on a residual (settings derive from CusumSettings).
+    has_cusum: ClassVar[bool]
+    #: Whether it is in the default set (run when settings do not name the diagnosers).
+    default_on: ClassVar[bool] = True
+
+    def __init__(self, section: str, settings: S, general: General | None = None) -> None:
+        self.section = section
+        self.settings = settings
+        self.general = general if general is not None else General()
+        self.channels = tuple(branch_channel(section, s) for s in self.signals)
+
+    # --- declared per class -------------------------------------------------------------
+    @classmethod
+    @abstractmethod
+    def default_settings(cls, section: str, rate_hz: float) -> S:
+        """Uncalibrated settings for ``section`` from the bench's nominal figures (``lambda``
+        is designed afterwards for the whole set)."""
+
+    @classmethod
+    def calibrate(cls, current: S, nominal: NominalBranch) -> S:
+        """Settings identified on nominal data (before the residual statistics, which
+        calibration measures by running the diagnoser). Default: unchanged."""
+        return current
+
+    @classmethod
+    def residual_noise(
+        cls, settings: S, section: str, residual: np.ndarray, windows: Sequence[TestRecord]
+    ) -> float:
+        """The noise sigma of the residual on nominal tests (``delta = delta_sigma * sigma``).
+        Default: the residual's standard deviation."""
+        return float(np.std(residual))
+
+    @classmethod
+    def long_run_lag(cls, settings: S, rate_hz: float) -> int | None:
+        """Largest lag [samples] of the residual's long-run sigma (``None``: a tenth)."""
+        return None
+
+    @classmethod
+    def lacking(cls, section: str, present: Container[str]) -> tuple[str, ...]:
+        """Channels it needs on ``section`` that are not ``present``; ``()`` when it can run.
+        Default: every channel of :attr:`signals` is required."""
+        return tuple(
+            c for c in (branch_channel(section, s) for s in cls.signals) if c not in present
+        )
+
+    # --- per sample and per test --------------------------------------------------------
+    @abstractmethod
     def reset(self) -> None:
         """Forget all learned state: the next update behaves as the first."""
 
+    @abstractmethod
     def update(self, t_s: float, sample: Mapping[str, float]) -> Step:
-        """One sample in (channel name -> SI value, NaN when missing), one step out."""
+        """One sample in (channel name -> SI value, NaN or absent when missing), one step out."""
 
+    @abstractmethod
     def run(self, record: TestRecord) -> Trace:
         """The whole test in one call; same numbers as calling :meth:`update` on each sample."""

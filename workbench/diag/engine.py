@@ -1,4 +1,4 @@
-"""Shared machinery of the kernel-backed diagnosers (PI, KF-P, KF-T).
+"""Shared machinery of the kernel-backed CUSUM diagnosers (PI, KF-P, KF-T, ...).
 
 A diagnoser is built from its settings only (hyperparameters); its learned state is a private
 float64 vector rebuilt by :meth:`KernelDiagnoser.reset`. :meth:`update` calls the compiled
@@ -9,24 +9,27 @@ which calls the same step: the numbers are identical either way.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any, ClassVar
+from dataclasses import fields
+from typing import ClassVar, TypeVar
 
 import numpy as np
 
 from workbench.channels import branch_channel
 from workbench.diag import kernels as k
-from workbench.diag.base import Status, Step, Trace
-from workbench.diag.settings import General
+from workbench.diag.base import Diagnoser, Status, Step, Trace
+from workbench.diag.settings_base import CusumSettings, General
+from workbench.diag.slots import Layout
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
 __all__ = ["KernelDiagnoser", "armed_seconds", "make_step"]
 
 _STATUS = tuple(Status)
+C = TypeVar("C", bound=CusumSettings)
 
 
-def make_step(row: list[float], threshold: float) -> Step:
-    """A :class:`Step` from a kernel output row (as a list)."""
+def make_step(row: list[float], threshold: float, extra: dict[str, float] | None = None) -> Step:
+    """A :class:`Step` from a kernel output row (as a list) and the extra series' values."""
     return Step(
         row[k.OUT_EST],
         row[k.OUT_VAR],
@@ -37,6 +40,7 @@ def make_step(row: list[float], threshold: float) -> Step:
         threshold,
         row[k.OUT_FLAG] > 0.5,
         _STATUS[int(row[k.OUT_STATUS])],
+        {} if extra is None else extra,
     )
 
 
@@ -49,25 +53,25 @@ def armed_seconds(t: np.ndarray, general: General) -> float:
     return max(hi - lo, 0.0)
 
 
-class KernelDiagnoser:
-    """Base of PI, KF-P, KF-T: subclasses name their kernel, signals and parameter vector."""
+class KernelDiagnoser(Diagnoser[C]):
+    """Base of the compiled CUSUM diagnosers: subclasses name their kernels, signals, state
+    size and parameter layout (the CUSUM block first, see :mod:`kernels`) and fill their own
+    parameter slots in :meth:`parameters`; a slot left unfilled is an error at construction."""
 
-    name: ClassVar[str]
-    signals: ClassVar[tuple[str, ...]]  # branch signals in the kernel's argument order
+    has_cusum: ClassVar[bool] = True
     measured_signal: ClassVar[str | None]
     estimate_name: ClassVar[str]
     estimate_unit: ClassVar[str]
     extra_names: ClassVar[tuple[str, str]]
     n_state: ClassVar[int]
+    prm_layout: ClassVar[Layout]
     step_kernel: ClassVar[Callable[..., None]]
     run_kernel: ClassVar[Callable[..., None]]
 
-    def __init__(self, section: str, settings: Any, general: General | None = None) -> None:
-        self.section = section
-        self.settings = settings
-        self.general = general if general is not None else General()
+    def __init__(self, section: str, settings: C, general: General | None = None) -> None:
+        super().__init__(section, settings, general)
         self._prm = self.parameters()
-        self.channels = tuple(branch_channel(section, s) for s in self.signals)
+        self.prm_layout.check_filled(self._prm, f"{self.name}/{section}")
         self.threshold = float(settings.lambda_ * settings.delta)
         self._state = np.zeros(self.n_state)
         self._out = np.zeros(k.N_OUT)
@@ -75,16 +79,13 @@ class KernelDiagnoser:
 
     # --- to be provided by subclasses ---------------------------------------------------
     def parameters(self) -> np.ndarray:
-        """The kernel's parameter vector (CUSUM block first, see :mod:`kernels`)."""
+        """The kernel's parameter vector: NaN, the CUSUM block filled; subclasses fill theirs."""
         s, g = self.settings, self.general
-        prm = np.zeros(self.n_params())
+        prm = self.prm_layout.empty()
         prm[k.P_MU0], prm[k.P_DELTA], prm[k.P_LAM] = s.mu0, s.delta, s.lambda_
         prm[k.P_PERSIST], prm[k.P_START], prm[k.P_STOP] = s.persist_s, g.start_s, g.stop_s
         prm[k.P_SIGMA] = s.sigma
         return prm
-
-    def n_params(self) -> int:
-        raise NotImplementedError
 
     def _init_state(self) -> None:
         k.kf_init(self._state)
@@ -99,7 +100,9 @@ class KernelDiagnoser:
         nan = float("nan")
         values = [float(sample.get(c, nan)) for c in self.channels]
         type(self).step_kernel(self._state, self._prm, float(t_s), *values, self._out)
-        return make_step(self._out.tolist(), self.threshold)
+        row = self._out.tolist()
+        x1, x1var = self.extra_names
+        return make_step(row, self.threshold, {x1: row[k.OUT_X1], x1var: row[k.OUT_X1VAR]})
 
     def run(self, record: TestRecord) -> Trace:
         """The whole test (from the current state; call :meth:`reset` first for a fresh run)."""
@@ -117,12 +120,11 @@ class KernelDiagnoser:
         s, g = self.settings, self.general
         # mean rate [Hz] (a median over 150 000 intervals per trace would cost more than PI)
         rate = (t.size - 1) / float(t[-1] - t[0]) if t.size > 1 and t[-1] > t[0] else g.rate_hz
-        info: dict[str, float | str] = {
-            key: float(getattr(s, key)) for key in s.__dataclass_fields__
-        }
+        info: dict[str, float | str] = {f.name: float(getattr(s, f.name)) for f in fields(s)}
         info["rate_hz"] = rate
-        info["armed_s"] = armed_seconds(t, g)
-        info["expected_false_alarms"] = s.expected_false_alarms(rate, info["armed_s"])
+        armed_s = armed_seconds(t, g)
+        info["armed_s"] = armed_s
+        info["expected_false_alarms"] = s.expected_false_alarms(rate, armed_s)
         status = out[k.OUT_STATUS].astype(np.int8)
         info["n_missing"] = float(np.count_nonzero(status == Status.MISSING))
         info["n_no_root"] = float(np.count_nonzero(status == Status.NO_ROOT))
