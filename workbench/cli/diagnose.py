@@ -25,7 +25,7 @@ def diagnose(
     force: Annotated[bool, typer.Option("--force", help="Replace an existing --out.")] = False,
 ) -> None:
     """Print per test which diagnoser flagged which branch, first alarm, flagged share."""
-    from workbench.diag.run import diagnose_path
+    from workbench.diag.diagnose import diagnose_path
 
     if out is not None:
         from workbench.io.atomic import refuse_overwrite

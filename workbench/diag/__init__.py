@@ -1,4 +1,5 @@
-"""Diagnosers of the water circuit (paper section VI): PI, KF-P, KF-T, redlines, CUSUM.
+"""Diagnosers of the water circuit (paper section VI): PI, KF-P, KF-T, redlines, CUSUM, and
+the contract they share (:class:`Diagnoser`, :data:`REGISTRY`).
 
 Public API::
 
@@ -8,12 +9,13 @@ Public API::
     settings = calibrate(records)             # from nominal TestRecords
     traces = run_diagnosers(record, settings) # list[Trace]
     settings.with_cusum(lambda_=2.0, delta_sigma=1.0)
-    DIAGNOSERS                                # name -> class
+    REGISTRY                                  # name -> class (DIAGNOSERS: the same)
 """
 
-from workbench.diag.base import Diagnoser, Status, Step, Trace
+from workbench.diag.base import Diagnoser, NominalBranch, Status, Step, Trace
 from workbench.diag.calibrate import calibrate, calibration_report
 from workbench.diag.cusum import expected_false_alarms
+from workbench.diag.registry import REGISTRY, cusum_names, default_names, register
 from workbench.diag.run import DIAGNOSERS, build, run_diagnosers
 from workbench.diag.settings import (
     General,
@@ -34,7 +36,9 @@ __all__ = [
     "General",
     "KFPSettings",
     "KFTSettings",
+    "NominalBranch",
     "PISettings",
+    "REGISTRY",
     "RedlineSettings",
     "Settings",
     "Status",
@@ -43,9 +47,12 @@ __all__ = [
     "build",
     "calibrate",
     "calibration_report",
+    "cusum_names",
+    "default_names",
     "default_settings",
     "expected_false_alarms",
     "load_settings",
+    "register",
     "run_diagnosers",
     "save_settings",
     "settings_hash",
