@@ -29,11 +29,17 @@ from workbench.bench.metrics import (
 )
 from workbench.bench.report import ANY_SECTION, scored_section
 from workbench.bench.scenarios import BenchConfig, Job
+from workbench.diag.registry import BASELINE, REGISTRY, cusum_names
 from workbench.record import TestRecord
 
 __all__ = ["JobInput", "JobOutput", "simulate_job", "simulate_nominal", "score_traces", "run_job"]
 
-REDLINE = "redline"
+#: Lead times are measured against this diagnoser's delay (the redlines).
+REDLINE = BASELINE
+
+
+def _has_cusum(trace: Any) -> bool:
+    return REGISTRY[trace.diagnoser].has_cusum
 
 
 @dataclass(frozen=True)
@@ -153,16 +159,16 @@ def flags_at_scale(trace: Any, scale: float) -> np.ndarray:
 def scaled_settings(settings: Any, scale: float) -> Any:
     """``settings`` with every CUSUM's ``lambda`` multiplied by ``scale``."""
     out = settings
-    for name in ("PI", "KF-P", "KF-T"):
+    for name in cusum_names(settings.diagnosers):
         for section, s in settings.table(name).items():
             out = out.with_section(name, section, lambda_=s.lambda_ * scale)
     return out
 
 
 def _scaled_traces(traces: Sequence[Any], scale: float) -> list[Any]:
-    """Traces with their flags re-decided at ``scale`` (redlines dropped: no CUSUM)."""
+    """Traces with their flags re-decided at ``scale`` (those without a CUSUM dropped)."""
     return [replace(tr, flag=flags_at_scale(tr, scale)) for tr in traces
-            if tr.diagnoser != REDLINE]  # fmt: skip
+            if _has_cusum(tr)]  # fmt: skip
 
 
 def _tradeoff_rows(
@@ -215,11 +221,11 @@ def run_job(inp: JobInput) -> JobOutput:
         # Re-deciding on the recorded sums is exact when it reproduces the kernel's own flags;
         # otherwise (never seen so far) the diagnosers are re-run with scaled thresholds.
         exact = all(np.array_equal(flags_at_scale(tr, 1.0), tr.flag) for tr in traces
-                    if tr.diagnoser != REDLINE)  # fmt: skip
+                    if _has_cusum(tr))  # fmt: skip
         for scale in inp.threshold_scales:
             scaled = (_scaled_traces(traces, scale) if exact else
                       [tr for tr in run_diagnosers(record, scaled_settings(settings, scale))
-                       if tr.diagnoser != REDLINE])  # fmt: skip
+                       if _has_cusum(tr)])  # fmt: skip
             tradeoff += _tradeoff_rows(scaled, record.t, job, windows, scale)
     return JobOutput(rows, tradeoff, time.process_time() - cpu0_s)
 

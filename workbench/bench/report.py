@@ -18,12 +18,14 @@ import pandas as pd
 
 from workbench.bench.paper import TABLE1_COLUMNS, TABLE1_L3
 from workbench.bench.scenarios import FAILURES, NOMINAL
+from workbench.diag.registry import cusum_names, default_names
 from workbench.io.atomic import atomic_output
 
 __all__ = [
     "RESULT_COLUMNS",
     "TRADEOFF_COLUMNS",
     "DIAGNOSERS",
+    "CUSUM_DIAGNOSERS",
     "ANY_SECTION",
     "scored_section",
     "results_frame",
@@ -45,8 +47,10 @@ TRADEOFF_COLUMNS: tuple[str, ...] = (
     "failure", "transient", "intensity", "seed", "diagnoser", "section", "scale",
     "gd", "fd", "fa_events", "fa_firing", "delay_s",
 )  # fmt: skip
-#: Diagnosers in display order.
-DIAGNOSERS: tuple[str, ...] = ("PI", "KF-P", "KF-T", "redline")
+#: Diagnosers in display order (the registry's default set).
+DIAGNOSERS: tuple[str, ...] = default_names()
+#: Those with a CUSUM (lead times over the redline baseline).
+CUSUM_DIAGNOSERS: tuple[str, ...] = cusum_names(DIAGNOSERS)
 #: Pseudo-section: OR of a diagnoser's flags over the five branches.
 ANY_SECTION = "any"
 _INTENSITY_ORDER = ("max", "mid", "low")
@@ -132,7 +136,7 @@ def _lead_table(df: pd.DataFrame, failure: str) -> list[str]:
     sub = _scored(df, failure)
     header = ["diagnoser", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS]]
     rows = []
-    for diag in ("PI", "KF-P", "KF-T"):
+    for diag in CUSUM_DIAGNOSERS:
         cells = []
         for i, tr in TABLE1_COLUMNS:
             d = sub[(sub.diagnoser == diag) & (sub.intensity == i) & (sub.transient == tr)]
