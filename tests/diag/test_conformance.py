@@ -1,5 +1,6 @@
-"""One suite over every diagnoser: streaming equals batch, reset restores, seeded runs
-reproduce, missing and non-physical samples are handled inside update."""
+"""One suite over every registered diagnoser: streaming equals batch on every per-sample
+output (extras included), reset restores, inputs are left alone, missing and non-physical
+samples are handled inside update."""
 
 from __future__ import annotations
 
@@ -7,9 +8,10 @@ import numpy as np
 import pytest
 
 from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate
+from workbench.diag.base import SAMPLE_FIELDS
 from workbench.record import TestRecord
 
-FIELDS = ("estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status")
+FIELDS = SAMPLE_FIELDS
 
 
 @pytest.fixture(scope="module")
@@ -18,13 +20,17 @@ def settings(make_synth):
     return s.with_general(start_s=3.0)
 
 
-def _streamed(d, record: TestRecord) -> dict[str, np.ndarray]:
-    out = {f: [] for f in FIELDS}
+def _streamed(d, record: TestRecord) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Every per-sample output of ``update`` over the record: the fields and the extras."""
+    out: dict[str, list] = {f: [] for f in FIELDS}
+    extra: dict[str, list] = {}
     for i, t in enumerate(record.t):
         step = d.update(t, {c: record.data[j, i] for j, c in enumerate(record.channels)})
         for f in FIELDS:
             out[f].append(getattr(step, f))
-    return {f: np.array(v) for f, v in out.items()}
+        for k, v in step.extra.items():
+            extra.setdefault(k, []).append(v)
+    return {f: np.array(v) for f, v in out.items()}, {k: np.array(v) for k, v in extra.items()}
 
 
 def _same(a: Trace, b: Trace) -> None:
@@ -51,9 +57,20 @@ def _with_holes(record: TestRecord) -> TestRecord:
 def test_streaming_equals_batch(name, synth, settings):
     rec = _with_holes(synth).slice_time(-2.0, 9.0)
     batch = build(name, "V2", settings).run(rec)
-    streamed = _streamed(build(name, "V2", settings), rec)
+    streamed, extra = _streamed(build(name, "V2", settings), rec)
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(batch, f), streamed[f], err_msg=f)
+    # the streaming path carries every per-sample series the batch trace carries
+    assert sorted(extra) == sorted(batch.extra) and batch.extra
+    for k in batch.extra:
+        np.testing.assert_array_equal(np.asarray(batch.extra[k], float), extra[k], err_msg=k)
+    # and a trace's step(i) is the streamed step i
+    for i in (0, rec.n_samples // 2, rec.n_samples - 1):
+        step = batch.step(i)
+        for f in FIELDS:
+            np.testing.assert_array_equal(getattr(step, f), streamed[f][i], err_msg=f)
+        for k in batch.extra:
+            np.testing.assert_array_equal(step.extra[k], extra[k][i], err_msg=k)
 
 
 @pytest.mark.parametrize("name", list(DIAGNOSERS))
@@ -69,13 +86,23 @@ def test_reset_restores_initial_behaviour(name, synth, settings):
 
 
 @pytest.mark.parametrize("name", list(DIAGNOSERS))
-def test_seeded_runs_reproduce(name, settings, make_synth):
-    a = build(name, "M", settings).run(make_synth(seed=3))
-    b = build(name, "M", settings).run(make_synth(seed=3))
-    c = build(name, "M", settings).run(make_synth(seed=4))
+def test_run_leaves_the_record_alone_and_reads_only_its_branch(name, synth, settings):
+    """``run`` never writes into the record it is given, and a diagnoser of branch M reads
+    only M's channels: scrambling every other branch changes nothing in its trace."""
+    rec = _with_holes(synth)
+    before = rec.data.copy()
+    a = build(name, "M", settings).run(rec)
+    np.testing.assert_array_equal(rec.data, before)
+    data = rec.data.copy()
+    others = [j for j, c in enumerate(rec.channels) if not c.startswith("M.")]
+    data[others] = np.random.default_rng(1).permutation(data[others], axis=1)
+    b = build(name, "M", settings).run(TestRecord(rec.t, data, rec.channels, rec.meta))
     _same(a, b)
-    if name != "redline":
-        assert not np.array_equal(a.estimate, c.estimate, equal_nan=True)
+    # while its own channels do matter
+    own = [j for j, c in enumerate(rec.channels) if c.startswith("M.")]
+    data[own] *= 1.05
+    c = build(name, "M", settings).run(TestRecord(rec.t, data, rec.channels, rec.meta))
+    assert not all(np.array_equal(getattr(a, f), getattr(c, f), equal_nan=True) for f in FIELDS)
 
 
 @pytest.mark.parametrize("name", list(DIAGNOSERS))
