@@ -7,16 +7,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate
+from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate, default_settings
 from workbench.diag.base import SAMPLE_FIELDS
+from workbench.diag.registry import cusum_names
 from workbench.record import TestRecord
 
 FIELDS = SAMPLE_FIELDS
+#: CUSUM diagnosers that read the orifice law's P1 and P2 (P1 <= P2 has no real root).
+ORIFICE = [n for n in cusum_names() if {"P1", "P2"} <= set(DIAGNOSERS[n].signals)]
 
 
 @pytest.fixture(scope="module")
 def settings(make_synth):
-    s = calibrate([make_synth(seed=11)])
+    """Calibrated for every registered diagnoser (opt-in ones included)."""
+    s = calibrate([make_synth(seed=11)], base=default_settings(diagnosers=DIAGNOSERS))
     return s.with_general(start_s=3.0)
 
 
@@ -123,7 +127,7 @@ def test_missing_sample_neither_raises_nor_flags(name, synth, settings):
         assert np.all(np.isfinite(tr.estimate))
 
 
-@pytest.mark.parametrize("name", ["PI", "KF-P"])
+@pytest.mark.parametrize("name", ORIFICE)
 def test_p1_below_p2_is_reported_not_propagated(name, synth, settings):
     holes = _with_holes(synth)
     tr = build(name, "V2", settings).run(holes)
@@ -134,7 +138,7 @@ def test_p1_below_p2_is_reported_not_propagated(name, synth, settings):
     assert tr.info["n_no_root"] >= ok.sum()
 
 
-@pytest.mark.parametrize("name", ["PI", "KF-P", "KF-T"])
+@pytest.mark.parametrize("name", cusum_names())
 def test_warmup_before_arming(name, synth, settings):
     tr = build(name, "T", settings).run(synth)
     before = synth.t < settings.general.start_s
@@ -161,11 +165,12 @@ def test_redline_trips_after_min_time(synth, settings):
 def test_branches_without_channels_are_skipped(synth, settings):
     from workbench.diag import run_diagnosers
 
+    names = ["PI", "KF-P", "KF-T", "redline"]
     only_v2 = synth.select([c for c in synth.channels if c.startswith("V2.")])
-    keys = [tr.key for tr in run_diagnosers(only_v2, settings)]
+    keys = [tr.key for tr in run_diagnosers(only_v2, settings, diagnosers=names)]
     assert keys == ["PI/V2", "KF-P/V2", "KF-T/V2", "redline/V2"]
     no_temps = synth.select([c for c in synth.channels if not c.endswith(("T_in", "T_out"))])
-    keys = [tr.key for tr in run_diagnosers(no_temps, settings, sections=["M"])]
+    keys = [tr.key for tr in run_diagnosers(no_temps, settings, sections=["M"], diagnosers=names)]
     assert keys == ["PI/M", "KF-P/M", "redline/M"]  # KF-T needs T_in and T_out
 
 

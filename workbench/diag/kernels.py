@@ -7,6 +7,10 @@ bit-identical numbers. Parameters and state are flat float64 vectors
 whose layouts are built from named blocks (:mod:`workbench.diag.slots`); the index constants
 below (``P_*`` parameters, ``X_*`` state, ``OUT_*`` output row) are read off those layouts.
 
+The CUSUM helpers (:func:`cusum_advance`, :func:`cusum_hold`, :func:`cusum_warm`) and
+:func:`store_column` are the building blocks of any CUSUM diagnoser's kernel (see
+``docs/new_diagnoser.md``).
+
 Output row (``OUT_*``): estimate, its variance, residual, normalised residual, S1, S2, flag,
 status, and two diagnoser-specific extras (KF-P: d and its variance; KF-T: H and its variance;
 PI: the regressor h and the measured y).
@@ -61,7 +65,7 @@ N_CUSUM_P = len(CUSUM_PRM)
 
 
 @njit(cache=True, nogil=True)
-def _hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
+def cusum_hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
     """Output for a sample that does not advance the CUSUM: sums and flag held."""
     out[OUT_S1] = state[kc + S1]
     out[OUT_S2] = state[kc + S2]
@@ -70,7 +74,7 @@ def _hold(out: np.ndarray, state: np.ndarray, kc: int, status: float) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
+def cusum_warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
     """Output before arming: sums at zero, no flag."""
     for j in range(N_STATE):
         state[kc + j] = 0.0
@@ -81,9 +85,11 @@ def _warm(out: np.ndarray, state: np.ndarray, kc: int) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _cusum_out(
+def cusum_advance(
     out: np.ndarray, state: np.ndarray, kc: int, prm: np.ndarray, r: float, dt: float
 ) -> None:
+    """Advance the CUSUM at ``state[kc:]`` by residual ``r`` (parameters from the common
+    block of ``prm``) and write the sums, the flag and status OK to the output row."""
     flag = cusum_update(state, kc, r, prm[P_MU0], prm[P_DELTA], prm[P_LAM], prm[P_PERSIST], dt)
     out[OUT_S1] = state[kc + S1]
     out[OUT_S2] = state[kc + S2]
@@ -92,7 +98,7 @@ def _cusum_out(
 
 
 @njit(cache=True, nogil=True)
-def _store(out: np.ndarray, i: int, buf: np.ndarray) -> None:
+def store_column(out: np.ndarray, i: int, buf: np.ndarray) -> None:
     """Column i of the (N_OUT, n) output array."""
     for j in range(N_OUT):
         out[j, i] = buf[j]
@@ -134,11 +140,11 @@ def pi_step(
     out[OUT_X1] = np.nan
     out[OUT_X1VAR] = q
     if not armed:
-        _warm(out, state, X_PI_CUSUM)
+        cusum_warm(out, state, X_PI_CUSUM)
     elif math.isnan(q) or math.isnan(p1) or math.isnan(p2):
-        _hold(out, state, X_PI_CUSUM, MISSING)
+        cusum_hold(out, state, X_PI_CUSUM, MISSING)
     elif p1 <= p2:
-        _hold(out, state, X_PI_CUSUM, NO_ROOT)
+        cusum_hold(out, state, X_PI_CUSUM, NO_ROOT)
     else:
         y = q
         h = math.sqrt(math.sqrt(math.sqrt(max(q, 0.0)))) * math.sqrt(p1 - p2)  # q^0.125
@@ -163,7 +169,7 @@ def pi_step(
         state[X_STARTED] = 1.0
         out[OUT_X1] = h
         r = c - prm[P_CREF]
-        _cusum_out(out, state, X_PI_CUSUM, prm, r, dt)
+        cusum_advance(out, state, X_PI_CUSUM, prm, r, dt)
     out[OUT_EST] = state[X_C]
     out[OUT_VAR] = state[X_V]
     out[OUT_RES] = state[X_C] - prm[P_CREF]
@@ -183,7 +189,7 @@ def pi_run(
     buf = np.empty(N_OUT)
     for i in range(t.size):
         pi_step(state, prm, t[i], q[i], p1[i], p2[i], buf)
-        _store(out, i, buf)
+        store_column(out, i, buf)
 
 
 # =========================================================================================
@@ -370,11 +376,11 @@ def _kf_finish(
     out[OUT_X1] = state[X_X1]
     out[OUT_X1VAR] = state[X_P11]
     if not armed or status == WARMUP:
-        _warm(out, state, X_KF_CUSUM)
+        cusum_warm(out, state, X_KF_CUSUM)
     elif status != OK:
-        _hold(out, state, X_KF_CUSUM, status)
+        cusum_hold(out, state, X_KF_CUSUM, status)
     else:
-        _cusum_out(out, state, X_KF_CUSUM, prm, y, dt)
+        cusum_advance(out, state, X_KF_CUSUM, prm, y, dt)
 
 
 @njit(cache=True, nogil=True)
@@ -390,7 +396,7 @@ def kfp_run(
     buf = np.empty(N_OUT)
     for i in range(t.size):
         kfp_step(state, prm, t[i], q[i], p1[i], p2[i], buf)
-        _store(out, i, buf)
+        store_column(out, i, buf)
 
 
 # =========================================================================================
@@ -509,7 +515,7 @@ def kft_run(
     buf = np.empty(N_OUT)
     for i in range(t.size):
         kft_step(state, prm, t[i], q[i], t_in[i], t_wall[i], t_out[i], buf)
-        _store(out, i, buf)
+        store_column(out, i, buf)
 
 
 # =========================================================================================
