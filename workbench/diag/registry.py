@@ -8,6 +8,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from workbench.diag.base import Diagnoser
+from workbench.diag.dp import DP
 from workbench.diag.kfp import KFP
 from workbench.diag.kft import KFT
 from workbench.diag.pi import PI
@@ -21,6 +22,7 @@ REGISTRY: dict[str, type[Diagnoser[Any]]] = {
     KFP.name: KFP,
     KFT.name: KFT,
     Redline.name: Redline,
+    DP.name: DP,  # opt-in
 }
 #: The bench practice the model-based diagnosers' lead times are measured against.
 BASELINE: str = Redline.name
