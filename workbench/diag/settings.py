@@ -22,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -74,8 +74,21 @@ __all__ = [
     "WATER_DENSITY_KG_M3",
 ]
 
-#: TOML table name -> settings class (read off the registry).
-DIAGNOSER_TABLES: dict[str, type[Any]] = {n: cls.settings_type for n, cls in REGISTRY.items()}
+class _Tables(Mapping[str, type[Any]]):
+    """TOML table name -> settings class: a live view of the registry."""
+
+    def __getitem__(self, name: str) -> type[Any]:
+        return REGISTRY[name].settings_type
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(REGISTRY)
+
+    def __len__(self) -> int:
+        return len(REGISTRY)
+
+
+#: TOML table name -> settings class (a view of the registry: registering adds a table).
+DIAGNOSER_TABLES: Mapping[str, type[Any]] = _Tables()
 
 
 @dataclass(frozen=True)
