@@ -29,7 +29,7 @@ from workbench.sim.sequence import supply_pressure_pa, valve_opening
 from workbench.sim.thermal import gas_ha
 from workbench.sim.water import N_BRANCH_AUX, N_BRANCH_STATES, Q_NOM, branch_rhs
 
-__all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT", "G"]
+__all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT"]
 
 # indices of the global parameter vector
 G_SUPPLY, G_DRAIN, G_TIN, G_WATER_RAMP, G_IGN, G_IGN_RAMP, G_SHUT, G_SHUT_RAMP = range(8)
@@ -37,7 +37,6 @@ G_AMB, G_PC_REF, G_VC, G_AT, G_WALL_FRAC = range(8, 13)
 # per feed line (GOX at 13, GH2 at 18): RT/V, G_reg, k_valve = A Gamma / sqrt(RT), P_set, spare
 G_LINE0 = 13
 G_LEN = 23
-G = {"len": G_LEN}
 
 N_TRUTH_PER_BRANCH = 6  # P1, P2, Q (inlet), T_in, T_out (= T2), T_wall
 N_COMB_OUT = 6  # Pc, MR, GH2.Q, GOX.Q, GH2.P, GOX.P
