@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
+from pathlib import Path
 
 import cloudpickle
 import numpy as np
@@ -10,6 +13,8 @@ import pytest
 
 from workbench.bench.cluster import check_scheduler_address, default_workers, run_jobs
 from workbench.errors import WorkbenchError
+
+ROOT = Path(__file__).resolve().parents[2]
 
 # The worker processes cannot import this test module (importlib import mode): ship it by value.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -21,8 +26,26 @@ def seeded_job(seed: int) -> tuple[int, float]:
     return seed, float(np.cumsum(rng.standard_normal(20_000))[-1])
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity (Linux)")
 def test_default_workers_is_the_core_count() -> None:
-    assert default_workers() >= 1
+    """One worker per core the process may run on: a child pinned to one core gets 1, an
+    unpinned one the size of its affinity set (not ``os.cpu_count()`` of the machine)."""
+    code = "from workbench.bench.cluster import default_workers; print(default_workers())"
+    cores = sorted(os.sched_getaffinity(0))
+
+    def workers(pin: set[int] | None) -> int:
+        def limit() -> None:
+            if pin is not None:
+                os.sched_setaffinity(0, pin)
+
+        out = subprocess.run(
+            [sys.executable, "-c", code], preexec_fn=limit, capture_output=True, text=True,
+            check=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )  # fmt: skip
+        return int(out.stdout.strip())
+
+    assert workers({cores[0]}) == 1
+    assert workers(None) == len(cores) == default_workers()
 
 
 def test_serial_run_keeps_order() -> None:
