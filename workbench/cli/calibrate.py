@@ -19,6 +19,7 @@ def calibrate(
 ) -> None:
     """Identify c0, noise sigmas, mu0, delta, lambda and redline bands on the nominal tests."""
     from workbench.diag.calibrate import calibrate_campaign, calibration_report
+    from workbench.diag.registry import REGISTRY
     from workbench.diag.settings import default_settings, save_settings, settings_hash
     from workbench.io.atomic import refuse_overwrite
 
@@ -41,9 +42,9 @@ def calibrate(
     )
     typer.echo(f"{'residual':<12} {'lambda':>9} {'expected/test':>14} {'observed/test':>14}")
     for row in report:
-        if row["key"].startswith("redline"):
-            continue
         name, sec = row["key"].split("/")
+        if not REGISTRY[name].has_cusum:
+            continue
         lam = settings.get(name, sec).lambda_
         typer.echo(
             f"{row['key']:<12} {lam:>9.3g} {row['expected']:>14.3g} {row['observed']:>14.3g}"
