@@ -74,3 +74,21 @@ def test_a_parameter_slot_left_unfilled_is_refused():
     s = default_settings()
     with pytest.raises(WorkbenchError, match=r"PI/V2: PI parameters not set: c_ref"):
         Forgetful("V2", s.get("PI", "V2"), s.general)
+
+
+def test_no_list_of_diagnoser_names_outside_the_registry():
+    """Which diagnosers exist, have a CUSUM or are the baseline is read off the registry: no
+    tuple, list or set literal in the package names two of them."""
+    import ast
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[2] / "workbench"
+    names = set(REGISTRY)
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Tuple | ast.List | ast.Set):
+                words = {e.value for e in node.elts if isinstance(e, ast.Constant)}
+                if len(words & names) >= 2:
+                    found.append(f"{path.relative_to(package.parent)}:{node.lineno}")
+    assert not found, found
