@@ -25,7 +25,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter, KalmanFilter
 
 from workbench.channels import SECTIONS
-from workbench.diag import DIAGNOSERS, build, calibrate, run_diagnosers
+from workbench.diag import build, calibrate, default_names, run_diagnosers
 from workbench.record import TestRecord
 
 
@@ -149,7 +149,7 @@ def streaming_us_per_sample(rec: TestRecord, settings, n: int = 20_000) -> float
     rows = [rec.channels.index(c) for c in chans]
     samples = [dict(zip(chans, rec.data[rows, i].tolist(), strict=True)) for i in range(i0, i0 + n)]
     times = rec.t[i0 : i0 + n].tolist()
-    diags = [build(name, sec, settings) for name in DIAGNOSERS]
+    diags = [build(name, sec, settings) for name in settings.diagnosers]
     for d in diags:  # warm up
         d.update(times[0], samples[0])
 
@@ -210,7 +210,8 @@ def main() -> None:
     settings = calibrate([rec])
     print(
         f"test: {rec.n_samples} samples ({rec.duration_s:.0f} s at "
-        f"{rec.sample_rate_hz:.0f} Hz), {len(SECTIONS)} branches, diagnosers {list(DIAGNOSERS)}"
+        f"{rec.sample_rate_hz:.0f} Hz), {len(SECTIONS)} branches, "
+        f"diagnosers {list(default_names())}"
     )
     run_diagnosers(rec, settings)  # compile / load the cache
     batch_s = best_of(lambda: run_diagnosers(rec, settings), args.repeat)
