@@ -118,7 +118,7 @@ class Redline(Diagnoser[RedlineSettings]):
             self._state, self._prm, self._lo, self._hi, float(t_s), values, self._trips
         )
         flag = 1.0 if self._trips.any() else 0.0
-        trips = dict(zip(self._trip_names, (float(x > 0.5) for x in self._trips), strict=True))
+        trips = dict(zip(self._trip_names, self._trips.tolist(), strict=True))  # 0.0 / 1.0
         return make_step([nan, nan, nan, nan, 0.0, 0.0, flag, status], 0.0, trips)
 
     def run(self, record: TestRecord) -> Trace:
