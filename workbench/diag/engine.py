@@ -16,7 +16,7 @@ import numpy as np
 
 from workbench.channels import branch_channel
 from workbench.diag import kernels as k
-from workbench.diag.base import Diagnoser, Status, Step, Trace
+from workbench.diag.base import SAMPLE_FIELDS, Diagnoser, Status, Step, Trace
 from workbench.diag.settings_base import CusumSettings, General
 from workbench.diag.slots import Layout
 from workbench.errors import WorkbenchError
@@ -26,20 +26,24 @@ __all__ = ["KernelDiagnoser", "armed_seconds", "make_step"]
 
 _STATUS = tuple(Status)
 C = TypeVar("C", bound=CusumSettings)
+# the output row starts with the Step's first six fields, in the same order (read by position)
+if k.OUT.indices(*SAMPLE_FIELDS[:6]) != tuple(range(6)):
+    raise ImportError("kernel output row and Step disagree on the field order")
+_FLAG, _STATUS_AT, _X1, _X1VAR = k.OUT_FLAG, k.OUT_STATUS, k.OUT_X1, k.OUT_X1VAR
 
 
 def make_step(row: list[float], threshold: float, extra: dict[str, float] | None = None) -> Step:
     """A :class:`Step` from a kernel output row (as a list) and the extra series' values."""
     return Step(
-        row[k.OUT_EST],
-        row[k.OUT_VAR],
-        row[k.OUT_RES],
-        row[k.OUT_NORM],
-        row[k.OUT_S1],
-        row[k.OUT_S2],
+        row[0],
+        row[1],
+        row[2],
+        row[3],
+        row[4],
+        row[5],
         threshold,
-        row[k.OUT_FLAG] > 0.5,
-        _STATUS[int(row[k.OUT_STATUS])],
+        row[_FLAG] > 0.5,
+        _STATUS[int(row[_STATUS_AT])],
         {} if extra is None else extra,
     )
 
@@ -102,7 +106,7 @@ class KernelDiagnoser(Diagnoser[C]):
         type(self).step_kernel(self._state, self._prm, float(t_s), *values, self._out)
         row = self._out.tolist()
         x1, x1var = self.extra_names
-        return make_step(row, self.threshold, {x1: row[k.OUT_X1], x1var: row[k.OUT_X1VAR]})
+        return make_step(row, self.threshold, {x1: row[_X1], x1var: row[_X1VAR]})
 
     def run(self, record: TestRecord) -> Trace:
         """The whole test (from the current state; call :meth:`reset` first for a fresh run)."""
