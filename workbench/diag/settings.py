@@ -74,6 +74,7 @@ __all__ = [
     "WATER_DENSITY_KG_M3",
 ]
 
+
 class _Tables(Mapping[str, type[Any]]):
     """TOML table name -> settings class: a live view of the registry."""
 
