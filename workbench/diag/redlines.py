@@ -19,7 +19,7 @@ from workbench.channels import BRANCH_SIGNALS
 from workbench.diag import kernels as k
 from workbench.diag.base import Diagnoser, NominalBranch, Step, Trace
 from workbench.diag.engine import armed_seconds, make_step
-from workbench.diag.settings_base import NON_NEGATIVE, General, Range, num
+from workbench.diag.settings_base import General, Range, num
 from workbench.record import TestRecord
 
 __all__ = ["Redline", "RedlineSettings", "TEMPERATURES"]
@@ -37,7 +37,7 @@ class RedlineSettings:
         (f"{s.lower()}_min", f"{s.lower()}_max", "<=") for s in BRANCH_SIGNALS
     )
 
-    min_time_s: float = num(0.1, NON_NEGATIVE)
+    min_time_s: float = num(0.1, Range(lo=0.0, inf=True))  # [s]; inf: never trips
     p1_min: float = num(-math.inf, _BAND)
     p1_max: float = num(math.inf, _BAND)
     p2_min: float = num(-math.inf, _BAND)

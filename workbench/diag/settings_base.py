@@ -149,7 +149,7 @@ class CusumSettings:
     sigma_lr: float = num(1.0, POSITIVE)
     delta: float = num(1.0, POSITIVE)
     lambda_: float = num(2.0, POSITIVE)
-    persist_s: float = num(0.0, NON_NEGATIVE)
+    persist_s: float = num(0.0, Range(lo=0.0, inf=True))  # [s]; inf: never flags
     # standard uncertainty of mu0 on a new test (between-test spread)
     mu0_se: float = num(0.0, NON_NEGATIVE)
 
