@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -19,6 +20,8 @@ from workbench.bench.cluster import (
     run_jobs,
 )
 from workbench.errors import WorkbenchError
+
+ROOT = Path(__file__).resolve().parents[2]
 
 # No cloudpickle registration here: the worker processes cannot import this test module (pytest's
 # importlib mode, the `pytest` console script), and run_jobs must ship it by value on its own.
@@ -55,8 +58,26 @@ def cluster_address() -> Iterator[str]:
         yield cluster.scheduler_address
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity (Linux)")
 def test_default_workers_is_the_core_count() -> None:
-    assert default_workers() >= 1
+    """One worker per core the process may run on: a child pinned to one core gets 1, an
+    unpinned one the size of its affinity set (not ``os.cpu_count()`` of the machine)."""
+    code = "from workbench.bench.cluster import default_workers; print(default_workers())"
+    cores = sorted(os.sched_getaffinity(0))
+
+    def workers(pin: set[int] | None) -> int:
+        def limit() -> None:
+            if pin is not None:
+                os.sched_setaffinity(0, pin)
+
+        out = subprocess.run(
+            [sys.executable, "-c", code], preexec_fn=limit, capture_output=True, text=True,
+            check=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )  # fmt: skip
+        return int(out.stdout.strip())
+
+    assert workers({cores[0]}) == 1
+    assert workers(None) == len(cores) == default_workers()
 
 
 def test_serial_run_keeps_order() -> None:

@@ -1,30 +1,40 @@
-"""One suite over every diagnoser: streaming equals batch, reset restores, seeded runs
-reproduce, missing and non-physical samples are handled inside update."""
+"""One suite over every registered diagnoser: streaming equals batch on every per-sample
+output (extras included), reset restores, inputs are left alone, missing and non-physical
+samples are handled inside update."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate
+from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate, default_settings
+from workbench.diag.base import SAMPLE_FIELDS
+from workbench.diag.registry import cusum_names
 from workbench.record import TestRecord
 
-FIELDS = ("estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status")
+FIELDS = SAMPLE_FIELDS
+#: CUSUM diagnosers that read the orifice law's P1 and P2 (P1 <= P2 has no real root).
+ORIFICE = [n for n in cusum_names() if {"P1", "P2"} <= set(DIAGNOSERS[n].signals)]
 
 
 @pytest.fixture(scope="module")
 def settings(make_synth):
-    s = calibrate([make_synth(seed=11)])
+    """Calibrated for every registered diagnoser (opt-in ones included)."""
+    s = calibrate([make_synth(seed=11)], base=default_settings(diagnosers=DIAGNOSERS))
     return s.with_general(start_s=3.0)
 
 
-def _streamed(d, record: TestRecord) -> dict[str, np.ndarray]:
-    out = {f: [] for f in FIELDS}
+def _streamed(d, record: TestRecord) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Every per-sample output of ``update`` over the record: the fields and the extras."""
+    out: dict[str, list] = {f: [] for f in FIELDS}
+    extra: dict[str, list] = {}
     for i, t in enumerate(record.t):
         step = d.update(t, {c: record.data[j, i] for j, c in enumerate(record.channels)})
         for f in FIELDS:
             out[f].append(getattr(step, f))
-    return {f: np.array(v) for f, v in out.items()}
+        for k, v in step.extra.items():
+            extra.setdefault(k, []).append(v)
+    return {f: np.array(v) for f, v in out.items()}, {k: np.array(v) for k, v in extra.items()}
 
 
 def _same(a: Trace, b: Trace) -> None:
@@ -51,9 +61,20 @@ def _with_holes(record: TestRecord) -> TestRecord:
 def test_streaming_equals_batch(name, synth, settings):
     rec = _with_holes(synth).slice_time(-2.0, 9.0)
     batch = build(name, "V2", settings).run(rec)
-    streamed = _streamed(build(name, "V2", settings), rec)
+    streamed, extra = _streamed(build(name, "V2", settings), rec)
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(batch, f), streamed[f], err_msg=f)
+    # the streaming path carries every per-sample series the batch trace carries
+    assert sorted(extra) == sorted(batch.extra) and batch.extra
+    for k in batch.extra:
+        np.testing.assert_array_equal(np.asarray(batch.extra[k], float), extra[k], err_msg=k)
+    # and a trace's step(i) is the streamed step i
+    for i in (0, rec.n_samples // 2, rec.n_samples - 1):
+        step = batch.step(i)
+        for f in FIELDS:
+            np.testing.assert_array_equal(getattr(step, f), streamed[f][i], err_msg=f)
+        for k in batch.extra:
+            np.testing.assert_array_equal(step.extra[k], extra[k][i], err_msg=k)
 
 
 @pytest.mark.parametrize("name", list(DIAGNOSERS))
@@ -69,13 +90,23 @@ def test_reset_restores_initial_behaviour(name, synth, settings):
 
 
 @pytest.mark.parametrize("name", list(DIAGNOSERS))
-def test_seeded_runs_reproduce(name, settings, make_synth):
-    a = build(name, "M", settings).run(make_synth(seed=3))
-    b = build(name, "M", settings).run(make_synth(seed=3))
-    c = build(name, "M", settings).run(make_synth(seed=4))
+def test_run_leaves_the_record_alone_and_reads_only_its_branch(name, synth, settings):
+    """``run`` never writes into the record it is given, and a diagnoser of branch M reads
+    only M's channels: scrambling every other branch changes nothing in its trace."""
+    rec = _with_holes(synth)
+    before = rec.data.copy()
+    a = build(name, "M", settings).run(rec)
+    np.testing.assert_array_equal(rec.data, before)
+    data = rec.data.copy()
+    others = [j for j, c in enumerate(rec.channels) if not c.startswith("M.")]
+    data[others] = np.random.default_rng(1).permutation(data[others], axis=1)
+    b = build(name, "M", settings).run(TestRecord(rec.t, data, rec.channels, rec.meta))
     _same(a, b)
-    if name != "redline":
-        assert not np.array_equal(a.estimate, c.estimate, equal_nan=True)
+    # while its own channels do matter
+    own = [j for j, c in enumerate(rec.channels) if c.startswith("M.")]
+    data[own] *= 1.05
+    c = build(name, "M", settings).run(TestRecord(rec.t, data, rec.channels, rec.meta))
+    assert not all(np.array_equal(getattr(a, f), getattr(c, f), equal_nan=True) for f in FIELDS)
 
 
 @pytest.mark.parametrize("name", list(DIAGNOSERS))
@@ -96,7 +127,7 @@ def test_missing_sample_neither_raises_nor_flags(name, synth, settings):
         assert np.all(np.isfinite(tr.estimate))
 
 
-@pytest.mark.parametrize("name", ["PI", "KF-P"])
+@pytest.mark.parametrize("name", ORIFICE)
 def test_p1_below_p2_is_reported_not_propagated(name, synth, settings):
     holes = _with_holes(synth)
     tr = build(name, "V2", settings).run(holes)
@@ -107,7 +138,7 @@ def test_p1_below_p2_is_reported_not_propagated(name, synth, settings):
     assert tr.info["n_no_root"] >= ok.sum()
 
 
-@pytest.mark.parametrize("name", ["PI", "KF-P", "KF-T"])
+@pytest.mark.parametrize("name", cusum_names())
 def test_warmup_before_arming(name, synth, settings):
     tr = build(name, "T", settings).run(synth)
     before = synth.t < settings.general.start_s
@@ -134,11 +165,12 @@ def test_redline_trips_after_min_time(synth, settings):
 def test_branches_without_channels_are_skipped(synth, settings):
     from workbench.diag import run_diagnosers
 
+    names = ["PI", "KF-P", "KF-T", "redline"]
     only_v2 = synth.select([c for c in synth.channels if c.startswith("V2.")])
-    keys = [tr.key for tr in run_diagnosers(only_v2, settings)]
+    keys = [tr.key for tr in run_diagnosers(only_v2, settings, diagnosers=names)]
     assert keys == ["PI/V2", "KF-P/V2", "KF-T/V2", "redline/V2"]
     no_temps = synth.select([c for c in synth.channels if not c.endswith(("T_in", "T_out"))])
-    keys = [tr.key for tr in run_diagnosers(no_temps, settings, sections=["M"])]
+    keys = [tr.key for tr in run_diagnosers(no_temps, settings, sections=["M"], diagnosers=names)]
     assert keys == ["PI/M", "KF-P/M", "redline/M"]  # KF-T needs T_in and T_out
 
 

@@ -31,7 +31,7 @@ from workbench.sim.sequence import smoothstep, supply_pressure_pa, valve_opening
 from workbench.sim.thermal import gas_ha
 from workbench.sim.water import N_BRANCH_AUX, N_BRANCH_STATES, Q_NOM, branch_rhs
 
-__all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT", "G"]
+__all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT"]
 
 # indices of the global parameter vector
 G_SUPPLY, G_DRAIN, G_TIN, G_WATER_RAMP, G_IGN, G_IGN_RAMP, G_SHUT, G_SHUT_RAMP = range(8)
@@ -45,7 +45,6 @@ G_LINE0 = 13
 G_SUPPLY_DRIFT, G_RIP_A1, G_RIP_W1, G_RIP_PH1, G_RIP_A2, G_RIP_W2, G_RIP_PH2 = range(23, 30)
 G_TIN_DRIFT, G_STEP, G_STEP_RAMP = range(30, 33)
 G_LEN = 33
-G = {"len": G_LEN}
 
 N_TRUTH_PER_BRANCH = 6  # P1, P2, Q (inlet), T_in, T_out (= T2), T_wall
 N_COMB_OUT = 6  # Pc, MR, GH2.Q, GOX.Q, GH2.P, GOX.P
