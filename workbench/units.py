@@ -1,71 +1,268 @@
-"""Unit conversion to SI on load.
+"""Unit conversion to SI on load (pint), and the workbench's display units.
 
-A unit is declared per channel (``[units]`` in ``campaign.toml`` or ``V2.P1 [bar]`` in a CSV
-header). Conversion is affine: ``si = value * scale + offset``. A unit that is unknown, or of the
-wrong kind for the channel (``bar`` on a temperature), is an error naming the file.
+A unit is declared per channel (``[units]`` in ``campaign.toml``, ``V2.P1 [bar]`` in a CSV header,
+the unit of an MDF4 or TDMS channel). Any unit pint knows is accepted (``bar``, ``psi``, ``kPa``,
+``degC``, ``°F``, ``g/s``, ``kg/h``, ``ms``, ``µs``, ...). Conversion is affine, ``si = value *
+scale + offset``, computed once per unit by pint and applied with numpy. On top of pint:
+
+- **gauge pressures** ``barg``, ``psig``, ``kPag``, ``kPa gauge``, ``bar(g)``: absolute =
+  gauge + the campaign's ambient pressure (``[conversion] ambient_pressure_pa``, default the
+  standard atmosphere 101325 Pa);
+- **volume flows** (``L/min``, ``m³/h``, ...) on a mass-flow channel [kg/s]: multiplied by the
+  campaign's water density (``[conversion] water_density_kg_m3``, default 999.1 kg/m³, liquid
+  water at 288 K and 1 bar);
+- ``1`` and ``-`` are dimensionless.
+
+A unit that is unknown, or of the wrong dimension for the channel (``bar`` on a temperature), is
+a :class:`~workbench.errors.WorkbenchError` naming the file, the unit and the expected dimension.
+
+Display units (:data:`DISPLAY_UNITS`, :func:`to_display`): what people read on a bench, bar for
+pressures, °C for temperatures, g/s for mass flows; plots and tables can use them on top of the
+SI values the library computes with.
+
+pint is imported on first use only (it costs about half a second), so the command line starts
+fast.
 """
 
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["UNITS", "to_si", "check_unit"]
+__all__ = [
+    "UNITS",
+    "Conversion",
+    "DEFAULT_CONVERSION",
+    "DISPLAY_UNITS",
+    "to_si",
+    "check_unit",
+    "affine",
+    "to_display",
+    "display_unit",
+]
 
-#: unit -> (SI unit, scale, offset); si = value * scale + offset
-UNITS: dict[str, tuple[str, float, float]] = {
-    # pressure
-    "Pa": ("Pa", 1.0, 0.0),
-    "kPa": ("Pa", 1.0e3, 0.0),
-    "MPa": ("Pa", 1.0e6, 0.0),
-    "bar": ("Pa", 1.0e5, 0.0),
-    "mbar": ("Pa", 1.0e2, 0.0),
-    "psi": ("Pa", 6894.757293168361, 0.0),
-    # temperature
-    "K": ("K", 1.0, 0.0),
-    "degC": ("K", 1.0, 273.15),
-    "°C": ("K", 1.0, 273.15),
-    # mass flow
-    "kg/s": ("kg/s", 1.0, 0.0),
-    "g/s": ("kg/s", 1.0e-3, 0.0),
-    "kg/h": ("kg/s", 1.0 / 3600.0, 0.0),
-    # time
-    "s": ("s", 1.0, 0.0),
-    "ms": ("s", 1.0e-3, 0.0),
-    # dimensionless
-    "1": ("1", 1.0, 0.0),
-    "-": ("1", 1.0, 0.0),
+#: Standard atmosphere [Pa]: the ambient pressure of gauge readings when none is declared.
+STANDARD_ATMOSPHERE_PA = 101325.0
+#: Density of liquid water at 288 K, 1 bar [kg/m³] (IAPWS-95: 999.10): volume flow -> mass flow.
+WATER_DENSITY_288K_KG_M3 = 999.1
+
+
+@dataclass(frozen=True)
+class Conversion:
+    """Campaign constants some conversions need: ambient pressure [Pa] for gauge pressures,
+    water density [kg/m³] for volume flows on mass-flow channels."""
+
+    ambient_pressure_pa: float = STANDARD_ATMOSPHERE_PA
+    water_density_kg_m3: float = WATER_DENSITY_288K_KG_M3
+
+
+DEFAULT_CONVERSION = Conversion()
+
+#: Common units, documented in ``docs/formats.md`` (unit -> SI unit). Any other unit pint
+#: knows is accepted too.
+UNITS: dict[str, str] = {
+    "Pa": "Pa",
+    "kPa": "Pa",
+    "MPa": "Pa",
+    "bar": "Pa",
+    "mbar": "Pa",
+    "psi": "Pa",
+    "barg": "Pa",
+    "psig": "Pa",
+    "kPa gauge": "Pa",
+    "K": "K",
+    "degC": "K",
+    "°C": "K",
+    "degF": "K",
+    "kg/s": "kg/s",
+    "g/s": "kg/s",
+    "kg/h": "kg/s",
+    "L/min": "kg/s",
+    "m³/h": "kg/s",
+    "s": "s",
+    "ms": "s",
+    "µs": "s",
+    "1": "1",
+    "-": "1",
 }
 
+#: SI unit -> pint dimension, for messages.
+_DIMENSIONS = {
+    "Pa": "pressure",
+    "K": "temperature",
+    "kg/s": "mass flow",
+    "s": "time",
+    "1": "dimensionless",
+}
+_GAUGE = re.compile(r"^\s*(?P<unit>.+?)\s*(?:\(g\)|\s+gauge|(?<=[a-zA-Z])g)\s*$")
 
-def check_unit(unit: str, si: str | None, *, channel: str, path: str | Path | None) -> None:
+
+@lru_cache(maxsize=1)
+def _registry() -> Any:
+    import pint
+
+    return pint.UnitRegistry()
+
+
+@lru_cache(maxsize=256)
+def _parse(unit: str) -> tuple[Any, bool] | None:
+    """``(pint unit, gauge)`` for ``unit``, or ``None`` when pint does not know it."""
+    import pint
+
+    ureg = _registry()
+    if unit.strip() in ("1", "-", ""):
+        return ureg.dimensionless, False
+    m = _GAUGE.match(unit)
+    explicit = m is not None and not m.group(0).rstrip().endswith("g")  # "(g)", " gauge"
+    if not explicit:
+        try:
+            return ureg.Unit(unit.strip()), False
+        except (pint.errors.PintError, ValueError, AttributeError, TypeError, AssertionError):
+            pass
+    if m is not None:
+        try:
+            base = ureg.Unit(m.group("unit"))
+        except (pint.errors.PintError, ValueError, AttributeError, TypeError, AssertionError):
+            return None
+        if base.dimensionality == ureg.Pa.dimensionality:
+            return base, True
+    return None
+
+
+def _dimension_text(unit: Any) -> str:
+    dim = str(unit.dimensionality)
+    return "dimensionless" if dim == "dimensionless" else dim
+
+
+@lru_cache(maxsize=256)
+def affine(unit: str, si: str, conversion: Conversion = DEFAULT_CONVERSION) -> tuple[float, float]:
+    """``(scale, offset)`` with ``si_value = value * scale + offset``; raises ``ValueError``
+    with the reason when ``unit`` is unknown or cannot become ``si``."""
+    parsed = _parse(unit)
+    if parsed is None:
+        raise ValueError(f"unknown unit {unit!r}")
+    src, gauge = parsed
+    ureg = _registry()
+    target = ureg.dimensionless if si in ("1", "-") else ureg.Unit(si)
+    if src.dimensionality != target.dimensionality:
+        volume_flow = ureg.Unit("m^3/s").dimensionality
+        if (
+            src.dimensionality == volume_flow
+            and target.dimensionality == ureg.Unit("kg/s").dimensionality
+        ):
+            m3_s = float(ureg.Quantity(1.0, src).to("m^3/s").magnitude)
+            return m3_s * conversion.water_density_kg_m3, 0.0
+        expected = _DIMENSIONS.get(si, _dimension_text(target))
+        raise ValueError(
+            f"unit {unit!r} is not a unit of {si!r} (expected dimension: {expected}; "
+            f"{unit!r} is {_dimension_text(src)})"
+        )
+    offset = float(ureg.Quantity(0.0, src).to(target).magnitude)
+    delta = ureg.Quantity(1.0, src) - ureg.Quantity(0.0, src)  # a temperature difference
+    scale = float(delta.to(target).magnitude)
+    if gauge:
+        offset += ureg.Quantity(conversion.ambient_pressure_pa, "Pa").to(target).magnitude
+    return scale, offset
+
+
+def check_unit(
+    unit: str,
+    si: str | None,
+    *,
+    channel: str,
+    path: str | Path | None,
+    conversion: Conversion = DEFAULT_CONVERSION,
+) -> None:
     """Raise :class:`WorkbenchError` unless ``unit`` is known and converts to ``si``.
 
     ``si`` is the channel's SI unit, or ``None`` for a channel outside the contract (then any
     known unit is accepted).
     """
-    if unit not in UNITS:
-        known = ", ".join(UNITS)
+    if _parse(unit) is None:
         raise WorkbenchError(
-            path, f"unknown unit {unit!r} for channel {channel!r} (known: {known})"
+            path, f"unknown unit {unit!r} for channel {channel!r} (not a unit pint knows)"
         )
-    target = UNITS[unit][0]
-    if si is not None and target != si:
-        raise WorkbenchError(
-            path, f"unit {unit!r} is not a unit of {si!r}, the SI unit of channel {channel!r}"
-        )
+    if si is not None:
+        try:
+            affine(unit, si, conversion)
+        except ValueError as e:
+            raise WorkbenchError(path, f"{e}, the SI unit of channel {channel!r}") from None
+
+
+def si_of(unit: str) -> str | None:
+    """The SI unit of a known ``unit`` among the contract's SI units (``Pa``, ``K``, ``kg/s``,
+    ``s``, ``1``), or ``None`` for another dimension."""
+    parsed = _parse(unit)
+    if parsed is None:
+        return None
+    ureg = _registry()
+    for si in _DIMENSIONS:
+        target = ureg.dimensionless if si == "1" else ureg.Unit(si)
+        if parsed[0].dimensionality == target.dimensionality:
+            return si
+    return None
 
 
 def to_si(
-    values: np.ndarray, unit: str, si: str | None, *, channel: str, path: str | Path | None
+    values: np.ndarray,
+    unit: str,
+    si: str | None,
+    *,
+    channel: str,
+    path: str | Path | None,
+    conversion: Conversion = DEFAULT_CONVERSION,
 ) -> np.ndarray:
-    """``values`` in ``unit`` converted to SI, as float64 (a new array unless already SI)."""
-    check_unit(unit, si, channel=channel, path=path)
-    _, scale, offset = UNITS[unit]
+    """``values`` in ``unit`` converted to SI, as float64 (a new array unless already SI).
+
+    For a channel outside the contract (``si`` is ``None``) the values are converted to the
+    base SI unit of ``unit``'s dimension when it is one of the contract's, else left as they are.
+    """
+    check_unit(unit, si, channel=channel, path=path, conversion=conversion)
+    target = si if si is not None else si_of(unit)
     values = np.asarray(values, dtype=np.float64)
+    if target is None:
+        return values
+    scale, offset = affine(unit, target, conversion)
     if scale == 1.0 and offset == 0.0:
         return values
     return values * scale + offset
+
+
+# --- display units ------------------------------------------------------------------------------
+
+#: SI unit -> the unit the workbench shows it in.
+DISPLAY_UNITS: dict[str, str] = {"Pa": "bar", "K": "degC", "kg/s": "g/s", "s": "s", "1": "1"}
+#: Text of a display unit on axes and tables.
+_DISPLAY_LABEL = {"degC": "°C"}
+
+
+def display_unit(si: str | None) -> str:
+    """The display unit label for SI unit ``si`` (``"Pa"`` -> ``"bar"``, ``"K"`` -> ``"°C"``)."""
+    if si is None:
+        return ""
+    unit = DISPLAY_UNITS.get(si, si)
+    return _DISPLAY_LABEL.get(unit, unit)
+
+
+def to_display(si: str | None, values: np.ndarray) -> tuple[np.ndarray, str]:
+    """SI ``values`` of a channel whose SI unit is ``si`` in its display unit:
+    ``(values, label)``, e.g. ``to_display("Pa", [45e5])`` -> ``([45.0], "bar")``."""
+    values = np.asarray(values, dtype=np.float64)
+    if si is None or si not in DISPLAY_UNITS or DISPLAY_UNITS[si] == si:
+        return values, display_unit(si)
+    scale, offset = _display_affine(si)
+    return values * scale + offset, display_unit(si)
+
+
+@lru_cache(maxsize=16)
+def _display_affine(si: str) -> tuple[float, float]:
+    ureg = _registry()
+    pair = ureg.Quantity(np.array([0.0, 1.0]), ureg.Unit(si)).to(DISPLAY_UNITS[si]).magnitude
+    return float(pair[1] - pair[0]), float(pair[0])

@@ -174,9 +174,9 @@ def test_unknown_unit_in_campaign_toml(tmp: Path) -> None:
     small_campaign(tmp / "c")
     toml = tmp / "c" / "campaign.toml"
     toml.write_text(
-        toml.read_text().replace("[[test]]", '[units]\n"V2.P1" = "bars"\n\n[[test]]', 1)
+        toml.read_text().replace("[[test]]", '[units]\n"V2.P1" = "barz"\n\n[[test]]', 1)
     )
-    assert_bad_input(("info", tmp / "c"), toml, "unknown unit 'bars'", "'V2.P1'")
+    assert_bad_input(("info", tmp / "c"), toml, "unknown unit 'barz'", "'V2.P1'")
 
 
 def test_wrong_kind_of_unit(tmp: Path) -> None:

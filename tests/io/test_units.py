@@ -31,8 +31,8 @@ def test_to_si(unit: str, si: str, value: float, expected: float) -> None:
 
 
 def test_unknown_and_wrong_kind_units_are_errors() -> None:
-    with pytest.raises(WorkbenchError, match="unknown unit 'bars'"):
-        check_unit("bars", "Pa", channel="V2.P1", path="c.toml")
+    with pytest.raises(WorkbenchError, match="unknown unit 'barz'"):
+        check_unit("barz", "Pa", channel="V2.P1", path="c.toml")
     with pytest.raises(WorkbenchError, match="'degC' is not a unit of 'Pa'"):
         check_unit("degC", "Pa", channel="V2.P1", path="c.toml")
 
