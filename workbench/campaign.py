@@ -20,6 +20,7 @@ from workbench.channels import SECTIONS, si_unit
 from workbench.errors import WorkbenchError
 from workbench.io import read_test_file
 from workbench.io.atomic import atomic_output
+from workbench.io.options import OPTION_TABLES, ReadOptions, parse_read_options, read_options_tables
 from workbench.record import FAULT_KINDS, Fault, OperatingPoint, TestMeta, TestRecord
 from workbench.units import check_unit
 
@@ -105,6 +106,8 @@ class CampaignInfo:
     units: Mapping[str, str] = field(default_factory=dict)
     reference: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     tests: tuple[TestEntry, ...] = ()
+    #: ``[csv]`` and ``[conversion]`` (:mod:`workbench.io.options`)
+    options: ReadOptions = field(default_factory=ReadOptions)
 
 
 # --- parsing ---------------------------------------------------------------------------------
@@ -258,7 +261,10 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         raise WorkbenchError(path, f"not valid TOML: {e}") from None
     c = _Checker(path)
     c.keys(
-        doc, "top level", ("campaign", "tags", "units", "reference", "test"), required=("campaign",)
+        doc,
+        "top level",
+        ("campaign", "tags", "units", "reference", "test", *OPTION_TABLES),
+        required=("campaign",),
     )
     head = c.table(doc["campaign"], "campaign")
     c.keys(head, "campaign", _CAMPAIGN_KEYS, required=("name",))
@@ -297,6 +303,7 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         units=dict(units),
         reference=reference,
         tests=tests,
+        options=parse_read_options(doc, path),
     )
 
 
@@ -347,6 +354,7 @@ def campaign_toml_text(info: CampaignInfo) -> str:
         doc["units"] = dict(info.units)
     if info.reference:
         doc["reference"] = {s: dict(p) for s, p in info.reference.items()}
+    doc.update(read_options_tables(info.options))
     doc["test"] = [_test_table(e) for e in info.tests]
     return tomli_w.dumps(doc)
 
@@ -399,6 +407,7 @@ class Campaign:
             units=self.info.units,
             meta=e.meta(self.info.name),
             required=required,
+            options=self.info.options.on(self.info.date),
         )
 
     def __iter__(self) -> Iterator[TestRecord]:

@@ -19,6 +19,7 @@ from workbench.campaign import CAMPAIGN_FILE, load_test, open_campaign, write_ca
 from workbench.errors import WorkbenchError
 from workbench.io import FORMATS, adapter_for, write_test_file
 from workbench.io.atomic import _umask, refuse_overwrite
+from workbench.io.options import ReadOptions
 
 __all__ = ["convert_file", "convert_campaign", "writable_formats"]
 
@@ -71,7 +72,10 @@ def convert_campaign(
             file = f"{e.id}.{fmt}"
             write_test_file(campaign.load(e.id), build / file)
             entries.append(replace(e, file=file))
-        info = replace(campaign.info, tags={}, units={}, tests=tuple(entries))
+        # converted files hold SI units in the workbench's own layout: no mapping, no options
+        info = replace(
+            campaign.info, tags={}, units={}, tests=tuple(entries), options=ReadOptions()
+        )
         write_campaign_toml(info, build / CAMPAIGN_FILE)
         if dst.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.", suffix=".old", dir=parent))
