@@ -7,6 +7,9 @@ Conventions (see ``docs/formats.md``):
   file's own time base, so file time = ``t + meta.ignition_s``.
 - ``data`` has shape ``(n_channels, n_samples)``, float64, SI units; each channel is a contiguous
   row. A missing sample (dropout) is NaN; :meth:`TestRecord.valid` is the validity mask.
+- ``states`` holds text channels (a bench state column ``PREP``/``FIRING``, an MDF4 text
+  channel) on the same time base: ``{name: array of str}`` of ``n_samples`` each, ``""`` where
+  missing. They are carried along but no diagnoser reads them.
 - Fault times in :class:`Fault` are in test time too; ``campaign.toml`` stores them in the file's
   time base and the campaign layer converts.
 """
@@ -85,7 +88,7 @@ class TestMeta:
 class TestRecord:
     """One test: a common time base, channels in SI units, and metadata. Immutable by convention."""
 
-    __slots__ = ("t", "data", "channels", "meta", "_index")
+    __slots__ = ("t", "data", "channels", "meta", "states", "_index")
     __test__ = False  # not a pytest test class despite the name
 
     def __init__(
@@ -94,6 +97,7 @@ class TestRecord:
         data: np.ndarray,
         channels: Iterable[str],
         meta: TestMeta | None = None,
+        states: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         self.t = np.ascontiguousarray(t, dtype=np.float64)
         self.data = np.ascontiguousarray(data, dtype=np.float64)
@@ -109,6 +113,10 @@ class TestRecord:
         if len(set(self.channels)) != len(self.channels):
             raise ValueError("duplicate channel names")
         self._index = {name: i for i, name in enumerate(self.channels)}
+        self.states: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in (states or {}).items()}
+        for name, values in self.states.items():
+            if values.shape != self.t.shape:
+                raise ValueError(f"state {name!r} has {values.size} samples, not {self.t.size}")
 
     # --- access -------------------------------------------------------------------------
     def __getitem__(self, channel: str) -> np.ndarray:
@@ -147,18 +155,21 @@ class TestRecord:
     # --- derived records --------------------------------------------------------------
     def with_meta(self, **changes: Any) -> TestRecord:
         """A record sharing the data, with some metadata fields replaced."""
-        return TestRecord(self.t, self.data, self.channels, replace(self.meta, **changes))
+        return TestRecord(
+            self.t, self.data, self.channels, replace(self.meta, **changes), self.states
+        )
 
     def select(self, channels: Iterable[str]) -> TestRecord:
         """A record with only ``channels``, in that order."""
         names = tuple(channels)
         rows = [self._index[c] for c in names]
-        return TestRecord(self.t, self.data[rows], names, self.meta)
+        return TestRecord(self.t, self.data[rows], names, self.meta, self.states)
 
     def slice_time(self, start_s: float, stop_s: float) -> TestRecord:
         """Samples with ``start_s <= t < stop_s`` (test time)."""
         i0, i1 = np.searchsorted(self.t, [start_s, stop_s], side="left")
-        return TestRecord(self.t[i0:i1], self.data[:, i0:i1], self.channels, self.meta)
+        states = {k: v[i0:i1] for k, v in self.states.items()}
+        return TestRecord(self.t[i0:i1], self.data[:, i0:i1], self.channels, self.meta, states)
 
     def equals(self, other: TestRecord) -> bool:
         """Bit-exact equality of time base, channel names, data (NaN equal to NaN) and metadata."""

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import MappingProxyType
 from typing import Protocol
 
 import numpy as np
@@ -20,6 +21,7 @@ from workbench.align import align_streams
 from workbench.channels import si_unit
 from workbench.errors import WorkbenchError
 from workbench.io.atomic import atomic_output
+from workbench.io.options import DEFAULT_READ_OPTIONS, ReadOptions
 from workbench.record import TestMeta, TestRecord
 from workbench.units import to_si
 
@@ -41,16 +43,23 @@ class FileContent:
     time base; streams that share a time base should share the same array object. ``units`` are
     units the file itself declares (a CSV header ``V2.P1 [bar]``, TDMS ``unit_string``).
     ``meta`` is the metadata embedded in the file, if the format carries it (times in test
-    time, as in the record).
+    time, as in the record). ``states`` are text channels ``(t_s, str values)`` (bench states);
+    ``comments`` are the channels' descriptions where the format has them (MDF4).
     """
 
     streams: dict[str, tuple[np.ndarray, np.ndarray]]
     units: dict[str, str] = field(default_factory=dict)
     meta: TestMeta | None = None
+    states: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    comments: dict[str, str] = field(default_factory=dict)
 
 
 class Adapter(Protocol):
-    """A file format. ``read`` raises :class:`WorkbenchError` naming the file on bad content."""
+    """A file format. ``read`` raises :class:`WorkbenchError` naming the file on bad content.
+
+    An adapter whose reading depends on the campaign's options (CSV delimiter, time column)
+    sets ``takes_options = True`` and is called as ``read(path, options)``.
+    """
 
     name: str
     extensions: tuple[str, ...]
@@ -67,6 +76,7 @@ FORMATS: dict[str, str] = {
     "parquet": "workbench.io.parquet_format",
     "csv": "workbench.io.csv_format",
     "tdms": "workbench.io.tdms_format",
+    "mf4": "workbench.io.mdf_format",
 }
 _EXTENSIONS: dict[str, str] = {
     ".mcap": "mcap",
@@ -74,6 +84,8 @@ _EXTENSIONS: dict[str, str] = {
     ".pq": "parquet",
     ".csv": "csv",
     ".tdms": "tdms",
+    ".mf4": "mf4",
+    ".mdf": "mf4",
 }
 
 
@@ -114,6 +126,7 @@ def read_test_file(
     meta: TestMeta | None = None,
     required: Iterable[str] = (),
     rate_hz: float | None = None,
+    options: ReadOptions = DEFAULT_READ_OPTIONS,
 ) -> TestRecord:
     """Read one test file into a record.
 
@@ -121,12 +134,18 @@ def read_test_file(
     stored in (by channel name, after mapping), converted to SI. ``meta`` (from a campaign)
     overrides what the file embeds. ``required`` channels must be present. Channels at several
     rates are aligned (:func:`workbench.align.align_streams`), at ``rate_hz`` if given.
+    ``options`` are the campaign's ``[csv]`` and ``[conversion]`` tables
+    (:mod:`workbench.io.options`). Text channels become the record's ``states``, held onto the
+    common time base (zero-order hold).
     """
     path = Path(path)
     adapter = adapter_for(path)
     if not path.is_file():
         raise WorkbenchError(path, "no such file" if not path.exists() else "not a file")
-    content = adapter.read(path)
+    if getattr(adapter, "takes_options", False):
+        content = adapter.read(path, options)  # type: ignore[call-arg]
+    else:
+        content = adapter.read(path)
     tags = tags or {}
     streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     file_units: dict[str, str] = {}
@@ -162,9 +181,34 @@ def read_test_file(
             )
         unit = unit or other
         if unit is not None:
-            data[k] = to_si(data[k], unit, si_unit(name), channel=name, path=path)
+            data[k] = to_si(
+                data[k],
+                unit,
+                si_unit(name),
+                channel=name,
+                path=path,
+                conversion=options.conversion,
+            )
     meta = meta or content.meta or TestMeta(test_id=path.stem)
-    return TestRecord(t_file - meta.ignition_s, data, names, meta)
+    comments = {tags.get(k, k): v for k, v in content.comments.items() if v}
+    if comments:
+        meta = replace(meta, extra=MappingProxyType({**meta.extra, "comments": comments}))
+    states = {
+        tags.get(name, name): _hold_text(t_s, values, t_file)
+        for name, (t_s, values) in content.states.items()
+    }
+    return TestRecord(t_file - meta.ignition_s, data, names, meta, states)
+
+
+def _hold_text(t_s: np.ndarray, values: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """Text samples ``values`` at ``t_s`` held onto ``base`` (latest at or before; ``""``
+    before the first)."""
+    values = np.asarray(values, dtype=str)
+    if t_s is base or (t_s.size == base.size and np.array_equal(t_s, base)):
+        return values
+    idx = np.searchsorted(np.asarray(t_s, dtype=np.float64), base, side="right") - 1
+    out = np.where(idx >= 0, values[np.clip(idx, 0, None)], "")
+    return np.asarray(out, dtype=str)
 
 
 def write_test_file(record: TestRecord, path: str | Path) -> Path:
