@@ -166,8 +166,10 @@ def test_bad_timestamps(times: str, word: str, tmp: Path) -> None:
 
 def test_unknown_unit_in_csv_header(tmp: Path) -> None:
     path = tmp / "T01.csv"
-    path.write_text("t,V2.P1 [furlong]\n0.0,1.0\n0.001,1.0\n")
-    assert_bad_input(("info", path), path, "unknown unit 'furlong'")
+    path.write_text("t,V2.P1 [barz]\n0.0,1.0\n0.001,1.0\n")
+    assert_bad_input(("info", path), path, "unknown unit 'barz'", "'V2.P1'")
+    path.write_text("t,V2.P1 [furlong]\n0.0,1.0\n0.001,1.0\n")  # pint knows it: a length
+    assert_bad_input(("info", path), path, "'furlong' is not a unit of 'Pa'", "pressure")
 
 
 def test_unknown_unit_in_campaign_toml(tmp: Path) -> None:
@@ -296,10 +298,12 @@ def test_parquet_without_time_column(tmp: Path) -> None:
     assert_bad_input(("info", path), path, "no time column 't'")
 
 
-def test_csv_whose_first_column_is_not_time(tmp: Path) -> None:
+def test_csv_without_a_time_column(tmp: Path) -> None:
     path = tmp / "T1.csv"
-    path.write_text("V2.P1,t\n1,0\n2,1\n")
-    assert_bad_input(("info", path), path, "first column must be the time 't'")
+    path.write_text("V2.P1,V2.P2\n1,0\n2,1\n")
+    assert_bad_input(("info", path), path, "no time column", "'V2.P1'", "time_column")
+    path.write_text("V2.P1,t\n1,0\n2,1\n")  # the time column need not come first
+    assert np.array_equal(read_test_file(path)["V2.P1"], [1.0, 2.0])
 
 
 def test_empty_csv(tmp: Path) -> None:
