@@ -18,16 +18,25 @@ def convert(
         str, typer.Option("--to", help="Format of a converted campaign's test files.")
     ] = "mcap",
     force: Annotated[bool, typer.Option("--force", help="Replace OUT if it exists.")] = False,
+    layout: Annotated[
+        str | None,
+        typer.Option(
+            "--layout",
+            help="MCAP layout: blocks (compact, default) or samples (one message per sample "
+            "and section, for Foxglove, PlotJuggler, rerun mcap convert).",
+        ),
+    ] = None,
 ) -> None:
-    """Convert between MCAP, Parquet, CSV and TDMS (atomic; never overwrites without --force)."""
+    """Convert between MCAP, Parquet, CSV, TDMS and MDF4 (atomic; never overwrites without
+    --force)."""
     from workbench.errors import WorkbenchError
     from workbench.io.convert import convert_campaign, convert_file
 
     if not src.exists():
         raise WorkbenchError(src, "no such file or folder")
     if src.is_dir():
-        out = convert_campaign(src, dst, fmt=to, force=force)
+        out = convert_campaign(src, dst, fmt=to, force=force, layout=layout)
         typer.echo(f"converted campaign {src} -> {out} ({to})")
     else:
-        out = convert_file(src, dst, force=force)
+        out = convert_file(src, dst, force=force, layout=layout)
         typer.echo(f"converted {src} -> {out}")

@@ -35,9 +35,14 @@ def simulate(
         str | None, typer.Option("--preset", help="A ready-made campaign (campaign_2014).")
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace existing files.")] = False,
+    layout: Annotated[
+        str | None,
+        typer.Option("--layout", help="MCAP layout: blocks (default) or samples (per sample)."),
+    ] = None,
 ) -> None:
     """Simulate tests (water circuit, feed lines, chamber, failures, sensors) into OUT_DIR."""
     from workbench.errors import WorkbenchError
+    from workbench.io import write_layout
     from workbench.sim.campaign import simulate_campaign
     from workbench.sim.failures import parse_fault_spec
     from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
@@ -64,9 +69,12 @@ def simulate(
             name,
         )
         description, date = "simulated tests (workbench simulate)", None
-    toml_path = simulate_campaign(
-        out_dir, name, specs, fmt, force=force, description=description, date=date
-    )
+    if layout is not None and (fmt != "mcap" or layout not in ("blocks", "samples")):
+        raise WorkbenchError(None, f"--layout {layout} needs --format mcap (blocks or samples)")
+    with write_layout(layout):
+        toml_path = simulate_campaign(
+            out_dir, name, specs, fmt, force=force, description=description, date=date
+        )
     for s in specs:
         kinds = ", ".join(f"{f.kind} {f.channel or f.section}@{f.onset_s:g}s" for f in s.faults)
         typer.echo(

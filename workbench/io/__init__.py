@@ -8,8 +8,10 @@ alignment of multi-rate streams, required channels and atomic writes.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import importlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -32,6 +34,7 @@ __all__ = [
     "adapter_for",
     "read_test_file",
     "write_test_file",
+    "write_layout",
 ]
 
 
@@ -211,12 +214,42 @@ def _hold_text(t_s: np.ndarray, values: np.ndarray, base: np.ndarray) -> np.ndar
     return np.asarray(out, dtype=str)
 
 
-def write_test_file(record: TestRecord, path: str | Path) -> Path:
-    """Write ``record`` to ``path`` (format from the extension) atomically; SI units."""
+#: layout of written files when ``write_test_file`` is given none (see :func:`write_layout`)
+_LAYOUT: contextvars.ContextVar[str | None] = contextvars.ContextVar("layout", default=None)
+
+
+@contextlib.contextmanager
+def write_layout(layout: str | None) -> Iterator[None]:
+    """Within the block, files are written in ``layout`` (``"samples"``: the per-sample MCAP
+    layout) unless a call names one; for commands whose writers are deeper down."""
+    token = _LAYOUT.set(layout)
+    try:
+        yield
+    finally:
+        _LAYOUT.reset(token)
+
+
+def write_test_file(record: TestRecord, path: str | Path, *, layout: str | None = None) -> Path:
+    """Write ``record`` to ``path`` (format from the extension) atomically; SI units.
+
+    ``layout`` picks one of the format's layouts (MCAP: ``"blocks"``, the default, or
+    ``"samples"``); a format without layouts accepts only ``None``.
+    """
     path = Path(path)
     adapter = adapter_for(path)
     if not adapter.writable:
         raise WorkbenchError(path, f"the {adapter.name} format is read-only here")
+    layouts: tuple[str, ...] = getattr(adapter, "layouts", ())
+    if layout is None:  # the block's layout applies to the formats that have it
+        layout = _LAYOUT.get() if _LAYOUT.get() in layouts else None
+    if layout is not None and layout not in layouts:
+        known = ", ".join(layouts) or "none"
+        raise WorkbenchError(
+            path, f"the {adapter.name} format has no layout {layout!r} (known: {known})"
+        )
     with atomic_output(path) as tmp:
-        adapter.write(record, tmp)
+        if layout is None:
+            adapter.write(record, tmp)
+        else:
+            adapter.write(record, tmp, layout=layout)  # type: ignore[call-arg]
     return path

@@ -29,19 +29,27 @@ def writable_formats() -> tuple[str, ...]:
     return tuple(name for name in FORMATS if adapter_for(f"x.{name}").writable)
 
 
-def convert_file(src: str | Path, dst: str | Path, *, force: bool = False) -> Path:
-    """Convert one test file (its campaign's mapping, units and metadata apply)."""
+def convert_file(
+    src: str | Path, dst: str | Path, *, force: bool = False, layout: str | None = None
+) -> Path:
+    """Convert one test file (its campaign's mapping, units and metadata apply); ``layout``
+    is the output format's layout (MCAP: ``"blocks"`` or ``"samples"``)."""
     src, dst = Path(src), Path(dst)
     adapter_for(dst)  # an unknown output extension fails before any reading
     refuse_overwrite(dst, force)
     if dst.exists() and src.resolve() == dst.resolve():
         raise WorkbenchError(dst, "input and output are the same file")
     record = load_test(src)
-    return write_test_file(record, dst)
+    return write_test_file(record, dst, layout=layout)
 
 
 def convert_campaign(
-    src: str | Path, dst: str | Path, *, fmt: str = "mcap", force: bool = False
+    src: str | Path,
+    dst: str | Path,
+    *,
+    fmt: str = "mcap",
+    force: bool = False,
+    layout: str | None = None,
 ) -> Path:
     """Convert every test of campaign folder ``src`` into folder ``dst`` as ``<id>.<fmt>``.
 
@@ -70,7 +78,7 @@ def convert_campaign(
         entries = []
         for e in campaign.entries:
             file = f"{e.id}.{fmt}"
-            write_test_file(campaign.load(e.id), build / file)
+            write_test_file(campaign.load(e.id), build / file, layout=layout)
             entries.append(replace(e, file=file))
         # converted files hold SI units in the workbench's own layout: no mapping, no options
         info = replace(

@@ -13,13 +13,17 @@ The schema (proto3, package ``workbench``), embedded in every file as a ``FileDe
     }
 
 Any protobuf reader (``mcap_protobuf.decoder``, Foxglove) decodes these messages from the
-embedded schema. This module encodes and decodes the same bytes directly with numpy: protobuf's
+embedded schema. The per-sample layout (:func:`samples_schema`) has one flat message per
+section, ``message V2 { double t_s = 1; float P1 = 2; ... }``, one message per sample, which
+plotting tools (Foxglove, PlotJuggler, ``rerun mcap convert``) show as time series.
+This module encodes and decodes the same bytes directly with numpy: protobuf's
 wire format for a length-delimited field is ``tag varint, length varint, payload``, with
 ``tag = field_number << 3 | 2`` and packed floats/doubles as raw little-endian arrays.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -32,6 +36,11 @@ __all__ = [
     "encode_block",
     "decode_block",
     "DecodedBlock",
+    "SAMPLES_PREFIX",
+    "samples_schema",
+    "encode_samples",
+    "decode_samples",
+    "proto_ident",
 ]
 
 SCHEMA_NAME = "workbench.SampleBlock"
@@ -210,3 +219,96 @@ def _text(buf: bytes, start: int, stop: int) -> str:
         return bytes(buf[start:stop]).decode("utf-8")
     except UnicodeDecodeError:
         raise WireError("a string field is not UTF-8") from None
+
+
+# --- per-sample layout: one flat message per sample and section --------------------------------
+
+SAMPLES_PREFIX = "workbench.samples."
+_IDENT = re.compile(r"[^A-Za-z0-9_]")
+
+
+def proto_ident(name: str) -> str:
+    """``name`` as a protobuf identifier (``T_in`` stays, ``P-1`` -> ``P_1``, ``2x`` -> ``_2x``)."""
+    ident = _IDENT.sub("_", name) or "_"
+    return "_" + ident if ident[0].isdigit() else ident
+
+
+def samples_schema(message: str, fields: list[str]) -> bytes:
+    """``FileDescriptorSet`` of the flat message ``workbench.samples.<message>``::
+
+        message V2 { double t_s = 1; float P1 = 2; float P2 = 3; ... }
+
+    ``t_s`` is the file time base [s]; every other field is one channel's float32 sample
+    (NaN = missing), in the order of ``fields`` (protobuf identifiers)."""
+    from google.protobuf import descriptor_pb2
+
+    F = descriptor_pb2.FieldDescriptorProto
+    fds = descriptor_pb2.FileDescriptorSet()
+    f = fds.file.add()
+    f.name = f"workbench/samples/{message}.proto"
+    f.package = SAMPLES_PREFIX.rstrip(".")
+    f.syntax = "proto3"
+    msg = f.message_type.add()
+    msg.name = message
+    msg.field.add(name="t_s", number=1, type=F.TYPE_DOUBLE, label=F.LABEL_OPTIONAL)
+    for k, name in enumerate(fields):
+        msg.field.add(name=name, number=k + 2, type=F.TYPE_FLOAT, label=F.LABEL_OPTIONAL)
+    return fds.SerializeToString()
+
+
+def _sample_layout(n_fields: int) -> tuple[list[bytes], list[int], int]:
+    """Tag bytes, payload offsets and length of one sample message (every field written)."""
+    tags = [_varint(1 << 3 | _WIRE_I64)] + [
+        _varint((k + 2) << 3 | _WIRE_I32) for k in range(n_fields)
+    ]
+    offsets, pos = [], 0
+    for k, tag in enumerate(tags):
+        pos += len(tag)
+        offsets.append(pos)
+        pos += 8 if k == 0 else 4
+    return tags, offsets, pos
+
+
+def encode_samples(t_s: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Per-sample messages as rows of a ``(n, length)`` uint8 array: ``t_s`` (n,) float64 and
+    ``values`` (fields, n) float32, every field written (also 0.0, which proto3 allows)."""
+    n_fields, n = values.shape
+    tags, offsets, length = _sample_layout(n_fields)
+    out = np.empty((n, length), dtype=np.uint8)
+    for k, (tag, at) in enumerate(zip(tags, offsets, strict=True)):
+        out[:, at - len(tag) : at] = np.frombuffer(tag, dtype=np.uint8)
+        if k == 0:
+            column = np.ascontiguousarray(t_s, dtype="<f8")
+            out[:, at : at + 8] = column.view(np.uint8).reshape(n, 8)
+        else:
+            column = np.ascontiguousarray(values[k - 1], dtype="<f4")
+            out[:, at : at + 4] = column.view(np.uint8).reshape(n, 4)
+    return out
+
+
+def decode_samples(messages: list[bytes], n_fields: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_s, values (fields, n))`` from per-sample messages; fields a message omits (a
+    proto3 writer drops zeros) are 0.0, unknown fields are skipped. Raises :class:`WireError`."""
+    tags, offsets, length = _sample_layout(n_fields)
+    n = len(messages)
+    if n and all(len(m) == length for m in messages):  # the workbench's own, fixed layout
+        raw = np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(n, length)
+        if all(
+            np.all(raw[:, at - len(tag) : at] == np.frombuffer(tag, dtype=np.uint8))
+            for tag, at in zip(tags, offsets, strict=True)
+        ):
+            t = np.ascontiguousarray(raw[:, offsets[0] : offsets[0] + 8]).view("<f8")[:, 0]
+            values = np.empty((n_fields, n), dtype=np.float32)
+            for k in range(n_fields):
+                at = offsets[k + 1]
+                values[k] = np.ascontiguousarray(raw[:, at : at + 4]).view("<f4")[:, 0]
+            return t.astype(np.float64), values
+    t = np.zeros(n)
+    values = np.zeros((n_fields, n), dtype=np.float32)
+    for i, buf in enumerate(messages):
+        for number, wire, start, _stop in _fields(buf, 0, len(buf)):
+            if number == 1 and wire == _WIRE_I64:
+                t[i] = np.frombuffer(buf, "<f8", 1, start)[0]
+            elif 2 <= number < n_fields + 2 and wire == _WIRE_I32:
+                values[number - 2, i] = np.frombuffer(buf, "<f4", 1, start)[0]
+    return t, values
