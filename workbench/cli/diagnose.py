@@ -20,7 +20,12 @@ def diagnose(
         ),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Save the full outputs (Parquet).")
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Save the full outputs with the measured channels (.parquet, .csv or .mcap).",
+        ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing --out.")] = False,
 ) -> None:
@@ -29,7 +34,9 @@ def diagnose(
 
     if out is not None:
         from workbench.io.atomic import refuse_overwrite
+        from workbench.io.results import check_result_path
 
+        check_result_path(out)
         refuse_overwrite(out, force)
     result = diagnose_path(path, settings_file)
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
@@ -45,9 +52,9 @@ def diagnose(
                 f"flagged {100 * r['flagged_share']:6.2f} %   alarms {r['alarms']}"
             )
     if out is not None:
-        from workbench.diag.output import write_traces_parquet
+        from workbench.io.results import write_diagnose_out
 
-        write_traces_parquet(out, result.tables, result.settings)
+        write_diagnose_out(out, path, result)
         typer.echo(f"wrote {out}")
 
 
