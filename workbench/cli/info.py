@@ -1,4 +1,4 @@
-"""``workbench info PATH``: what a campaign folder or a test file holds."""
+"""``workbench info PATH...``: what campaign folders, test files or ``.rrd`` recordings hold."""
 
 from __future__ import annotations
 
@@ -9,21 +9,35 @@ import typer
 
 
 def info(
-    path: Annotated[Path, typer.Argument(help="A campaign folder or one test file.")],
+    paths: Annotated[
+        list[Path],
+        typer.Argument(help="Campaign folders, test files or .rrd recordings (one or more)."),
+    ],
     require: Annotated[
         list[str] | None,
         typer.Option("--require", "-r", help="A channel that must be present (repeatable)."),
     ] = None,
 ) -> None:
-    """Show tests, duration, sample rate, channels (SI unit, range, % missing) and ground truth."""
+    """Show tests, duration, sample rate, channels (SI unit, range, % missing) and ground truth;
+    for a .rrd its recordings, tests, settings and provenance."""
     from rich.console import Console
 
-    from workbench.cli.info_view import campaign_view, test_view
-    from workbench.io.info import describe
+    from workbench.cli.info_view import campaign_view, rrd_view, test_view
+    from workbench.io.info import RrdDescription, describe, describe_rrd
 
-    found = describe(path, required=tuple(require or ()))
+    required = tuple(require or ())
+    # everything is read before anything is shown: a bad path is one line, exit 2
+    found = [
+        describe_rrd(p) if p.suffix.lower() == ".rrd" else describe(p, required=required)
+        for p in paths
+    ]
     console = Console(width=max(Console().width, 120), highlight=False)
-    if found.campaign is not None:
-        campaign_view(console, found)
-    else:
-        test_view(console, found)
+    for k, d in enumerate(found):
+        if k:
+            console.print()
+        if isinstance(d, RrdDescription):
+            rrd_view(console, d)
+        elif d.campaign is not None:
+            campaign_view(console, d)
+        else:
+            test_view(console, d)

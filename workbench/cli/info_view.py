@@ -7,7 +7,7 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from workbench.io.info import Description
+from workbench.io.info import Description, RrdDescription
 from workbench.io.summary import ChannelSummary, TestSummary, describe_fault, merge_channels
 
 
@@ -89,3 +89,34 @@ def test_view(console: Console, d: Description) -> None:
     )
     console.print(f"ground truth: {_truth(s)}")
     console.print(_channels_table(f"channels ({len(s.channels)}, SI units)", s.channels))
+
+
+def rrd_view(console: Console, d: RrdDescription) -> None:
+    ids = ", ".join(f"{rec} ({app})" for app, rec in d.recordings)
+    blueprint = "with a blueprint" if d.has_blueprint else "no blueprint"
+    console.print(f"recording {d.path} ({d.size_bytes / 1e6:.1f} MB, {blueprint}): {ids}")
+    campaign = d.properties.get("campaign", {})
+    if campaign:
+        console.print("campaign: " + ", ".join(f"{k} {v}" for k, v in sorted(campaign.items())))
+    tests = Table(title="tests", title_justify="left")
+    keys = sorted({k for v in d.tests.values() for k in v} - {"test_id"})
+    tests.add_column("test", no_wrap=True)
+    for key in keys:
+        tests.add_column(key)
+    for test_id, values in sorted(d.tests.items()):
+        tests.add_row(test_id, *(_cell(values.get(k)) for k in keys))
+    if d.tests:
+        console.print(tests)
+    for label, values in sorted(d.settings.items()):
+        console.print(
+            f"settings {label}: {values.get('source', '-')} (hash {values.get('hash', '-')})"
+        )
+    provenance = d.properties.get("provenance", {})
+    if provenance:
+        console.print("provenance: " + ", ".join(f"{k} {v}" for k, v in sorted(provenance.items())))
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return "-" if value is None else str(value)
