@@ -8,7 +8,7 @@ from workbench.channels import ALL_CHANNELS
 from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord
 
 #: Formats the library writes (TDMS is written too, see test_tdms.py).
-WRITTEN_FORMATS = ("mcap", "parquet", "csv")
+WRITTEN_FORMATS = ("mcap", "parquet", "csv", "mf4")
 
 
 def make_record(

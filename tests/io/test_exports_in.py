@@ -210,3 +210,14 @@ def test_bad_units_in_campaign(tmp_path: Path, unit: str, fragment: str) -> None
     with pytest.raises(WorkbenchError) as e:
         open_campaign(tmp_path)
     assert e.value.path == tmp_path / "campaign.toml" and fragment in e.value.problem
+
+
+def test_every_option_key_and_variant_is_documented() -> None:
+    from workbench.io import options
+
+    text = (Path(__file__).parents[2] / "docs" / "formats.md").read_text(encoding="utf-8")
+    for key in (*options._CSV_KEYS, *options._CONVERSION_KEYS, *options.OPTION_TABLES):
+        assert f"`{key}`" in text or f"[{key}]" in text, key
+    for word in ("barg", "psig", "kPa gauge", "L/min", "m³/h", "degF", "excel", "labview"):
+        assert word in text, word
+    assert "--layout samples" in text and ".mf4" in text and ".rrd" in text
