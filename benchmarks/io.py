@@ -3,7 +3,9 @@
 A 150 s x 1 kHz x 35-channel test (sensor-noise levels of SPEC section 1 on plausible nominal
 values) is written and loaded through every adapter, against two baselines measured in the same
 run: ``pandas.read_csv`` on the same CSV file, and an MCAP file holding one JSON message per
-sample (the layout issue 2 rules out). Times are the best of ``--repeat`` runs.
+sample. The MCAP adapter is measured in both layouts: ``mcap`` (compact sample blocks, the
+default) and ``mcap (per-sample)`` (one protobuf message per sample and section, the layout
+plotting tools read); MDF4 (``mf4``, asammdf) too. Times are the best of ``--repeat`` runs.
 
     python benchmarks/io.py            # full size
     python benchmarks/io.py --seconds 20 --repeat 1   # quick look
@@ -104,11 +106,15 @@ def main() -> None:
     results: dict[str, tuple[float, float, int]] = {}
     with tempfile.TemporaryDirectory() as folder:
         base = Path(folder)
-        for fmt in ("mcap", "parquet", "csv", "tdms"):
+        for fmt in ("mcap", "parquet", "csv", "tdms", "mf4"):
             path = base / f"B01.{fmt}"
             w = best_of(args.repeat, lambda p=path: write_test_file(record, p))
             r = best_of(args.repeat, lambda p=path: read_test_file(p))
             results[fmt] = (r, w, path.stat().st_size)
+        path = base / "B01_samples.mcap"
+        w = best_of(args.repeat, lambda p=path: write_test_file(record, p, layout="samples"))
+        r = best_of(args.repeat, lambda p=path: read_test_file(p))
+        results["mcap (per-sample)"] = (r, w, path.stat().st_size)
         csv_path = base / "B01.csv"
         r = best_of(args.repeat, lambda: pd.read_csv(csv_path))
         results["pandas.read_csv (same CSV)"] = (r, float("nan"), csv_path.stat().st_size)
@@ -120,7 +126,12 @@ def main() -> None:
     print(f"{'format':28s} {'load s':>8s} {'write s':>8s} {'size MB':>8s} {'x raw f32':>9s}")
     for name, (r, w, size) in results.items():
         print(f"{name:28s} {r:8.3f} {w:8.3f} {size / 1e6:8.1f} {size / raw_f32:9.2f}")
-    mcap_load, _, mcap_size = results["mcap"]
+    mcap_load, mcap_write, mcap_size = results["mcap"]
+    per_load, per_write, per_size = results["mcap (per-sample)"]
+    print(
+        f"MCAP layouts: per-sample / blocks = {per_size / mcap_size:.1f} x size, "
+        f"{per_write / mcap_write:.0f} x write time, {per_load / mcap_load:.0f} x load time"
+    )
     json_load, _, json_size = results["JSON-per-sample MCAP"]
     pandas_load = results["pandas.read_csv (same CSV)"][0]
     print(

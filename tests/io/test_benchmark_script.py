@@ -17,6 +17,7 @@ def test_benchmark_prints_every_format_and_both_baselines() -> None:
         check=True,
         timeout=120,
     ).stdout
-    for row in ("mcap", "parquet", "csv", "tdms", "pandas.read_csv", "JSON-per-sample MCAP"):
+    rows = ("mcap", "parquet", "csv", "tdms", "mf4", "mcap (per-sample)", "pandas.read_csv")
+    for row in (*rows, "JSON-per-sample MCAP", "MCAP layouts:"):
         assert row in out, out
     assert "2000 samples" in out and "ratios:" in out and "goals:" in out
