@@ -63,6 +63,7 @@ def test_french_locale_csv_with_a_state_column(tmp_path: Path) -> None:
         ("Timestamp", ["2014-03-12T13:02:11.250", "2014-03-12T13:02:11.750"], [0.0, 0.5]),
         ("Date/Time", ["2014-03-12 23:59:59.900", "2014-03-13 00:00:00.400"], [0.0, 0.5]),
         ("Zeit", ["13:02:11,250", "13:02:11,750"], [0.0, 0.5]),  # time of day, decimal comma
+        ("time", ["23:59:59.750", "00:00:00.250"], [0.0, 0.5]),  # past midnight
     ],
 )
 def test_time_columns(tmp_path: Path, header: str, cells: list[str], expected: list[float]) -> None:

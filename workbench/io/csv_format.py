@@ -297,7 +297,8 @@ def _stamps(column: Any, options: ReadOptions, path: Path, name: str) -> np.ndar
         i = int(np.flatnonzero(cells.isna().to_numpy())[0])
         raise WorkbenchError(path, f"missing time stamp in column {name!r} at line {i + 2}")
     first = str(cells.iloc[0])
-    if re.fullmatch(r"\s*\d{1,2}:\d{2}(:\d{2}([.,]\d+)?)?\s*", first):
+    time_of_day = re.fullmatch(r"\s*\d{1,2}:\d{2}(:\d{2}([.,]\d+)?)?\s*", first) is not None
+    if time_of_day:
         day = options.csv.date or options.date or dt.date(1970, 1, 1)
         cells = day.isoformat() + " " + cells.str.replace(",", ".", regex=False)
     try:
@@ -307,8 +308,11 @@ def _stamps(column: Any, options: ReadOptions, path: Path, name: str) -> np.ndar
             path,
             f"time column {name!r} is neither numbers nor ISO time stamps ({_first_line(e)})",
         ) from None
-    ns = ((stamps - stamps.iloc[0]) / pd.Timedelta(1, "ns")).to_numpy(dtype=np.float64)
-    return ns * 1e-9
+    seconds = ((stamps - stamps.iloc[0]) / pd.Timedelta(1, "ns")).to_numpy(np.float64) * 1e-9
+    if time_of_day:  # a firing past midnight: each jump back by more than 12 h is a new day
+        back = np.diff(seconds, prepend=seconds[0]) < -43200.0
+        seconds = seconds + 86400.0 * np.cumsum(back)
+    return seconds
 
 
 def _first_line(e: Exception) -> str:
