@@ -9,8 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 from workbench.campaign import open_campaign
+from workbench.cli.main import app
 from workbench.errors import WorkbenchError
 from workbench.io import read_test_file, write_test_file
 from workbench.units import Conversion, to_display, to_si
@@ -47,6 +49,8 @@ def test_french_locale_csv_with_a_state_column(tmp_path: Path) -> None:
     assert np.allclose(rec["M.T_in"], [288.15, 288.65, 289.15])
     assert np.allclose(rec["M.Q"], np.array([60.0, 61.5, 63.0]) / 60.0, rtol=1e-7)  # L/min*rho
     assert list(rec.states["STATE"]) == ["PREP", "PREP", "FIRING"]
+    shown = CliRunner().invoke(app, ["info", str(path)])
+    assert shown.exit_code == 0 and "state STATE: PREP, FIRING" in shown.output, shown.output
     # the state column survives a CSV round trip
     out = write_test_file(rec, tmp_path / "out.csv")
     back = read_test_file(out)

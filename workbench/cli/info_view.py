@@ -88,6 +88,8 @@ def test_view(console: Console, d: Description) -> None:
         + (f"; operating point: {s.operating_point}" if s.operating_point else "")
     )
     console.print(f"ground truth: {_truth(s)}")
+    for name, values in d.states:
+        console.print(f"state {name}: {', '.join(values[:12]) or '-'}")
     console.print(_channels_table(f"channels ({len(s.channels)}, SI units)", s.channels))
 
 

@@ -26,6 +26,8 @@ class Description:
     files: tuple[str, ...]
     tests: tuple[TestSummary, ...]
     in_campaign: str = ""
+    #: a single file's text channels: ``(name, its distinct values in order of appearance)``
+    states: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -112,4 +114,8 @@ def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
         files=(path.name,),
         tests=(summarise(record),),
         in_campaign="" if found is None else f"{found[0].name} ({path.parent / CAMPAIGN_FILE})",
+        states=tuple(
+            (name, tuple(dict.fromkeys(v for v in values.tolist() if v)))
+            for name, values in record.states.items()
+        ),
     )
