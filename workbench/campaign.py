@@ -24,6 +24,7 @@ from workbench.channels import SECTIONS, si_unit
 from workbench.errors import WorkbenchError
 from workbench.io import read_test_file
 from workbench.io.atomic import atomic_output
+from workbench.io.options import OPTION_TABLES, ReadOptions, parse_read_options, read_options_tables
 from workbench.record import FAULT_KINDS, SENSOR_FAULTS, Fault, OperatingPoint, TestMeta, TestRecord
 from workbench.units import check_unit
 
@@ -111,6 +112,8 @@ class CampaignInfo:
     reference: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     tests: tuple[TestEntry, ...] = ()
     allow_external_files: bool = False
+    #: ``[csv]`` and ``[conversion]`` (:mod:`workbench.io.options`)
+    options: ReadOptions = field(default_factory=ReadOptions)
 
 
 # --- parsing ---------------------------------------------------------------------------------
@@ -297,7 +300,10 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         raise WorkbenchError(path, f"cannot be read ({e.strerror or type(e).__name__})") from None
     c = _Checker(path)
     c.keys(
-        doc, "top level", ("campaign", "tags", "units", "reference", "test"), required=("campaign",)
+        doc,
+        "top level",
+        ("campaign", "tags", "units", "reference", "test", *OPTION_TABLES),
+        required=("campaign",),
     )
     head = c.table(doc["campaign"], "campaign")
     c.keys(head, "campaign", _CAMPAIGN_KEYS, required=("name",))
@@ -343,6 +349,7 @@ def read_campaign_toml(path: str | Path) -> CampaignInfo:
         reference=reference,
         tests=tests,
         allow_external_files=external,
+        options=parse_read_options(doc, path),
     )
 
 
@@ -395,6 +402,7 @@ def campaign_toml_text(info: CampaignInfo) -> str:
         doc["units"] = dict(info.units)
     if info.reference:
         doc["reference"] = {s: dict(p) for s, p in info.reference.items()}
+    doc.update(read_options_tables(info.options))
     doc["test"] = [_test_table(e) for e in info.tests]
     return tomli_w.dumps(doc)
 
@@ -447,6 +455,7 @@ class Campaign:
             units=self.info.units,
             meta=e.meta(self.info.name),
             required=required,
+            options=self.info.options.on(self.info.date),
         )
         return _with_channels(record, self.root / e.file)
 

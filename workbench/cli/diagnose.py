@@ -21,7 +21,12 @@ def diagnose(
         ),
     ] = None,
     out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Save the full outputs (Parquet).")
+        Path | None,
+        typer.Option(
+            "--out",
+            "-o",
+            help="Save the full outputs with the measured channels (.parquet, .csv or .mcap).",
+        ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing --out.")] = False,
 ) -> None:
@@ -29,8 +34,10 @@ def diagnose(
     from workbench.diag.diagnose import diagnose_path
 
     if out is not None:
+        from workbench.diag.results import check_result_path
         from workbench.io.atomic import refuse_overwrite
 
+        check_result_path(out)
         refuse_overwrite(out, force)
     result = diagnose_path(path, settings_file)
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
@@ -46,9 +53,9 @@ def diagnose(
                 f"flagged {100 * r['flagged_share']:6.2f} %   alarms {r['alarms']}"
             )
     if out is not None:
-        from workbench.diag.output import write_traces_parquet
+        from workbench.diag.results import write_diagnose_out
 
-        write_traces_parquet(out, result.tables, result.settings)
+        write_diagnose_out(out, path, result)
         typer.echo(f"wrote {out}")
 
 

@@ -30,8 +30,9 @@ from workbench.campaign import (
 )
 from workbench.checks import excerpt, is_inside
 from workbench.errors import WorkbenchError
-from workbench.io import FORMATS, adapter_for, read_test_file
+from workbench.io import FORMATS, adapter_for, read_test_file, write_test_file
 from workbench.io.atomic import atomic_folder, atomic_output, refuse_overwrite
+from workbench.io.options import ReadOptions
 from workbench.record import TestRecord
 
 __all__ = ["convert_file", "convert_campaign", "writable_formats", "check_channel_names"]
@@ -107,32 +108,35 @@ def _check_readback(written: Path, record: TestRecord, shown: Path) -> None:
         )
 
 
-def _write(record: TestRecord, path: Path, shown: Path) -> None:
+def _write(record: TestRecord, path: Path, shown: Path, layout: str | None) -> None:
     """Write ``record`` to ``path`` with its adapter; refusals are one-line errors naming
     ``shown``, the output's final path."""
     adapter = adapter_for(path)
     check_channel_names(record.channels, adapter.name, shown)
     _check_float32(record, shown)
     try:
-        adapter.write(record, path)
+        write_test_file(record, path, layout=layout)
     except (ValueError, OverflowError) as e:
         raise WorkbenchError(shown, f"cannot be written as {adapter.name}: {e}") from None
 
 
-def _write_checked(record: TestRecord, dst: Path) -> None:
+def _write_checked(record: TestRecord, dst: Path, layout: str | None) -> None:
     """Write ``record`` to ``dst`` atomically, after reading the written file back."""
     with atomic_output(dst) as tmp:
         with tempfile.TemporaryDirectory(
             prefix=f".{dst.name}.", suffix=".tmp", dir=tmp.parent
         ) as folder:
             probe = Path(folder) / dst.name
-            _write(record, probe, dst)
+            _write(record, probe, dst, layout)
             _check_readback(probe, record, dst)
             os.replace(probe, tmp)
 
 
-def convert_file(src: str | Path, dst: str | Path, *, force: bool = False) -> Path:
-    """Convert one test file (its campaign's mapping, units and metadata apply)."""
+def convert_file(
+    src: str | Path, dst: str | Path, *, force: bool = False, layout: str | None = None
+) -> Path:
+    """Convert one test file (its campaign's mapping, units and metadata apply); ``layout``
+    is the output format's layout (MCAP: ``"blocks"`` or ``"samples"``)."""
     src, dst = Path(src), Path(dst)
     adapter = adapter_for(dst)  # an unknown output extension fails before any reading
     if not adapter.writable:
@@ -142,12 +146,17 @@ def convert_file(src: str | Path, dst: str | Path, *, force: bool = False) -> Pa
     _refuse_overlap([src], dst)
     refuse_overwrite(dst, force)
     record = load_test(src)
-    _write_checked(record, dst)
+    _write_checked(record, dst, layout)
     return dst
 
 
 def convert_campaign(
-    src: str | Path, dst: str | Path, *, fmt: str = "mcap", force: bool = False
+    src: str | Path,
+    dst: str | Path,
+    *,
+    fmt: str = "mcap",
+    force: bool = False,
+    layout: str | None = None,
 ) -> Path:
     """Convert every test of campaign folder ``src`` into folder ``dst`` as ``<id>.<fmt>``.
 
@@ -175,11 +184,16 @@ def convert_campaign(
         for e in campaign.entries:
             file = f"{e.id}.{fmt}"  # ids are simple names: the file stays inside the folder
             record = campaign.load(e.id)
-            _write(record, build / file, dst / file)
+            _write(record, build / file, dst / file, layout)
             _check_readback(build / file, record, dst / file)
             entries.append(replace(e, file=file))
         info = replace(
-            campaign.info, tags={}, units={}, tests=tuple(entries), allow_external_files=False
+            campaign.info,
+            tags={},
+            units={},
+            tests=tuple(entries),
+            allow_external_files=False,
+            options=ReadOptions(),
         )
         write_campaign_toml(info, build / CAMPAIGN_FILE)
         read_campaign_toml(build / CAMPAIGN_FILE)

@@ -1,4 +1,6 @@
-"""What ``workbench info`` reports: a campaign folder or a single test file, summarised."""
+"""What ``workbench info`` reports: a campaign folder, a single test file, or a replay
+recording (``.rrd``: its recordings and their properties, i.e. campaign, tests, settings and
+provenance), summarised."""
 
 from __future__ import annotations
 
@@ -25,6 +27,8 @@ class Description:
     tests: tuple[TestSummary, ...]
     in_campaign: str = ""
     rates_hz: tuple[dict[str, float], ...] = ()  # per test: channel -> effective rate [Hz]
+    #: a single file's text channels: ``(name, its distinct values in order of appearance)``
+    states: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
@@ -52,6 +56,10 @@ def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
         tests=(summarise(record),),
         rates_hz=(_rates(record),),
         in_campaign="" if found is None else f"{found[0].name} ({path.parent / CAMPAIGN_FILE})",
+        states=tuple(
+            (name, tuple(dict.fromkeys(v for v in values.tolist() if v)))
+            for name, values in record.states.items()
+        ),
     )
 
 
