@@ -4,6 +4,7 @@ One recording holds a whole campaign; every test is a subtree named after its id
 tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
 
     /<test>/meas/<section>                         measured channels of a section, one series each
+    /<test>/meas/<section>/missing/<signal>        lane of a channel's missing samples (if any)
     /<test>/truth                                  test lane: nominal, or the faults in force
     /<test>/truth/<section>                        ground-truth / annotated fault lane
     /<test>/<label>/<section>/<diagnoser>/trips       redlines: the tripped signals
@@ -35,6 +36,7 @@ __all__ = [
     "section_diag_path",
     "diag_root",
     "meas_groups",
+    "missing_path",
     "truth_summary_path",
     "alarms_path",
     "DIAG_SERIES",
@@ -73,6 +75,12 @@ def meas_path(test_id: str, channel: str) -> str:
     """The entity holding ``channel``: its section's (group's) measurement entity."""
     group, _ = channel_parts(channel)
     return f"{test_root(test_id)}/meas/{group}"
+
+
+def missing_path(test_id: str, channel: str) -> str:
+    """The lane of ``channel``'s missing samples (``/T11/meas/M/missing/Q``)."""
+    group, signal = channel_parts(channel)
+    return f"{test_root(test_id)}/meas/{group}/missing/{signal}"
 
 
 def meas_groups(channels: Sequence[str]) -> dict[str, list[str]]:

@@ -4,10 +4,15 @@ Everything goes through ``send_columns`` (one call per entity and test), never o
 sample. Every time-series row carries two timelines: ``test_time`` (a duration relative to
 ignition, negative before it) and ``sample`` (the sample index in the test's time base).
 
+Values are logged in the replay's units (:class:`~workbench.replay.display.Units`: bar, °C,
+kg/s and PI's c in % of its reference by default, or SI). The CUSUM sums are logged divided by
+their threshold, ``S / (lambda delta)``, so that the threshold is the line at 1 whatever the
+sums reach after an alarm.
+
 Logging precision: measured channels are logged as loaded (float64; MCAP stores them as
-float32 already). Diagnoser outputs are rounded to float32 precision by default
-(``precision="float32"``, relative error <= 6e-8) so that LZ4 finds the repeated zero bytes; the
-read-back test compares with :func:`logged_values` of the trace.
+float32 already), converted to the display unit. Diagnoser outputs are rounded to float32
+precision by default (``precision="float32"``, relative error <= 6e-8) so that LZ4 finds the
+repeated zero bytes; the read-back test compares with :func:`logged_values` of the trace.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from workbench.channels import si_unit
 from workbench.diag.base import Status, Trace
 from workbench.record import Fault, TestRecord
 from workbench.replay import layout
+from workbench.replay.display import PI_UNIT, Units
 
 __all__ = [
     "Precision",
@@ -36,8 +42,14 @@ __all__ = [
     "fault_label",
     "alarm_events",
     "log_record",
+    "missing_lane",
+    "log_missing",
+    "shown_estimate",
+    "cusum_ratio",
     "log_faults",
     "section_series",
+    "ShownEstimate",
+    "COLOR_NAMES",
     "log_section",
     "log_events",
     "union_lane",
@@ -56,12 +68,26 @@ _FLAG_COLORS = np.array([0x9E9E9EFF, 0x4CAF50FF, 0xEF5350FF], dtype=np.uint32)
 _TRUTH_COLORS = {"nominal": 0x4CAF50FF, "not annotated": 0x9E9E9EFF, "anomalous": 0xFFA726FF}
 _FAULT_COLOR = 0xAB47BCFF
 
-_MEAS_COLOR = [150, 150, 150]
-_EST_COLOR = [30, 136, 229]
+#: Series colours, named once (the views' titles use these names): measured white (2 px, drawn
+#: under a translucent 1 px estimate so it stays visible), estimate blue (B: green), residual
+#: orange, S1 violet, S2 cyan, threshold red.
+COLOR_NAMES: dict[str, str] = {
+    "measured": "white",
+    "estimate": "blue",
+    "estimate B": "green",
+    "residual": "orange",
+    "S1": "violet",
+    "S2": "cyan",
+    "threshold": "red",
+}
+_MEAS_COLOR = [235, 235, 235]
+_EST_COLORS = {"A": [30, 136, 229, 170], "B": [102, 187, 106, 170]}
 _RESIDUAL_COLOR = [230, 120, 30]
 _S1_COLOR = [171, 71, 188]
 _S2_COLOR = [0, 172, 193]
 _THRESHOLD_COLOR = [239, 83, 80]
+_MISSING_COLORS = {"ok": 0x4CAF50FF}
+_MISSING_COLOR = 0xFFA726FF
 
 
 @dataclass(frozen=True)
@@ -151,10 +177,15 @@ def _finite_any(x: np.ndarray) -> bool:
 
 
 def log_record(
-    rec: rr.RecordingStream, record: TestRecord, channels: Iterable[str] | None = None
+    rec: rr.RecordingStream,
+    record: TestRecord,
+    channels: Iterable[str] | None = None,
+    units: Units | None = None,
 ) -> list[LoggedEntity]:
     """Log the measured channels of ``record`` (all by default): one entity per section, one
-    series per channel, in record order (see :func:`layout.meas_groups`)."""
+    series per channel, in record order (see :func:`layout.meas_groups`), in ``units``
+    (default: display units), each named with its unit (``"V2.P2 [bar]"``)."""
+    units = units or Units()
     test_id = record.meta.test_id or "test"
     sample = np.arange(record.n_samples, dtype=np.int64)
     indexes = time_indexes(record.t, sample)
@@ -162,11 +193,63 @@ def log_record(
     chosen = list(channels) if channels is not None else list(record.channels)
     for members in layout.meas_groups(chosen).values():
         path = layout.meas_path(test_id, members[0])
-        names = [f"{c} [{si_unit(c) or '?'}]" for c in members]
-        _series_style(path, names, [_MEAS_COLOR] * len(members), [1.0] * len(members), rec)
-        values = np.column_stack([np.asarray(record[c]) for c in members])
+        names = [f"{c} measured{units.label(si_unit(c) or '?', c)}" for c in members]
+        _series_style(path, names, [_MEAS_COLOR] * len(members), [2.0] * len(members), rec)
+        values = np.column_stack(
+            [units.level(np.asarray(record[c]), si_unit(c), c) for c in members]
+        )
         rec.send_columns(path, indexes=indexes, columns=rr.Scalars.columns(scalars=values))
         logged.append(LoggedEntity(path, "Scalars", record.n_samples, tuple(members)))
+    return logged
+
+
+def missing_lane(
+    t: np.ndarray, missing: np.ndarray, *, merge_s: float = 0.5
+) -> tuple[np.ndarray, list[str]]:
+    """Transitions of a channel's missing-samples lane: ``ok``, or ``"missing 12 samples, 0.25 s"``
+    over each episode (gaps closer than ``merge_s`` [s] are one episode; the duration runs from
+    the first missing sample to the last one plus one sample period)."""
+    missing = np.asarray(missing, dtype=bool)
+    if not missing.any():
+        return np.zeros(0, dtype=np.int64), []
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    gaps = np.flatnonzero(missing)
+    breaks = np.flatnonzero(np.diff(t[gaps]) > merge_s) + 1
+    idx, labels = [0], ["ok"]
+    for run in np.split(gaps, breaks):
+        first, last = int(run[0]), int(run[-1])
+        span = float(t[last] - t[first]) + dt
+        label = f"missing {run.size} sample{'s' if run.size > 1 else ''}, {span:.3g} s"
+        if first == 0:
+            idx, labels = [], []
+        idx.append(first)
+        labels.append(label)
+        if last + 1 < t.size:
+            idx.append(last + 1)
+            labels.append("ok")
+    return np.asarray(idx, dtype=np.int64), labels
+
+
+def log_missing(rec: rr.RecordingStream, record: TestRecord, section: str) -> list[LoggedEntity]:
+    """One lane per channel of ``section`` with missing (NaN) samples (see
+    :func:`missing_lane`); channels without a gap get no lane. Returns what was logged."""
+    test_id = record.meta.test_id or "test"
+    logged = []
+    for channel in layout.meas_groups(record.channels).get(layout.part(section), []):
+        idx, labels = missing_lane(record.t, ~np.isfinite(np.asarray(record[channel])))
+        if idx.size:
+            path = layout.missing_path(test_id, channel)
+            _log_lane(
+                rec,
+                path,
+                record.t,
+                list(record.t[idx]),
+                labels,
+                _MISSING_COLORS,
+                _MISSING_COLOR,
+                name=f"{channel} samples",
+            )
+            logged.append(LoggedEntity(path, "StateChange", int(idx.size)))
     return logged
 
 
@@ -195,7 +278,10 @@ def log_faults(
         values = list(dict.fromkeys(labels))
         colors = np.array([_TRUTH_COLORS.get(v, _FAULT_COLOR) for v in values], dtype=np.uint32)
         path = layout.truth_path(test_id, section)
-        rec.log(path, rr.StateConfiguration(values=values, colors=colors), static=True)
+        shown = [f"{section} truth: {v}" for v in values]
+        rec.log(
+            path, rr.StateConfiguration(values=values, labels=shown, colors=colors), static=True
+        )
         rec.send_columns(
             path,
             indexes=time_indexes(np.asarray(onsets), sample),
@@ -209,7 +295,7 @@ def log_faults(
         labels.append(", ".join(f"{g.section} {fault_label(g)}" for g in faults[: k + 1]))
         onsets.append(max(f.onset_s, float(t[0])))
     path = layout.truth_summary_path(test_id)
-    _log_lane(rec, path, t, onsets, labels, _TRUTH_COLORS, _FAULT_COLOR)
+    _log_lane(rec, path, t, onsets, labels, _TRUTH_COLORS, _FAULT_COLOR, name=f"{test_id} truth")
     logged.append(LoggedEntity(path, "StateChange", len(labels)))
     return logged
 
@@ -222,12 +308,17 @@ def _log_lane(
     labels: Sequence[str],
     colors: dict[str, int],
     other: int,
+    name: str = "",
 ) -> None:
-    """A state lane with the given transitions; colours by label, ``other`` for the rest."""
+    """A state lane with the given transitions; colours by label, ``other`` for the rest.
+
+    ``name`` prefixes every state as displayed (``"T08 A: ok"``): the viewer labels a lane with
+    its entity path only, so the text inside the lane says what it is."""
     sample = np.searchsorted(t, times_s, side="left").clip(0, max(t.size - 1, 0))
     values = list(dict.fromkeys(labels))
     palette = np.array([colors.get(v, other) for v in values], dtype=np.uint32)
-    rec.log(path, rr.StateConfiguration(values=values, colors=palette), static=True)
+    shown = [f"{name}: {v}" for v in values] if name else None
+    rec.log(path, rr.StateConfiguration(values=values, labels=shown, colors=palette), static=True)
     rec.send_columns(
         path,
         indexes=time_indexes(np.asarray(times_s, dtype=np.float64), sample),
@@ -256,15 +347,23 @@ def alarm_lane(traces: Sequence[Trace]) -> tuple[np.ndarray, list[str]]:
 
 
 def log_alarm_lane(
-    rec: rr.RecordingStream, traces: Sequence[Trace], test_id: str, label: str
+    rec: rr.RecordingStream, traces: Sequence[Trace], test_id: str, label: str, name: str = ""
 ) -> LoggedEntity:
-    """The test's alarm lane for one settings run (see :func:`alarm_lane`)."""
+    """The test's alarm lane for one settings run (see :func:`alarm_lane`), its states shown as
+    ``"T08 <name> alarms: KF-P V2"`` (``name``: the run's name, default its label)."""
     path = layout.alarms_path(test_id, label)
     idx, labels = alarm_lane(traces)
     if idx.size:
         t = traces[0].t
         _log_lane(
-            rec, path, t, list(t[idx]), labels, {"ok": int(_FLAG_COLORS[1])}, int(_FLAG_COLORS[2])
+            rec,
+            path,
+            t,
+            list(t[idx]),
+            labels,
+            {"ok": int(_FLAG_COLORS[1])},
+            int(_FLAG_COLORS[2]),
+            name=f"{test_id} {name or label} alarms",
         )
     return LoggedEntity(path, "StateChange", int(idx.size))
 
@@ -296,6 +395,52 @@ def section_series(traces: Sequence[Trace]) -> tuple[tuple[str, ...], tuple[str,
     return estimates, scalars
 
 
+@dataclass(frozen=True)
+class ShownEstimate:
+    """A diagnoser's estimate as plotted: values, variances and residuals in display units."""
+
+    name: str
+    unit: str
+    estimate: np.ndarray
+    variance: np.ndarray
+    residual: np.ndarray
+
+
+def shown_estimate(trace: Trace, units: Units) -> ShownEstimate:
+    """``trace``'s estimate, variance and residual converted to ``units`` (float64).
+
+    PI's orifice parameter c is shown relative to its reference ``c_ref = c - residual``
+    (the median over the test), ``100 (c / c_ref - 1)`` [%], its residual as ``100 r / c_ref``;
+    KF-P's P2 in bar, KF-T's T2 in °C (residuals and σ as differences)."""
+    si = trace.estimate_unit
+    if si == PI_UNIT:
+        with np.errstate(invalid="ignore"):
+            ref = np.asarray(trace.estimate) - np.asarray(trace.residual)
+        c_ref = float(np.nanmedian(ref)) if np.isfinite(ref).any() else float("nan")
+        u = units.relative(c_ref)
+        est = np.asarray(trace.estimate, dtype=np.float64) * u.scale + u.offset
+        var = np.asarray(trace.variance, dtype=np.float64) * u.scale**2
+        res = np.asarray(trace.residual, dtype=np.float64) * u.scale
+        return ShownEstimate(trace.estimate_name or "c", u.unit, est, var, res)
+    return ShownEstimate(
+        trace.estimate_name or "estimate",
+        units.unit_of(si).unit,
+        units.level(trace.estimate, si),
+        units.variance(trace.variance, si),
+        units.difference(trace.residual, si),
+    )
+
+
+def cusum_ratio(s: np.ndarray, threshold: float) -> np.ndarray:
+    """A CUSUM sum divided by its threshold ``lambda delta``: the alarm level is 1 (float64).
+
+    Left as is when the threshold is not a finite positive number."""
+    s = np.asarray(s, dtype=np.float64)
+    if not np.isfinite(threshold) or threshold <= 0.0:
+        return s
+    return s / threshold
+
+
 def log_section(
     rec: rr.RecordingStream,
     traces: Sequence[Trace],
@@ -303,13 +448,19 @@ def log_section(
     label: str,
     *,
     precision: Precision = "float32",
+    units: Units | None = None,
+    tag: str = "",
 ) -> list[LoggedEntity]:
     """Log the diagnosers of one section (same time base) on one entity, all-NaN outputs left
     out: ``Measurements`` holds each estimate and its variance (the ±σ band), ``Scalars`` each
-    residual and CUSUM pair (see :func:`section_series`); then per diagnoser its threshold
-    and its flag lane."""
+    residual and the CUSUM pair divided by the threshold, ``S1 / (lambda delta)`` and
+    ``S2 / (lambda delta)`` (see :func:`section_series`); then per diagnoser its threshold line
+    (at 1, the value of lambda delta in its name) and its flag lane. Values are in ``units``
+    (:func:`shown_estimate`); ``tag`` (e.g. ``"A"``) prefixes the series names."""
     if not traces:
         return []
+    units = units or Units()
+    pre = f"{tag} · " if tag else ""
     section = traces[0].section
     if any(tr.section != section or tr.t.size != traces[0].t.size for tr in traces):
         raise ValueError("log_section takes traces of one section on one time base")
@@ -319,25 +470,32 @@ def log_section(
     estimates, scalars = section_series(traces)
     columns: list[Any] = []
     logged = []
+    shown = {tr.diagnoser: shown_estimate(tr, units) for tr in traces}
 
     with_est = [tr for tr in traces if _has_estimate(tr)]
     if with_est:
         names = []
         for tr in with_est:
-            unit = f" [{tr.estimate_unit}]" if tr.estimate_unit else ""
+            sh = shown[tr.diagnoser]
+            unit = f" [{sh.unit}]" if sh.unit else ""
             band = " ±σ" if _finite_any(tr.variance) else ""
-            names.append(f"{tr.diagnoser} {tr.estimate_name or 'estimate'} estimate{band}{unit}")
+            names.append(f"{pre}{tr.diagnoser} {sh.name} estimate{band}{unit}")
+        colour = _EST_COLORS.get(label, _EST_COLORS["A"])
         # style only: a static ``values`` component would hide the temporal one
         rec.log(
             path,
             rr.Measurements.from_fields(
-                names=names, colors=[_EST_COLOR] * len(names), widths=[1.5] * len(names)
+                names=names, colors=[colour] * len(names), widths=[1.0] * len(names)
             ),
             static=True,
         )
         columns += rr.Measurements.columns(
-            values=np.column_stack([logged_values(tr.estimate, precision) for tr in with_est]),
-            variances=np.column_stack([logged_values(tr.variance, precision) for tr in with_est]),
+            values=np.column_stack(
+                [logged_values(shown[tr.diagnoser].estimate, precision) for tr in with_est]
+            ),
+            variances=np.column_stack(
+                [logged_values(shown[tr.diagnoser].variance, precision) for tr in with_est]
+            ),
         )
         logged.append(LoggedEntity(path, "Measurements", n, estimates))
 
@@ -345,13 +503,26 @@ def log_section(
     if with_res:
         names, colors, widths = [], [], []
         for tr in with_res:
-            unit = f" [{tr.estimate_unit}]" if tr.estimate_unit else ""
-            names += [f"{tr.diagnoser} residual{unit}", f"{tr.diagnoser} S1", f"{tr.diagnoser} S2"]
+            sh = shown[tr.diagnoser]
+            unit = f" [{sh.unit}]" if sh.unit else ""
+            names += [
+                f"{pre}{tr.diagnoser} residual{unit}",
+                f"{pre}{tr.diagnoser} S1 / λδ",
+                f"{pre}{tr.diagnoser} S2 / λδ",
+            ]
             colors += [_RESIDUAL_COLOR, _S1_COLOR, _S2_COLOR]
-            widths += [1.0, 1.2, 1.2]
+            widths += [1.0, 1.5, 1.5]
         _series_style(path, names, colors, widths, rec)
         series = np.column_stack(
-            [logged_values(x, precision) for tr in with_res for x in (tr.residual, tr.s1, tr.s2)]
+            [
+                logged_values(x, precision)
+                for tr in with_res
+                for x in (
+                    shown[tr.diagnoser].residual,
+                    cusum_ratio(tr.s1, tr.threshold),
+                    cusum_ratio(tr.s2, tr.threshold),
+                )
+            ]
         )
         columns += rr.Scalars.columns(scalars=series)
         logged.append(LoggedEntity(path, "Scalars", n, scalars))
@@ -362,18 +533,28 @@ def log_section(
         d = tr.diagnoser
         if _has_residual(tr) and np.isfinite(tr.threshold) and n:
             thr_path = layout.threshold_path(test_id, label, section, d)
-            _series_style(thr_path, [f"{d} threshold λδ"], [_THRESHOLD_COLOR], [1.5], rec)
+            level = 1.0 if tr.threshold > 0.0 else tr.threshold
+            _series_style(
+                thr_path,
+                [f"{pre}{d} threshold: S / λδ = 1 (λδ = {tr.threshold:.4g})"],
+                [_THRESHOLD_COLOR],
+                [2.0],
+                rec,
+            )
             ends = np.array([0, n - 1])
             rec.send_columns(
                 thr_path,
                 indexes=time_indexes(tr.t[ends], ends),
-                columns=rr.Scalars.columns(scalars=np.full(2, tr.threshold)),
+                columns=rr.Scalars.columns(scalars=np.full(2, level)),
             )
             logged.append(LoggedEntity(thr_path, "Scalars", 2))
         flag = layout.flag_path(test_id, label, section, d)
         idx, states = flag_transitions(tr)
+        flag_names = [f"{pre}{d} {section}: {v}" for v in FLAG_STATES]
         rec.log(
-            flag, rr.StateConfiguration(values=list(FLAG_STATES), colors=_FLAG_COLORS), static=True
+            flag,
+            rr.StateConfiguration(values=list(FLAG_STATES), labels=flag_names, colors=_FLAG_COLORS),
+            static=True,
         )
         if idx.size:
             rec.send_columns(
@@ -393,6 +574,7 @@ def log_section(
                 labels,
                 {"ok": int(_FLAG_COLORS[1])},
                 int(_FLAG_COLORS[2]),
+                name=f"{pre}{d} {section} trips",
             )
             logged.append(LoggedEntity(path, "StateChange", int(idx.size)))
     return logged
@@ -413,8 +595,10 @@ def trips_lane(trace: Trace) -> tuple[np.ndarray, list[str]]:
     return union_lane([name for name, _ in trips], [f for _, f in trips])
 
 
-def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
-    """(sample, text, level) of each flag raise and clear, e.g. ``"PI V2 alarm at +18.231 s"``."""
+def alarm_events(trace: Trace, test_id: str = "") -> list[tuple[int, str, str]]:
+    """(sample, text, level) of each flag raise and clear, e.g. ``"PI V2 alarm at +18.231 s"``,
+    or ``"T08 · PI V2 alarm at +18.231 s"`` with ``test_id``."""
+    pre = f"{test_id} · " if test_id else ""
     flag = np.asarray(trace.flag, dtype=bool)
     if flag.size == 0:
         return []
@@ -423,7 +607,7 @@ def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
     for i in np.flatnonzero(flag != prev):
         raised = bool(flag[i])
         what = "alarm" if raised else "cleared"
-        text = f"{trace.diagnoser} {trace.section} {what} at {trace.t[i]:+.3f} s"
+        text = f"{pre}{trace.diagnoser} {trace.section} {what} at {trace.t[i]:+.3f} s"
         tripped = [name for name, f in trip_channels(trace) if f[i]]
         if raised and tripped:
             text += f" ({', '.join(tripped)})"
@@ -434,8 +618,11 @@ def alarm_events(trace: Trace) -> list[tuple[int, str, str]]:
 def log_events(
     rec: rr.RecordingStream, traces: Sequence[Trace], test_id: str, label: str
 ) -> LoggedEntity:
-    """All alarm raises and clears of one settings run as text-log events, in time order."""
-    rows = [(tr.t[i], i, text, level) for tr in traces for i, text, level in alarm_events(tr)]
+    """All alarm raises and clears of one settings run as text-log events, in time order, each
+    naming the test (``"T08 · KF-T V2 alarm at +18.040 s"``)."""
+    rows = [
+        (tr.t[i], i, text, level) for tr in traces for i, text, level in alarm_events(tr, test_id)
+    ]
     rows.sort(key=lambda r: (r[0], r[2]))
     path = layout.events_path(test_id, label)
     if rows:
