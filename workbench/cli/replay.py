@@ -44,6 +44,14 @@ def replay(
     ] = "127.0.0.1",
     web_port: Annotated[int, typer.Option("--web-port", help="Web viewer HTTP port.")] = 9090,
     grpc_port: Annotated[int, typer.Option("--grpc-port", help="Viewer data (gRPC) port.")] = 9876,
+    units: Annotated[
+        str,
+        typer.Option(
+            "--units",
+            help="Units of the recording: display (bar, °C, kg/s, c in % of its reference) "
+            "or si (Pa, K, kg/s). Default: display.",
+        ),
+    ] = "display",
 ) -> None:
     """Load a campaign or a test, run every diagnoser on every branch, write a .rrd recording."""
     from rich.console import Console
@@ -66,8 +74,18 @@ def replay(
                 yield k
                 bar.advance(task)
 
+    if units not in ("display", "si"):
+        from workbench.errors import WorkbenchError
+
+        raise WorkbenchError(None, f"--units {units}: choose display or si")
     result = run_replay(
-        path, settings or (), output, force=force, progress=progress, active=open_tab
+        path,
+        settings or (),
+        output,
+        force=force,
+        progress=progress,
+        active=open_tab,
+        units="si" if units == "si" else "display",
     )
     out = Console()
     out.print(summary_table(result))

@@ -1,12 +1,14 @@
 """The blueprint sent with a replay recording (see ``docs/replay.md``).
 
 Tabs: a campaign overview (every test aligned on ignition: chamber pressure, one truth lane and
-one alarm lane per test and settings run, alarm events), then one tab per test holding one tab
-per branch and a combustion tab. A branch tab shows, per diagnoser, the measured-vs-estimated
-plot, the residual and the CUSUM with its threshold, one column per settings run (A | B side by
-side under one time cursor), above the branch's flag, trips and fault lanes. Every time axis has
-an explicit ``view_range`` over the whole test (without one the viewer shows only about 60 s
-around the cursor).
+one alarm lane per test and settings run with faulty or alarmed tests first, alarm events),
+then one tab per test holding one tab per branch and a combustion tab. A branch tab shows on
+the left every measured channel of the branch, each with the estimates compared with it, and
+PI's c; on the right, per settings run (A above B) and diagnoser, the residual and the CUSUM
+sums over their threshold (the threshold is the line at 1); below, the truth, missing-samples,
+extra and flag lanes. Every time axis has an explicit ``view_range`` over the whole test
+(without one the viewer shows only about 60 s around the cursor); every y axis of a measured
+channel starts on its range around the operating point.
 """
 
 from __future__ import annotations
@@ -21,7 +23,18 @@ import rerun.blueprint as rrb
 from workbench.errors import WorkbenchError
 from workbench.replay import layout
 
-__all__ = ["DiagView", "BranchView", "TestView", "COMBUSTION_TAB", "full_axis", "build_blueprint"]
+__all__ = [
+    "DiagView",
+    "BranchView",
+    "TestView",
+    "COMBUSTION_TAB",
+    "CUSUM_RANGE",
+    "full_axis",
+    "branch_lanes",
+    "extra_branch_lanes",
+    "overview_order",
+    "build_blueprint",
+]
 
 #: Line colours of the tests in the overview (RGB).
 _PALETTE = [
@@ -38,9 +51,15 @@ _PALETTE = [
 ]
 
 
+Range = tuple[float, float]
+
+
 @dataclass(frozen=True)
 class DiagView:
-    """What one diagnoser logged on one branch (the same for every settings run)."""
+    """What one diagnoser logged on one branch (the same for every settings run).
+
+    ``unit`` is the display unit of its estimate and residual; ``estimate_range`` the y range
+    [display unit] of its estimate plot when it has no measured channel (PI's c)."""
 
     diagnoser: str
     measured_channel: str | None = None
@@ -50,6 +69,7 @@ class DiagView:
     residual: bool = False
     cusum: bool = False
     trips: bool = False
+    estimate_range: Range | None = None
 
     @property
     def has_plots(self) -> bool:
@@ -58,17 +78,20 @@ class DiagView:
 
 @dataclass(frozen=True)
 class BranchView:
-    """One branch: its diagnosers and the series of its diagnoser entity (in logged order)."""
+    """One branch: its diagnosers, the series of its diagnoser entity (in logged order) and
+    any further state lanes to show under its flags (entity paths, e.g. sensor checks)."""
 
     section: str
     diagnosers: tuple[DiagView, ...] = ()
     estimates: tuple[str, ...] = ()
     scalars: tuple[str, ...] = ()
+    extra_lanes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
 class TestView:
-    """One logged test: its id, time span [s, test time] and branches."""
+    """One logged test: its id, time span [s, test time], branches, channels (with their display
+    unit and y range around the operating point) and the channels with a missing-samples lane."""
 
     __test__ = False
 
@@ -79,14 +102,28 @@ class TestView:
     channels: tuple[str, ...] = ()
     overview_channel: str | None = None
     extra: dict[str, str] = field(default_factory=dict)  # fault_section: the tab to open
+    units: dict[str, str] = field(default_factory=dict)  # channel -> display unit
+    ranges: dict[str, Range] = field(default_factory=dict)  # channel -> y range [display unit]
+    missing: tuple[str, ...] = ()  # channels with missing samples
+    faulty: bool = False  # a fault in force, or an alarm raised: listed first in the overview
+
+
+#: y range of the CUSUM views, in units of the threshold: the threshold line (at 1) and the
+#: approach to it always show; after an alarm the sums leave through the top.
+CUSUM_RANGE: Range = (-0.05, 2.0)
+
+
+#: Approximate heights [px] used to share a branch tab's height between plots and lanes.
+_SCREEN_PX, _LANE_VIEW_PX, _LANE_PX = 960.0, 70.0, 42.0
 
 
 def full_axis(start_s: float, stop_s: float) -> rrb.TimeAxis:
-    """A time axis showing ``start_s`` .. ``stop_s`` (test time [s])."""
+    """A time axis showing ``start_s`` .. ``stop_s`` (test time [s]), with 4 % more on the right
+    so that the last tick label is not cut by the plot's edge."""
     return rrb.TimeAxis(
         view_range=rr.TimeRange(
             start=rrb.TimeRangeBoundary.absolute(seconds=start_s),
-            end=rrb.TimeRangeBoundary.absolute(seconds=stop_s),
+            end=rrb.TimeRangeBoundary.absolute(seconds=stop_s + 0.04 * (stop_s - start_s)),
         )
     )
 
@@ -111,41 +148,86 @@ def _estimate(branch: BranchView, diagnoser: str) -> rr.blueprint.Visualizer:
 
 
 def _plot(
-    name: str, contents: list[str], axis: rrb.TimeAxis, overrides: dict[Any, Any]
+    name: str,
+    contents: list[str],
+    axis: rrb.TimeAxis,
+    overrides: dict[Any, Any],
+    y_range: Range | None = None,
+    *,
+    legend: bool = False,
 ) -> rrb.TimeSeriesView:
-    """A time-series view without a legend (hidden series would crowd it: the view's name says
-    what each colour is)."""
+    """A time-series view. The legend is off where the entities hold series the view hides
+    (the viewer lists those too, greyed): the title names the colours, and hovering a line
+    shows its series name. ``y_range`` fixes the initial y range (zooming stays free)."""
     return rrb.TimeSeriesView(
         name=name,
         origin="/",
         contents=contents,
         axis_x=axis,
+        axis_y=rrb.ScalarAxis(range=y_range, zoom_lock=False) if y_range else None,
         overrides=overrides,
-        plot_legend=rrb.PlotLegend(visible=False),
+        plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop, visible=legend),
     )
 
 
+def _unit(u: str) -> str:
+    return f" [{u}]" if u else ""
+
+
+def _union(a: Range | None, b: Range | None) -> Range | None:
+    if a is None or b is None:
+        return a or b
+    return (min(a[0], b[0]), max(a[1], b[1]))
+
+
+def _channel_plot(
+    test: TestView,
+    branch: BranchView,
+    channel: str,
+    labels: Sequence[str],
+    axis: rrb.TimeAxis,
+) -> rrb.TimeSeriesView:
+    """One measured channel (white) with the estimates compared with it, one per settings run
+    (A blue, B green; ±σ band)."""
+    path, visualizer = _only(test, channel)
+    contents, overrides = [path], {path: visualizer}
+    what = f"{channel}{_unit(test.units.get(channel, ''))}: measured (white)"
+    for d in branch.diagnosers:
+        if d.estimate and d.measured_channel == channel:
+            for label in labels:
+                root = layout.section_diag_path(test.test_id, label, branch.section)
+                contents.append(root)
+                overrides[root] = _estimate(branch, d.diagnoser)
+            colours = " blue, B green" if len(labels) > 1 else " (blue)"
+            what += f" vs {d.diagnoser} {d.estimate_name} estimate ±σ{colours}"
+    return _plot(what, contents, axis, overrides, test.ranges.get(channel))
+
+
+def _estimate_plot(
+    test: TestView, branch: BranchView, d: DiagView, labels: Sequence[str], axis: rrb.TimeAxis
+) -> rrb.TimeSeriesView:
+    """An estimate without a measured channel (PI's c), one per settings run."""
+    contents, overrides = [], {}
+    for label in labels:
+        root = layout.section_diag_path(test.test_id, label, branch.section)
+        contents.append(root)
+        overrides[root] = _estimate(branch, d.diagnoser)
+    colours = "A blue, B green" if len(labels) > 1 else "blue"
+    name = f"{d.diagnoser}: {d.estimate_name} estimate ±σ{_unit(d.unit)} ({colours})"
+    return _plot(name, contents, axis, overrides, d.estimate_range)
+
+
 def _diag_row(
-    test: TestView, branch: BranchView, label: str, title: str, d: DiagView
+    test: TestView, branch: BranchView, label: str, run: str, d: DiagView
 ) -> rrb.Horizontal:
+    """The residual (orange) and the CUSUM sums over their threshold of one diagnoser."""
     axis = full_axis(test.start_s, test.stop_s)
     root = layout.section_diag_path(test.test_id, label, branch.section)
-    unit = f" [{d.unit}]" if d.unit else ""
     views = []
-    if d.estimate:
-        contents = [root]
-        overrides: dict[Any, Any] = {root: _estimate(branch, d.diagnoser)}
-        what = f"{d.estimate_name or 'estimate'} estimate ±σ (blue){unit}"
-        if d.measured_channel:
-            path, visualizer = _only(test, d.measured_channel)
-            contents.insert(0, path)
-            overrides[path] = visualizer
-            what = f"{d.measured_channel} measured (grey) vs {what}"
-        views.append(_plot(f"{title}{d.diagnoser}: {what}", contents, axis, overrides))
     if d.residual:
         views.append(
             _plot(
-                f"{title}{d.diagnoser}: residual{unit}",
+                f"{run}{d.diagnoser}: residual{_unit(d.unit)} (orange)",
                 [root],
                 axis,
                 {root: _scalars(branch, f"{d.diagnoser} residual")},
@@ -155,55 +237,96 @@ def _diag_row(
         threshold = layout.threshold_path(test.test_id, label, branch.section, d.diagnoser)
         views.append(
             _plot(
-                f"{title}{d.diagnoser}: CUSUM S1 (violet), S2 (cyan), threshold λδ (red)",
+                f"{run}{d.diagnoser}: CUSUM S/λδ, S1 violet, S2 cyan, threshold red at 1",
                 [root, threshold],
                 axis,
                 {root: _scalars(branch, f"{d.diagnoser} S1", f"{d.diagnoser} S2")},
+                CUSUM_RANGE,
             )
         )
     return rrb.Horizontal(*views, name=f"{label} {d.diagnoser}")
 
 
-def _prefix(row: int, label: str, title: str, n_labels: int) -> str:
-    """View-name prefix: the full settings title on the first row, then the label (A/B)."""
-    if row == 0:
-        return f"{title} · "
-    return f"{label} · " if n_labels > 1 else ""
+def extra_branch_lanes(test: TestView, branch: BranchView) -> list[str]:
+    """Further state lanes of a branch (entity paths), shown after its missing-samples lanes
+    and before the diagnosers' flags: :attr:`BranchView.extra_lanes` (e.g. sensor checks)."""
+    return list(branch.extra_lanes)
 
 
-def _branch_tab(
-    test: TestView, branch: BranchView, labels: Sequence[str], titles: Sequence[str]
-) -> rrb.Vertical:
-    axis = full_axis(test.start_s, test.stop_s)
-    plotted = [d for d in branch.diagnosers if d.has_plots]
-    columns = [
-        rrb.Vertical(
-            *[
-                _diag_row(test, branch, label, _prefix(k, label, title, len(labels)), d)
-                for k, d in enumerate(plotted)
-            ],
-            name=title,
-        )
-        for label, title in zip(labels, titles, strict=True)
-    ]
+def branch_lanes(test: TestView, branch: BranchView, labels: Sequence[str]) -> list[str]:
+    """The lanes under a branch's plots, in order: its ground truth, its channels' missing
+    samples, :func:`extra_branch_lanes`, then per settings run each diagnoser's flag (and a
+    redline's trips)."""
     lanes = [layout.truth_path(test.test_id, branch.section)]
+    lanes += [
+        layout.missing_path(test.test_id, c)
+        for c in test.missing
+        if layout.channel_parts(c)[0] == layout.part(branch.section)
+    ]
+    lanes += extra_branch_lanes(test, branch)
     for label in labels:
         for d in branch.diagnosers:
             lanes.append(layout.flag_path(test.test_id, label, branch.section, d.diagnoser))
             if d.trips:
                 lanes.append(layout.trips_path(test.test_id, label, branch.section, d.diagnoser))
+    return lanes
+
+
+def _branch_tab(
+    test: TestView, branch: BranchView, labels: Sequence[str], titles: Sequence[str]
+) -> rrb.Vertical:
+    """Left: every measured channel of the branch (with the estimates compared with it) and the
+    estimates without a channel (c); right: per settings run (A above B), per diagnoser its
+    residual and CUSUM; below: the branch's lanes (:func:`branch_lanes`)."""
+    axis = full_axis(test.start_s, test.stop_s)
+    members = layout.meas_groups(test.channels).get(layout.part(branch.section), [])
+    left: list[rrb.View] = [_channel_plot(test, branch, c, labels, axis) for c in members]
+    left += [
+        _estimate_plot(test, branch, d, labels, axis)
+        for d in branch.diagnosers
+        if d.estimate and (d.measured_channel is None or d.measured_channel not in members)
+    ]
+    plotted = [d for d in branch.diagnosers if d.residual or d.cusum]
+    right: list[rrb.Container] = []
+    for label, title in zip(labels, titles, strict=True):
+        run = f"{title} · " if len(labels) > 1 else ""
+        right += [_diag_row(test, branch, label, run, d) for d in plotted]
+    lanes = branch_lanes(test, branch, labels)
+    # the viewer sorts a lane view by entity path: the truth and data lanes get their own view
+    # above the flags so that they always show first
+    flags = [
+        p
+        for p in lanes
+        if any(p.startswith(layout.settings_root(test.test_id, lb) + "/") for lb in labels)
+    ]
+    facts = [p for p in lanes if p not in flags]
     parts: list[rrb.Container | rrb.View] = []
-    if plotted:
-        parts.append(rrb.Horizontal(*columns) if len(columns) > 1 else columns[0])
-    parts.append(
-        rrb.StateTimelineView(
-            name=f"{test.test_id} {branch.section}: truth and flags",
-            origin="/",
-            contents=lanes,
-            time_view=axis,
+    if left or right:
+        columns: list[rrb.Container] = []
+        if left:
+            columns.append(rrb.Vertical(*left, name="measured"))
+        if right:
+            columns.append(rrb.Vertical(*right, name="diagnosers"))
+        parts.append(
+            rrb.Horizontal(*columns, column_shares=[2.0, 3.0][: len(columns)])
+            if len(columns) > 1
+            else columns[0]
         )
-    )
-    shares = [max(len(plotted), 1) * 3.0, 1.0 + 0.6 * len(lanes)] if plotted else [1.0]
+    # shares in approximate pixels of a 1080-pixel screen: a lane view needs about 70 px for
+    # its title and time axis and 42 px a lane; the plots take the rest
+    lane_px = [_LANE_VIEW_PX + _LANE_PX * len(g) for g in (facts, flags) if g]
+    shares = [max(_SCREEN_PX - sum(lane_px), 420.0)] if parts else []
+    for name, group in (("truth, missing samples", facts), ("flags", flags)):
+        if group:
+            parts.append(
+                rrb.StateTimelineView(
+                    name=f"{test.test_id} {branch.section}: {name}",
+                    origin="/",
+                    contents=group,
+                    time_view=axis,
+                )
+            )
+            shares.append(_LANE_VIEW_PX + _LANE_PX * len(group))
     return rrb.Vertical(*parts, row_shares=shares, name=branch.section)
 
 
@@ -227,7 +350,8 @@ def _combustion_tab(test: TestView, labels: Sequence[str]) -> rrb.Vertical | Non
     plots = []
     for channel in channels:
         path, visualizer = _only(test, channel)
-        plots.append(_plot(f"{channel} measured", [path], axis, {path: visualizer}))
+        name = f"{channel}{_unit(test.units.get(channel, ''))} measured"
+        plots.append(_plot(name, [path], axis, {path: visualizer}, test.ranges.get(channel)))
     lanes = [layout.truth_summary_path(test.test_id)]
     lanes += [layout.alarms_path(test.test_id, label) for label in labels]
     return rrb.Vertical(
@@ -243,7 +367,15 @@ def _combustion_tab(test: TestView, labels: Sequence[str]) -> rrb.Vertical | Non
     )
 
 
+def overview_order(tests: Sequence[TestView]) -> list[TestView]:
+    """Tests with a fault or an alarm first (in campaign order), then the others."""
+    return [t for t in tests if t.faulty] + [t for t in tests if not t.faulty]
+
+
 def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
+    """Chamber pressure of every test (one colour each, the test named on hover), one lane per
+    test for its truth and one per settings run for its alarms (faulty or alarmed tests
+    first), and the alarm events of every test (each naming its test)."""
     start = min(t.start_s for t in tests)
     stop = max(t.stop_s for t in tests)
     axis = full_axis(start, stop)
@@ -257,36 +389,46 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
             t.overview_channel,
             names=[f"{t.test_id} {t.overview_channel}"] * n,
             colors=[_PALETTE[k % len(_PALETTE)]] * n,
+            widths=[1.5] * n,
         )
         overrides[path] = visualizer
     if overrides:
-        channel = next(t.overview_channel for t in tests if t.overview_channel)
+        first = next(t for t in tests if t.overview_channel)
+        channel = first.overview_channel or ""
+        unit = _unit(first.units.get(channel, ""))
+        y_range = None
+        for t in tests:
+            if t.overview_channel == channel:
+                y_range = _union(y_range, t.ranges.get(channel))
         parts.append(
-            rrb.TimeSeriesView(
-                name=f"{channel}, all tests aligned on ignition",
-                origin="/",
-                contents=list(overrides),
-                axis_x=axis,
-                overrides=overrides,
+            _plot(
+                f"{channel}{unit} of every test, aligned on ignition (hover a line: its test)",
+                list(overrides),
+                axis,
+                overrides,
+                y_range,
             )
         )
     lanes = []
-    for t in tests:
+    for t in overview_order(tests):
         lanes.append(layout.truth_summary_path(t.test_id))
         lanes += [layout.alarms_path(t.test_id, label) for label in labels]
     parts.append(
         rrb.StateTimelineView(
-            name="truth and alarms per test", origin="/", contents=lanes, time_view=axis
+            name="truth and alarms per test (faulty or alarmed tests first)",
+            origin="/",
+            contents=lanes,
+            time_view=axis,
         )
     )
     parts.append(
         rrb.TextLogView(
-            name="alarms",
+            name="alarm events (test · diagnoser branch)",
             origin="/",
             contents=[layout.events_path(t.test_id, label) for t in tests for label in labels],
         )
     )
-    shares = [2.0, 3.0, 1.5] if overrides else [3.0, 1.5]
+    shares = [1.6, 0.3 * len(lanes) + 0.3, 1.4] if overrides else [0.3 * len(lanes), 1.4]
     return rrb.Vertical(*parts, row_shares=shares, name="overview")
 
 

@@ -15,14 +15,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from workbench.campaign import Campaign
-from workbench.channels import SECTIONS
+from workbench.channels import SECTIONS, si_unit
 from workbench.diag.base import Trace
 from workbench.errors import WorkbenchError
 from workbench.io.atomic import atomic_output, refuse_overwrite
 from workbench.record import TestRecord
 from workbench.replay import blueprint as bp
 from workbench.replay import layout, logger, properties
+from workbench.replay.display import UnitMode, Units
+from workbench.replay.ranges import operating_range, steady_window
 
 __all__ = [
     "APPLICATION_ID",
@@ -57,6 +61,12 @@ class SettingsRun:
     @property
     def title(self) -> str:
         return f"{self.label} ({self.source})"
+
+    @property
+    def name(self) -> str:
+        """What the run is called in views, lanes and tables: its settings file's name, else
+        its origin (``calibrated on 5 nominal tests``)."""
+        return self.source or self.label
 
 
 @dataclass(frozen=True)
@@ -100,6 +110,8 @@ class ReplayResult:
     seconds: float
     size_bytes: int
     entities: list[logger.LoggedEntity]
+    names: list[str] = field(default_factory=list)  # per label: the run's name (its file)
+    units: UnitMode = "display"
 
 
 @dataclass
@@ -197,9 +209,17 @@ def _truth_text(record: TestRecord) -> str:
     return {True: "nominal", False: "anomalous", None: "not annotated"}[m.nominal]
 
 
-def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) -> bp.TestView:
+def _test_view(
+    record: TestRecord, traces_by_label: dict[str, Sequence[Trace]], units: Units
+) -> bp.TestView:
     first = next(iter(traces_by_label.values()), [])
     sections = list(dict.fromkeys(_sections_of(record) + [tr.section for tr in first]))
+    window = steady_window(record)
+    chan_units = {c: units.unit_of(si_unit(c), c).unit for c in record.channels}
+    ranges = {
+        c: operating_range(record.t, units.level(record[c], si_unit(c), c), window)
+        for c in record.channels
+    }
     branches = []
     for section in sections:
         mine = [tr for tr in first if tr.section == section]
@@ -208,16 +228,29 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
         for tr in mine:
             has_meas = tr.measured_channel is not None and tr.measured_channel in record
             has_res = f"{tr.diagnoser} residual" in scalars
+            shown = logger.shown_estimate(tr, units) if tr.diagnoser in estimates else None
+            est_range = None
+            if shown is not None:
+                # every run's estimate, so that A and B both start inside the view
+                for runs in traces_by_label.values():
+                    for other in runs:
+                        if other.key == tr.key:
+                            x = logger.shown_estimate(other, units).estimate
+                            est_range = bp._union(est_range, operating_range(tr.t, x, window))
+                if has_meas and tr.measured_channel is not None:
+                    c = tr.measured_channel
+                    ranges[c] = bp._union(ranges.get(c), est_range) or ranges.get(c)
             views.append(
                 bp.DiagView(
                     diagnoser=tr.diagnoser,
                     measured_channel=tr.measured_channel if has_meas else None,
                     estimate_name=tr.estimate_name,
-                    unit=tr.estimate_unit,
+                    unit=shown.unit if shown is not None else units.unit_of(tr.estimate_unit).unit,
                     estimate=tr.diagnoser in estimates,
                     residual=has_res,
                     cusum=has_res,
                     trips=bool(logger.trip_channels(tr)),
+                    estimate_range=est_range,
                 )
             )
         branches.append(bp.BranchView(section, tuple(views), estimates, scalars))
@@ -228,6 +261,8 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
     )
     fault_sections = [f.section for f in record.meta.faults]
     extra = {"fault_section": fault_sections[0]} if fault_sections else {}
+    alarmed = any(bool(np.any(tr.flag)) for runs in traces_by_label.values() for tr in runs)
+    missing = tuple(c for c in record.channels if not np.isfinite(record[c]).all())
     return bp.TestView(
         record.meta.test_id,
         float(record.t[0]),
@@ -236,6 +271,10 @@ def _test_view(record: TestRecord, traces_by_label: dict[str, Sequence[Trace]]) 
         record.channels,
         overview,
         extra,
+        units=chan_units,
+        ranges={c: r for c, r in ranges.items() if r is not None},
+        missing=missing,
+        faulty=bool(record.meta.faults) or record.meta.nominal is False or alarmed,
     )
 
 
@@ -260,9 +299,15 @@ def write_replay(
     precision: logger.Precision = "float32",
     progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
     active: str | None = None,
+    units: UnitMode = "display",
 ) -> ReplayResult:
-    """Log every test of ``source`` with every settings run into ``output`` (atomically)."""
+    """Log every test of ``source`` with every settings run into ``output`` (atomically), in
+    display units (bar, °C, kg/s, c in % of its reference) or ``units="si"``."""
     import rerun as rr
+
+    shown = Units(units)
+    names = {r.label: r.name for r in runs}
+    tag = {r.label: r.label for r in runs} if len(runs) > 1 else {r.label: "" for r in runs}
 
     start = time.perf_counter()
     labels = [r.label for r in runs]
@@ -282,6 +327,7 @@ def write_replay(
         try:
             properties.log_campaign(rec, source.facts)
             properties.log_provenance(rec, {r.label: r.digest for r in runs})
+            rec.send_property("units", rr.AnyValues(mode=units))
             for r in runs:
                 properties.log_settings(rec, r.label, r.source, r.digest, r.text)
             order = range(len(source.tests))
@@ -289,8 +335,10 @@ def write_replay(
                 test_id, load, file = source.tests[k]
                 record = _with_id(load(), test_id)
                 properties.log_test(rec, record, file)
-                entities += logger.log_record(rec, record)
+                entities += logger.log_record(rec, record, units=shown)
                 entities += logger.log_faults(rec, record, _sections_of(record))
+                for section in _sections_of(record):
+                    entities += logger.log_missing(rec, record, section)
                 summary = TestSummary(record.meta.test_id, _truth_text(record))
                 by_label: dict[str, Sequence[Trace]] = {}
                 for r in runs:
@@ -300,20 +348,34 @@ def write_replay(
                         # its own threads while the next branch is diagnosed
                         mine = list(diagnose(record, r.settings, [section]))
                         entities += logger.log_section(
-                            rec, mine, record.meta.test_id, r.label, precision=precision
+                            rec,
+                            mine,
+                            record.meta.test_id,
+                            r.label,
+                            precision=precision,
+                            units=shown,
+                            tag=tag[r.label],
                         )
                         traces += mine
                     by_label[r.label] = traces
                     entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
                     entities.append(
-                        logger.log_alarm_lane(rec, traces, record.meta.test_id, r.label)
+                        logger.log_alarm_lane(
+                            rec,
+                            traces,
+                            record.meta.test_id,
+                            r.label,
+                            tag[r.label] and f"{r.label} {r.name}",
+                        )
                     )
                     summary.traces[r.label] = _summaries(traces)
-                views.append(_test_view(record, by_label))
+                views.append(_test_view(record, by_label, shown))
                 summaries.append(summary)
                 del by_label, record
             rec.send_blueprint(
-                bp.build_blueprint(views, labels, [r.title for r in runs], active=active),
+                bp.build_blueprint(
+                    views, labels, [f"{r.label} {r.name}" for r in runs], active=active
+                ),
                 make_active=True,
                 make_default=True,
             )
@@ -321,7 +383,14 @@ def write_replay(
         finally:
             rec.disconnect()
     return ReplayResult(
-        output, labels, summaries, time.perf_counter() - start, output.stat().st_size, entities
+        output,
+        labels,
+        summaries,
+        time.perf_counter() - start,
+        output.stat().st_size,
+        entities,
+        [names[label] for label in labels],
+        units,
     )
 
 
@@ -334,6 +403,7 @@ def replay(
     precision: logger.Precision = "float32",
     progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
     active: str | None = None,
+    units: UnitMode = "display",
 ) -> ReplayResult:
     """The whole command: open, resolve settings, refuse to clobber, write."""
     from workbench.replay import settings as wsettings
@@ -350,5 +420,12 @@ def replay(
         out.parent.mkdir(parents=True, exist_ok=True)
     runs = wsettings.resolve(settings_files, source)
     return write_replay(
-        out, source, runs, wsettings.diagnose, precision=precision, progress=progress, active=active
+        out,
+        source,
+        runs,
+        wsettings.diagnose,
+        precision=precision,
+        progress=progress,
+        active=active,
+        units=units,
     )

@@ -6,7 +6,7 @@ from rich.table import Table
 
 from workbench.replay.run import ReplayResult
 
-__all__ = ["summary_rows", "summary_table"]
+__all__ = ["summary_rows", "summary_table", "run_names"]
 
 
 def summary_rows(result: ReplayResult) -> list[list[str]]:
@@ -22,13 +22,30 @@ def summary_rows(result: ReplayResult) -> list[list[str]]:
     return rows
 
 
+def run_names(result: ReplayResult) -> list[str]:
+    """Each settings run as ``"A = strict.toml"`` (its label and its settings file or origin)."""
+    names = result.names or result.labels
+    return [f"{label} = {name}" for label, name in zip(result.labels, names, strict=True)]
+
+
+def _header(label: str, name: str) -> str:
+    """A column's run: ``"A strict.toml"`` for a settings file, the label alone otherwise
+    (the caption says where its settings came from)."""
+    return f"{label} {name}" if name.endswith(".toml") else label
+
+
 def summary_table(result: ReplayResult) -> Table:
-    table = Table(title=f"alarms per test ({result.output.name})")
+    """The summary table; its caption names each run's settings and the units shown."""
+    names = result.names or result.labels
+    table = Table(
+        title=f"alarms per test ({result.output.name})",
+        caption="settings: " + "; ".join(run_names(result)) + f" · units: {result.units}",
+    )
     table.add_column("test")
     table.add_column("truth")
-    for label in result.labels:
-        table.add_column(f"{label} alarms", justify="right")
-        table.add_column(f"{label} first alarm")
+    for label, name in zip(result.labels, names, strict=True):
+        table.add_column(f"{_header(label, name)} alarms", justify="right")
+        table.add_column(f"{_header(label, name)} first alarm")
     for row in summary_rows(result):
         table.add_row(*row)
     return table
