@@ -22,6 +22,7 @@ from workbench.diag.calibrate import calibrate_on_nominal
 from workbench.diag.settings import save_settings
 from workbench.record import Fault
 from workbench.replay import layout, logger, readback, viewer
+from workbench.replay.display import Units
 
 runner = CliRunner()
 
@@ -97,13 +98,24 @@ def test_replay_campaign_default_output_and_summary(campaign: Path, tmp_path: Pa
         np.testing.assert_array_equal(ent.timelines["test_time"], logger.test_time_ns(record.t))
         with_est = [tr for tr in mine if tr.diagnoser in estimates]
         got = ent.values("Measurements:values").reshape(record.n_samples, len(with_est))
+        # logged in display units: bar, °C, c in % of its reference; the sums over λδ
         for k, tr in enumerate(with_est):
-            np.testing.assert_array_equal(got[:, k], logger.logged_values(tr.estimate, "float32"))
+            shown = logger.shown_estimate(tr, Units("display"))
+            logged = logger.logged_values(shown.estimate, "float32")
+            np.testing.assert_array_equal(got[:, k], logged)
+            if tr.diagnoser == "KF-P":
+                np.testing.assert_allclose(got[:, k], tr.estimate / 1e5, rtol=1e-6)
+            if tr.diagnoser == "KF-T":
+                np.testing.assert_allclose(got[:, k], tr.estimate - 273.15, rtol=1e-6)
         got = ent.values("Scalars:scalars").reshape(record.n_samples, len(scalars))
         for k, name in enumerate(scalars):
             d, what = name.split(" ")
             tr = next(t for t in mine if t.diagnoser == d)
-            x = {"residual": tr.residual, "S1": tr.s1, "S2": tr.s2}[what]
+            x = {
+                "residual": logger.shown_estimate(tr, Units("display")).residual,
+                "S1": tr.s1 / tr.threshold,
+                "S2": tr.s2 / tr.threshold,
+            }[what]
             np.testing.assert_array_equal(got[:, k], logger.logged_values(x, "float32"))
         for tr in mine:
             lane = data[layout.flag_path("T02", "A", section, tr.diagnoser)]
@@ -139,7 +151,9 @@ def test_replay_one_test_with_two_settings(campaign: Path, tmp_path: Path) -> No
         "replay", campaign / "T02.mcap", "--settings", a, "--settings", b, "-o", out
     )
     assert code == 0, err
-    assert "A alarms" in stdout and "B alarms" in stdout
+    # the summary names the runs after their settings files
+    assert "A = strict.toml" in stdout and "B = loose.toml" in stdout, stdout
+    assert "strict.toml alarms" in stdout.replace("\n", " ") or "A strict.toml" in stdout
     props = readback.read_properties(out)
     assert props["settings_A"] == {"source": "strict.toml", "hash": diag.settings_hash(settings)}
     assert props["settings_B"]["source"] == "loose.toml"

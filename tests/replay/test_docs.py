@@ -71,6 +71,7 @@ def test_layout_table_matches_the_code() -> None:
     t, lab, s, d = "TESTID", "LABEL", "SECTION", "DIAGNOSER"
     produced = {
         layout.meas_path(t, "SECTION.P1"),
+        layout.missing_path(t, "SECTION.SIGNAL"),
         layout.truth_summary_path(t),
         layout.truth_path(t, s),
         layout.section_diag_path(t, lab, s),
@@ -86,6 +87,7 @@ def test_layout_table_matches_the_code() -> None:
         "LABEL": "<label>",
         "SECTION": "<section>",
         "DIAGNOSER": "<diagnoser>",
+        "SIGNAL": "<signal>",
     }
     for token, shown in names.items():
         produced = {p.replace(token, shown) for p in produced}

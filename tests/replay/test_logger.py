@@ -42,6 +42,8 @@ def test_alarm_events_text() -> None:
         (4, "PI V2 alarm at +1.000 s", "WARN"),
     ]
     assert logger.alarm_events(_trace([False, False])) == []
+    # in the recording each line names its test
+    assert logger.alarm_events(tr, "T08")[0][1] == "T08 · PI V2 alarm at -0.500 s"
 
 
 def test_alarm_lane_names_the_diagnosers_in_alarm() -> None:

@@ -25,7 +25,7 @@ def written(tmp_path_factory: pytest.TempPathFactory):
         SettingsRun("B", "b.toml", 3.0, "hashB", "k = 3"),
     ]
     out = root / "camp.rrd"
-    result = write_replay(out, source, runs, fake_diagnose)
+    result = write_replay(out, source, runs, fake_diagnose, units="si")
     records = {tid: load() for tid, load, _ in source.tests}
     return out, result, records, readback.read_rrd(out)
 
@@ -72,11 +72,14 @@ def test_diagnoser_outputs_identical_at_logging_precision(written) -> None:
                 )
                 series = ent.values("Scalars:scalars")
                 assert series.shape == (rec.n_samples, 3)
-                for k, x in enumerate((kfp.residual, kfp.s1, kfp.s2)):
+                # the sums are logged over their threshold: the threshold line is at 1
+                ratios = (kfp.s1 / kfp.threshold, kfp.s2 / kfp.threshold)
+                for k, x in enumerate((kfp.residual, *ratios)):
                     np.testing.assert_array_equal(series[:, k], f32(x, "float32"))
                     np.testing.assert_allclose(series[:, k], x, rtol=6e-8, atol=1e-300)
+                assert series[:, 1].max() > 1.0  # the runaway sum of the leak, over 1
                 thr = data[layout.threshold_path(tid, label, section, "KF-P")]
-                np.testing.assert_array_equal(thr.values("Scalars:scalars"), [kfp.threshold] * 2)
+                np.testing.assert_array_equal(thr.values("Scalars:scalars"), [1.0, 1.0])
                 np.testing.assert_array_equal(thr.timelines["test_time"], t_ns[[0, -1]])
                 assert layout.threshold_path(tid, label, section, "redlines") not in data
                 for tr in mine:  # the flag lane, expanded back to samples, equals the flag
@@ -96,11 +99,13 @@ def test_alarm_events_and_truth_lanes(written) -> None:
     rec = records["T02"]
     traces = fake_diagnose(rec, 1.0)
     events = data[layout.events_path("T02", "A")].strings("TextLog:text")
-    expected = sorted(((tr.t[i], text) for tr in traces for i, text, _ in logger.alarm_events(tr)))
+    expected = sorted(
+        (tr.t[i], text) for tr in traces for i, text, _ in logger.alarm_events(tr, "T02")
+    )
     assert events == [text for _, text in expected]
-    pattern = re.compile(r"^(KF-P|redlines) V[12] (alarm|cleared) at [+-]\d+\.\d{3} s$")
+    pattern = re.compile(r"^T02 · (KF-P|redlines) V[12] (alarm|cleared) at [+-]\d+\.\d{3} s$")
     assert all(pattern.match(e) for e in events), events[:5]
-    assert any(e.startswith("KF-P V2 alarm at +") for e in events)
+    assert any(e.startswith("T02 · KF-P V2 alarm at +") for e in events)
     truth = data[layout.truth_path("T02", "V2")]
     assert truth.strings("StateChange:state") == ["nominal", "L3 50 % quick"]
     np.testing.assert_array_equal(
