@@ -217,34 +217,52 @@ def _estimate_plot(
     return _plot(name, contents, axis, overrides, d.estimate_range)
 
 
-def _diag_row(
-    test: TestView, branch: BranchView, label: str, run: str, d: DiagView
-) -> rrb.Horizontal:
-    """The residual (orange) and the CUSUM sums over their threshold of one diagnoser."""
-    axis = full_axis(test.start_s, test.stop_s)
+def _residual_plot(
+    test: TestView, branch: BranchView, labels: Sequence[str], d: DiagView, axis: rrb.TimeAxis
+) -> rrb.TimeSeriesView:
+    """One diagnoser's residual, every settings run overlaid (A orange, B yellow)."""
+    roots = [layout.section_diag_path(test.test_id, lb, branch.section) for lb in labels]
+    colours = "A orange, B yellow" if len(labels) > 1 else "orange"
+    return _plot(
+        f"{d.diagnoser}: residual{_unit(d.unit)} ({colours})",
+        roots,
+        axis,
+        {root: _scalars(branch, f"{d.diagnoser} residual") for root in roots},
+    )
+
+
+def _cusum_plot(
+    test: TestView, branch: BranchView, label: str, run: str, d: DiagView, axis: rrb.TimeAxis
+) -> rrb.TimeSeriesView:
+    """One run's CUSUM sums over their threshold, with the threshold line at 1."""
     root = layout.section_diag_path(test.test_id, label, branch.section)
+    threshold = layout.threshold_path(test.test_id, label, branch.section, d.diagnoser)
+    return _plot(
+        f"{run}{d.diagnoser}: CUSUM S/λδ, S1 violet, S2 cyan, threshold red at 1",
+        [root, threshold],
+        axis,
+        {root: _scalars(branch, f"{d.diagnoser} S1", f"{d.diagnoser} S2")},
+        CUSUM_RANGE,
+    )
+
+
+def _diag_row(
+    test: TestView,
+    branch: BranchView,
+    labels: Sequence[str],
+    titles: Sequence[str],
+    d: DiagView,
+) -> rrb.Horizontal:
+    """One diagnoser: its residual (every run overlaid), then each run's CUSUM view."""
+    axis = full_axis(test.start_s, test.stop_s)
     views = []
     if d.residual:
-        views.append(
-            _plot(
-                f"{run}{d.diagnoser}: residual{_unit(d.unit)} (orange)",
-                [root],
-                axis,
-                {root: _scalars(branch, f"{d.diagnoser} residual")},
-            )
-        )
+        views.append(_residual_plot(test, branch, labels, d, axis))
     if d.cusum:
-        threshold = layout.threshold_path(test.test_id, label, branch.section, d.diagnoser)
-        views.append(
-            _plot(
-                f"{run}{d.diagnoser}: CUSUM S/λδ, S1 violet, S2 cyan, threshold red at 1",
-                [root, threshold],
-                axis,
-                {root: _scalars(branch, f"{d.diagnoser} S1", f"{d.diagnoser} S2")},
-                CUSUM_RANGE,
-            )
-        )
-    return rrb.Horizontal(*views, name=f"{label} {d.diagnoser}")
+        for label, title in zip(labels, titles, strict=True):
+            run = f"{title} · " if len(labels) > 1 else ""
+            views.append(_cusum_plot(test, branch, label, run, d, axis))
+    return rrb.Horizontal(*views, name=d.diagnoser)
 
 
 def extra_branch_lanes(test: TestView, branch: BranchView) -> list[str]:
@@ -255,8 +273,9 @@ def extra_branch_lanes(test: TestView, branch: BranchView) -> list[str]:
 
 def branch_lanes(test: TestView, branch: BranchView, labels: Sequence[str]) -> list[str]:
     """The lanes under a branch's plots, in order: its ground truth, its channels' missing
-    samples, :func:`extra_branch_lanes`, then per settings run each diagnoser's flag (and a
-    redline's trips)."""
+    samples, :func:`extra_branch_lanes`, then each diagnoser's flag (and a redline's trips); with
+    two settings runs, one lane per run naming the branch's diagnosers in alarm instead (the
+    flags stay in the recording)."""
     lanes = [layout.truth_path(test.test_id, branch.section)]
     lanes += [
         layout.missing_path(test.test_id, c)
@@ -264,6 +283,10 @@ def branch_lanes(test: TestView, branch: BranchView, labels: Sequence[str]) -> l
         if layout.channel_parts(c)[0] == layout.part(branch.section)
     ]
     lanes += extra_branch_lanes(test, branch)
+    if len(labels) > 1:  # one lane per run: which of the branch's diagnosers are in alarm
+        return lanes + [
+            layout.branch_alarms_path(test.test_id, lb, branch.section) for lb in labels
+        ]
     for label in labels:
         for d in branch.diagnosers:
             lanes.append(layout.flag_path(test.test_id, label, branch.section, d.diagnoser))
@@ -287,10 +310,7 @@ def _branch_tab(
         if d.estimate and (d.measured_channel is None or d.measured_channel not in members)
     ]
     plotted = [d for d in branch.diagnosers if d.residual or d.cusum]
-    right: list[rrb.Container] = []
-    for label, title in zip(labels, titles, strict=True):
-        run = f"{title} · " if len(labels) > 1 else ""
-        right += [_diag_row(test, branch, label, run, d) for d in plotted]
+    right: list[rrb.Container] = [_diag_row(test, branch, labels, titles, d) for d in plotted]
     lanes = branch_lanes(test, branch, labels)
     # the viewer sorts a lane view by entity path: the truth and data lanes get their own view
     # above the flags so that they always show first
@@ -409,18 +429,24 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
                 y_range,
             )
         )
-    lanes = []
-    for t in overview_order(tests):
-        lanes.append(layout.truth_summary_path(t.test_id))
-        lanes += [layout.alarms_path(t.test_id, label) for label in labels]
-    parts.append(
-        rrb.StateTimelineView(
-            name="truth and alarms per test (faulty or alarmed tests first)",
-            origin="/",
-            contents=lanes,
-            time_view=axis,
-        )
+    # the viewer sorts a lane view by entity path: faulty or alarmed tests get their own view
+    # above the others so that they show first
+    shares = [190.0] if overrides else []
+    groups = (
+        ("faulty or alarmed tests: truth and alarms", [t for t in tests if t.faulty]),
+        ("nominal tests without alarm", [t for t in tests if not t.faulty]),
     )
+    for name, group in groups:
+        lanes = []
+        for t in group:
+            lanes.append(layout.truth_summary_path(t.test_id))
+            lanes += [layout.alarms_path(t.test_id, label) for label in labels]
+        if lanes:
+            parts.append(
+                rrb.StateTimelineView(name=name, origin="/", contents=lanes, time_view=axis)
+            )
+            need = _LANE_VIEW_PX + _LANE_PX * len(lanes)
+            shares.append(need if group and group[0].faulty else min(need, 160.0))
     parts.append(
         rrb.TextLogView(
             name="alarm events (test · diagnoser branch)",
@@ -428,7 +454,7 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
             contents=[layout.events_path(t.test_id, label) for t in tests for label in labels],
         )
     )
-    shares = [1.6, 0.3 * len(lanes) + 0.3, 1.4] if overrides else [0.3 * len(lanes), 1.4]
+    shares.append(170.0)
     return rrb.Vertical(*parts, row_shares=shares, name="overview")
 
 

@@ -9,6 +9,7 @@ tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
     /<test>/truth/<section>                        ground-truth / annotated fault lane
     /<test>/<label>/<section>/<diagnoser>/trips       redlines: the tripped signals
     /<test>/<label>/alarms                         test lane: ok, or the diagnosers in alarm
+    /<test>/<label>/<section>/alarms               branch lane: ok, or its diagnosers in alarm
     /<test>/<label>/<section>                      Measurements: each diagnoser's estimate
                                                    (±σ band from its variance); Scalars: each
                                                    diagnoser's residual, S1, S2
@@ -39,6 +40,7 @@ __all__ = [
     "missing_path",
     "truth_summary_path",
     "alarms_path",
+    "branch_alarms_path",
     "DIAG_SERIES",
     "threshold_path",
     "flag_path",
@@ -103,6 +105,11 @@ def truth_summary_path(test_id: str) -> str:
 def alarms_path(test_id: str, label: str) -> str:
     """One lane per test and settings run: ok, or the diagnosers in alarm."""
     return f"{settings_root(test_id, label)}/alarms"
+
+
+def branch_alarms_path(test_id: str, label: str, section: str) -> str:
+    """One lane per branch and settings run: ok, or the branch's diagnosers in alarm."""
+    return f"{settings_root(test_id, label)}/{part(section)}/alarms"
 
 
 def settings_root(test_id: str, label: str) -> str:

@@ -57,6 +57,7 @@ __all__ = [
     "trip_channels",
     "trips_lane",
     "log_alarm_lane",
+    "log_branch_alarm_lane",
     "LoggedEntity",
 ]
 
@@ -76,6 +77,7 @@ COLOR_NAMES: dict[str, str] = {
     "estimate": "blue",
     "estimate B": "green",
     "residual": "orange",
+    "residual B": "yellow",
     "S1": "violet",
     "S2": "cyan",
     "threshold": "red",
@@ -83,6 +85,7 @@ COLOR_NAMES: dict[str, str] = {
 _MEAS_COLOR = [235, 235, 235]
 _EST_COLORS = {"A": [30, 136, 229, 170], "B": [102, 187, 106, 170]}
 _RESIDUAL_COLOR = [230, 120, 30]
+_RESIDUAL_COLORS = {"A": _RESIDUAL_COLOR, "B": [255, 221, 87]}
 _S1_COLOR = [171, 71, 188]
 _S2_COLOR = [0, 172, 193]
 _THRESHOLD_COLOR = [239, 83, 80]
@@ -204,11 +207,12 @@ def log_record(
 
 
 def missing_lane(
-    t: np.ndarray, missing: np.ndarray, *, merge_s: float = 0.5
+    t: np.ndarray, missing: np.ndarray, *, merge_s: float = 2.0
 ) -> tuple[np.ndarray, list[str]]:
-    """Transitions of a channel's missing-samples lane: ``ok``, or ``"missing 12 samples, 0.25 s"``
-    over each episode (gaps closer than ``merge_s`` [s] are one episode; the duration runs from
-    the first missing sample to the last one plus one sample period)."""
+    """Transitions of a channel's missing-samples lane: ``ok``, or
+    ``"12 samples missing in 0.25 s"`` over each episode (gaps closer than ``merge_s`` [s] are
+    one episode; its duration runs from the first missing sample to the last one plus one
+    sample period)."""
     missing = np.asarray(missing, dtype=bool)
     if not missing.any():
         return np.zeros(0, dtype=np.int64), []
@@ -219,7 +223,7 @@ def missing_lane(
     for run in np.split(gaps, breaks):
         first, last = int(run[0]), int(run[-1])
         span = float(t[last] - t[first]) + dt
-        label = f"missing {run.size} sample{'s' if run.size > 1 else ''}, {span:.3g} s"
+        label = f"{run.size} sample{'s' if run.size > 1 else ''} missing in {span:.3g} s"
         if first == 0:
             idx, labels = [], []
         idx.append(first)
@@ -344,6 +348,29 @@ def union_lane(names: Sequence[str], flags: Sequence[np.ndarray]) -> tuple[np.nd
 def alarm_lane(traces: Sequence[Trace]) -> tuple[np.ndarray, list[str]]:
     """Transitions of a test's alarm lane: ``ok``, or the diagnosers in alarm (``KF-P V2``)."""
     return union_lane([f"{tr.diagnoser} {tr.section}" for tr in traces], [tr.flag for tr in traces])
+
+
+def log_branch_alarm_lane(
+    rec: rr.RecordingStream, traces: Sequence[Trace], test_id: str, label: str, name: str = ""
+) -> LoggedEntity:
+    """The lane of one branch (``traces`` of one section) and settings run: ``ok``, or its
+    diagnosers in alarm, shown as ``"<name> V2 alarms: KF-P, PI"``."""
+    section = traces[0].section if traces else ""
+    path = layout.branch_alarms_path(test_id, label, section)
+    idx, labels = union_lane([tr.diagnoser for tr in traces], [tr.flag for tr in traces])
+    if idx.size:
+        t = traces[0].t
+        _log_lane(
+            rec,
+            path,
+            t,
+            list(t[idx]),
+            labels,
+            {"ok": int(_FLAG_COLORS[1])},
+            int(_FLAG_COLORS[2]),
+            name=f"{name or label} {section} alarms",
+        )
+    return LoggedEntity(path, "StateChange", int(idx.size))
 
 
 def log_alarm_lane(
@@ -510,7 +537,7 @@ def log_section(
                 f"{pre}{tr.diagnoser} S1 / λδ",
                 f"{pre}{tr.diagnoser} S2 / λδ",
             ]
-            colors += [_RESIDUAL_COLOR, _S1_COLOR, _S2_COLOR]
+            colors += [_RESIDUAL_COLORS.get(label, _RESIDUAL_COLOR), _S1_COLOR, _S2_COLOR]
             widths += [1.0, 1.5, 1.5]
         _series_style(path, names, colors, widths, rec)
         series = np.column_stack(

@@ -356,6 +356,16 @@ def write_replay(
                             units=shown,
                             tag=tag[r.label],
                         )
+                        if mine:
+                            entities.append(
+                                logger.log_branch_alarm_lane(
+                                    rec,
+                                    mine,
+                                    record.meta.test_id,
+                                    r.label,
+                                    tag[r.label] and f"{r.label} {r.name}",
+                                )
+                            )
                         traces += mine
                     by_label[r.label] = traces
                     entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
