@@ -56,10 +56,17 @@ def test_missing_lane_names_each_gap_and_its_duration() -> None:
     t = np.arange(0.0, 10.0, 0.01)
     missing = np.zeros(t.size, dtype=bool)
     missing[[100, 101, 102]] = True  # 1.00 .. 1.02 s: 3 samples, 0.03 s
-    missing[500] = True
+    missing[500] = True  # 4 s later: another episode
+    missing[[520, 530]] = True  # 0.2 s later: the same episode
     idx, labels = logger.missing_lane(t, missing)
-    assert idx.tolist() == [0, 100, 103, 500, 501]
-    assert labels == ["ok", "missing 3 samples, 0.03 s", "ok", "missing 1 sample, 0.01 s", "ok"]
+    assert idx.tolist() == [0, 100, 103, 500, 531]
+    assert labels == [
+        "ok",
+        "3 samples missing in 0.03 s",
+        "ok",
+        "3 samples missing in 0.31 s",
+        "ok",
+    ]
     assert logger.missing_lane(t, np.zeros(t.size, dtype=bool))[0].size == 0
 
 

@@ -79,6 +79,7 @@ def test_layout_table_matches_the_code() -> None:
         layout.flag_path(t, lab, s, d),
         layout.trips_path(t, lab, s, d),
         layout.alarms_path(t, lab),
+        layout.branch_alarms_path(t, lab, s),
         layout.events_path(t, lab),
         "/settings/LABEL",
     }

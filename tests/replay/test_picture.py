@@ -1,0 +1,82 @@
+"""The rendered T08 branch tab shows the evidence after the alarm: the CUSUM threshold line
+and the measured traces (real diagnosers, real recording, real headless viewer)."""
+
+from __future__ import annotations
+
+import glob
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.replay import layout, logger, readback, viewer
+from workbench.replay.run import replay
+
+ROOT = Path(__file__).resolve().parents[2]
+T08 = ROOT / "campaigns" / "campaign_2014" / "T08.mcap"
+
+
+def _skip_reason() -> str | None:
+    if not glob.glob("/usr/share/vulkan/icd.d/*.json"):
+        return "no Vulkan ICD for the headless viewer (Debian: apt-get install mesa-vulkan-drivers)"
+    try:
+        viewer.rerun_binary()
+    except Exception:
+        return "no rerun viewer binary (pip install rerun-sdk)"
+    if not T08.is_file():
+        return f"the shipped campaign is missing ({T08})"
+    return None
+
+
+def _docs_images():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location("docs_images", ROOT / "tools" / "docs_images.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["docs_images"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _near(rgb: np.ndarray, colour: list[int], tol: int) -> np.ndarray:
+    return np.abs(rgb - np.array(colour[:3])).sum(axis=-1) < tol
+
+
+@pytest.mark.skipif(_skip_reason() is not None, reason=_skip_reason() or "")
+def test_t08_threshold_and_measured_trace_visible_after_the_alarm(tmp_path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    rrd = tmp_path / "t08.rrd"
+    replay(T08, output=rrd, active="T08/V2")
+    # the leak raised KF-P's alarm before the cursor time of the picture
+    data = readback.read_rrd(rrd, content="/T08/A/V2/**")
+    lane = data[layout.flag_path("T08", "A", "V2", "KF-P")]
+    states = lane.strings("StateChange:state")
+    alarm_s = lane.timelines["test_time"][states.index("ALARM")] / 1e9
+    assert 18.0 <= alarm_s < 20.0, alarm_s
+    cursor_s = 25.0
+
+    png = _docs_images().render(rrd, tmp_path / "t08.png", time_s=cursor_s, port=9899)
+    rgb = (mpimg.imread(png)[..., :3] * 255).astype(int)
+    height, width, _ = rgb.shape
+    assert (height, width) == (1080, 1920)
+    plots = slice(int(0.08 * height), int(0.68 * height))
+
+    # the CUSUM column (right): the red threshold line at 1 crosses the whole width of each of
+    # its three views, before and after the alarm (the sums no longer flatten it on the axis)
+    cusum = _near(rgb[plots, int(0.72 * width) :], logger._THRESHOLD_COLOR, 40)
+    full_rows = np.flatnonzero(cusum.sum(axis=1) > 0.8 * cusum.shape[1])
+    groups = np.split(full_rows, np.flatnonzero(np.diff(full_rows) > 5) + 1)
+    assert len([g for g in groups if g.size]) >= 3, full_rows
+
+    # the measured column (left), between the alarm and the end of the test: the white
+    # measured traces show (drawn under a translucent estimate, not hidden by it)
+    t0, t1 = -2.0, 60.0 + 0.04 * 62.0  # T08's test time span and the axis margin on the right
+    col = lambda s: int(0.4 * width * (s - t0) / (t1 - t0))  # noqa: E731
+    after = rgb[plots, col(cursor_s + 3.0) : col(55.0)]
+    white = _near(after, logger._MEAS_COLOR, 25)
+    assert white.sum() > 1500, white.sum()
+    # and the estimates are drawn too (blue), so the comparison is on screen
+    blue = (after[..., 2] - after[..., 0] > 80) & (after[..., 2] > 120)
+    assert blue.sum() > 300, blue.sum()
