@@ -77,7 +77,8 @@ def test_diagnoser_outputs_identical_at_logging_precision(written) -> None:
                 for k, x in enumerate((kfp.residual, *ratios)):
                     np.testing.assert_array_equal(series[:, k], f32(x, "float32"))
                     np.testing.assert_allclose(series[:, k], x, rtol=6e-8, atol=1e-300)
-                assert series[:, 1].max() > 1.0  # the runaway sum of the leak, over 1
+                if (tid, section) == ("T02", "V2"):  # the leak's runaway sum goes over 1
+                    assert series[:, 1].max() > 1.0
                 thr = data[layout.threshold_path(tid, label, section, "KF-P")]
                 np.testing.assert_array_equal(thr.values("Scalars:scalars"), [1.0, 1.0])
                 np.testing.assert_array_equal(thr.timelines["test_time"], t_ns[[0, -1]])
