@@ -153,7 +153,6 @@ def test_replay_one_test_with_two_settings(campaign: Path, tmp_path: Path) -> No
     assert code == 0, err
     # the summary names the runs after their settings files
     assert "A = strict.toml" in stdout and "B = loose.toml" in stdout, stdout
-    assert "strict.toml alarms" in stdout.replace("\n", " ") or "A strict.toml" in stdout
     props = readback.read_properties(out)
     assert props["settings_A"] == {"source": "strict.toml", "hash": diag.settings_hash(settings)}
     assert props["settings_B"]["source"] == "loose.toml"

@@ -179,6 +179,17 @@ def _finite_any(x: np.ndarray) -> bool:
 # --- measurements ------------------------------------------------------------------------------
 
 
+def _measured(record: TestRecord, channel: str, units: Units) -> np.ndarray:
+    """A channel as logged: as loaded in SI; converted to its display unit and rounded to
+    float32 precision (relative error <= 6e-8, the precision of an MCAP channel) so that the
+    converted values compress as well as the loaded ones."""
+    x = np.asarray(record[channel], dtype=np.float64)
+    u = units.unit_of(si_unit(channel), channel)
+    if u.scale == 1.0 and u.offset == 0.0:
+        return x
+    return logged_values(units.level(x, si_unit(channel), channel), "float32")
+
+
 def log_record(
     rec: rr.RecordingStream,
     record: TestRecord,
@@ -198,9 +209,7 @@ def log_record(
         path = layout.meas_path(test_id, members[0])
         names = [f"{c} measured{units.label(si_unit(c) or '?', c)}" for c in members]
         _series_style(path, names, [_MEAS_COLOR] * len(members), [2.0] * len(members), rec)
-        values = np.column_stack(
-            [units.level(np.asarray(record[c]), si_unit(c), c) for c in members]
-        )
+        values = np.column_stack([_measured(record, c, units) for c in members])
         rec.send_columns(path, indexes=indexes, columns=rr.Scalars.columns(scalars=values))
         logged.append(LoggedEntity(path, "Scalars", record.n_samples, tuple(members)))
     return logged
