@@ -40,7 +40,7 @@ class Picture:
 
 PICTURES: tuple[Picture, ...] = (
     Picture("replay_branch.png", "T08.mcap", "T08/V2", 25.0),
-    Picture("replay_overview.png", "", "overview", 150.0),
+    Picture("replay_overview.png", "", "overview", 45.0),
     Picture("replay_combustion.png", "T06.mcap", "T06/combustion", 45.0),
     Picture("replay_ab.png", "T08.mcap", "T08/V2", 25.0, ab=True),
     Picture("replay_sensor.png", "T11.mcap", "T11/M", 45.0),
@@ -81,12 +81,13 @@ def render(rrd: Path, png: Path, *, time_s: float, port: int, settle_s: float = 
     viewer = ViewerClient.spawn(headless=True, port=port, hide_welcome_screen=True)
     try:
         viewer.open([str(rrd.resolve())])
-        for attempt in range(120):  # the recording may still be loading (60 s)
+        deadline = time.monotonic() + 300.0  # a large recording may take minutes to load
+        while True:
             try:
                 viewer.set_time("test_time", duration=time_s, play_state="paused")
                 break
             except Exception:
-                if attempt == 119:
+                if time.monotonic() > deadline:
                     raise
                 time.sleep(0.5)
         time.sleep(settle_s)

@@ -431,7 +431,7 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
         )
     # the viewer sorts a lane view by entity path: faulty or alarmed tests get their own view
     # above the others so that they show first
-    shares = [190.0] if overrides else []
+    shares = [150.0] if overrides else []
     groups = (
         ("faulty or alarmed tests: truth and alarms", [t for t in tests if t.faulty]),
         ("nominal tests without alarm", [t for t in tests if not t.faulty]),
@@ -446,7 +446,7 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
                 rrb.StateTimelineView(name=name, origin="/", contents=lanes, time_view=axis)
             )
             need = _LANE_VIEW_PX + _LANE_PX * len(lanes)
-            shares.append(need if group and group[0].faulty else min(need, 160.0))
+            shares.append(need if group and group[0].faulty else min(need, 130.0))
     parts.append(
         rrb.TextLogView(
             name="alarm events (test · diagnoser branch)",
@@ -454,7 +454,7 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
             contents=[layout.events_path(t.test_id, label) for t in tests for label in labels],
         )
     )
-    shares.append(170.0)
+    shares.append(150.0)
     return rrb.Vertical(*parts, row_shares=shares, name="overview")
 
 
