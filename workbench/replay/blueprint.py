@@ -198,7 +198,7 @@ def _channel_plot(
                 root = layout.section_diag_path(test.test_id, label, branch.section)
                 contents.append(root)
                 overrides[root] = _estimate(branch, d.diagnoser)
-            colours = " blue, B green" if len(labels) > 1 else " (blue)"
+            colours = " (A blue, B green)" if len(labels) > 1 else " (blue)"
             what += f" vs {d.diagnoser} {d.estimate_name} estimate ±σ{colours}"
     return _plot(what, contents, axis, overrides, test.ranges.get(channel))
 
@@ -237,8 +237,11 @@ def _cusum_plot(
     """One run's CUSUM sums over their threshold, with the threshold line at 1."""
     root = layout.section_diag_path(test.test_id, label, branch.section)
     threshold = layout.threshold_path(test.test_id, label, branch.section, d.diagnoser)
+    # with two runs the views are narrow: a short title (the colours are those of the
+    # single-run title, see docs/replay.md)
+    what = "CUSUM / λδ" if run else "CUSUM S/λδ, S1 violet, S2 cyan, threshold red at 1"
     return _plot(
-        f"{run}{d.diagnoser}: CUSUM S/λδ, S1 violet, S2 cyan, threshold red at 1",
+        f"{run}{d.diagnoser}: {what}",
         [root, threshold],
         axis,
         {root: _scalars(branch, f"{d.diagnoser} S1", f"{d.diagnoser} S2")},
@@ -262,7 +265,8 @@ def _diag_row(
         for label, title in zip(labels, titles, strict=True):
             run = f"{title} · " if len(labels) > 1 else ""
             views.append(_cusum_plot(test, branch, label, run, d, axis))
-    return rrb.Horizontal(*views, name=d.diagnoser)
+    shares = [1.0] + [1.5] * (len(views) - 1) if len(labels) > 1 and d.residual else None
+    return rrb.Horizontal(*views, column_shares=shares, name=d.diagnoser)
 
 
 def extra_branch_lanes(test: TestView, branch: BranchView) -> list[str]:
@@ -328,7 +332,10 @@ def _branch_tab(
         if right:
             columns.append(rrb.Vertical(*right, name="diagnosers"))
         parts.append(
-            rrb.Horizontal(*columns, column_shares=[2.0, 3.0][: len(columns)])
+            rrb.Horizontal(
+                *columns,
+                column_shares=([2.0, 3.0] if len(labels) == 1 else [1.6, 3.4])[: len(columns)],
+            )
             if len(columns) > 1
             else columns[0]
         )
