@@ -222,9 +222,9 @@ def _residual_plot(
 ) -> rrb.TimeSeriesView:
     """One diagnoser's residual, every settings run overlaid (A orange, B yellow)."""
     roots = [layout.section_diag_path(test.test_id, lb, branch.section) for lb in labels]
-    colours = "A orange, B yellow" if len(labels) > 1 else "orange"
+    colours = ", A orange, B yellow" if len(labels) > 1 else " (orange)"
     return _plot(
-        f"{d.diagnoser}: residual{_unit(d.unit)} ({colours})",
+        f"{d.diagnoser} residual{_unit(d.unit)}{colours}",
         roots,
         axis,
         {root: _scalars(branch, f"{d.diagnoser} residual") for root in roots},
@@ -265,8 +265,7 @@ def _diag_row(
         for label, title in zip(labels, titles, strict=True):
             run = f"{title} · " if len(labels) > 1 else ""
             views.append(_cusum_plot(test, branch, label, run, d, axis))
-    shares = [1.0] + [1.5] * (len(views) - 1) if len(labels) > 1 and d.residual else None
-    return rrb.Horizontal(*views, column_shares=shares, name=d.diagnoser)
+    return rrb.Horizontal(*views, name=d.diagnoser)
 
 
 def extra_branch_lanes(test: TestView, branch: BranchView) -> list[str]:
@@ -334,7 +333,7 @@ def _branch_tab(
         parts.append(
             rrb.Horizontal(
                 *columns,
-                column_shares=([2.0, 3.0] if len(labels) == 1 else [1.6, 3.4])[: len(columns)],
+                column_shares=([2.0, 3.0] if len(labels) == 1 else [1.5, 3.5])[: len(columns)],
             )
             if len(columns) > 1
             else columns[0]
