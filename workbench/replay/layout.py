@@ -4,10 +4,12 @@ One recording holds a whole campaign; every test is a subtree named after its id
 tests share the ``test_time`` axis (aligned on ignition) and can be overlaid::
 
     /<test>/meas/<section>                         measured channels of a section, one series each
+    /<test>/meas/<section>/missing/<signal>        lane of a channel's missing samples (if any)
     /<test>/truth                                  test lane: nominal, or the faults in force
     /<test>/truth/<section>                        ground-truth / annotated fault lane
     /<test>/<label>/<section>/<diagnoser>/trips       redlines: the tripped signals
     /<test>/<label>/alarms                         test lane: ok, or the diagnosers in alarm
+    /<test>/<label>/<section>/alarms               branch lane: ok, or its diagnosers in alarm
     /<test>/<label>/<section>                      Measurements: each diagnoser's estimate
                                                    (±σ band from its variance); Scalars: each
                                                    diagnoser's residual, S1, S2
@@ -35,8 +37,10 @@ __all__ = [
     "section_diag_path",
     "diag_root",
     "meas_groups",
+    "missing_path",
     "truth_summary_path",
     "alarms_path",
+    "branch_alarms_path",
     "DIAG_SERIES",
     "threshold_path",
     "flag_path",
@@ -75,6 +79,12 @@ def meas_path(test_id: str, channel: str) -> str:
     return f"{test_root(test_id)}/meas/{group}"
 
 
+def missing_path(test_id: str, channel: str) -> str:
+    """The lane of ``channel``'s missing samples (``/T11/meas/M/missing/Q``)."""
+    group, signal = channel_parts(channel)
+    return f"{test_root(test_id)}/meas/{group}/missing/{signal}"
+
+
 def meas_groups(channels: Sequence[str]) -> dict[str, list[str]]:
     """Channels by measurement entity part (``"V2"`` -> ``["V2.P1", ...]``), in record order."""
     groups: dict[str, list[str]] = {}
@@ -95,6 +105,11 @@ def truth_summary_path(test_id: str) -> str:
 def alarms_path(test_id: str, label: str) -> str:
     """One lane per test and settings run: ok, or the diagnosers in alarm."""
     return f"{settings_root(test_id, label)}/alarms"
+
+
+def branch_alarms_path(test_id: str, label: str, section: str) -> str:
+    """One lane per branch and settings run: ok, or the branch's diagnosers in alarm."""
+    return f"{settings_root(test_id, label)}/{part(section)}/alarms"
 
 
 def settings_root(test_id: str, label: str) -> str:
