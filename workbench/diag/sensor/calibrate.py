@@ -1,0 +1,170 @@
+"""Calibration of the sensor checks on nominal tests.
+
+1. channel noise: the diagnoser settings' calibrated sigmas (KF-P ``sigma_p1``, ``sigma_p2``,
+   ``sigma_q``; KF-T ``sigma_t_in``, ``sigma_t_out``, ``sigma_t_wall``);
+2. longest hold: the longest run of equal consecutive samples of each channel [s] (0 for a
+   channel sampled fresh at every tick; a slower acquisition's hold otherwise);
+3. relation constants by least squares on the armed window: ``c`` is PI's ``c_ref``; ``g`` of
+   ``Q = g sqrt(P2 - P_drain)``; ``A`` of ``Q (T_out - T_in) = A (T_wall - T_out)``; ``k`` of
+   ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
+   branches matter);
+4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
+   ``sigma_lr`` after the learning seconds; ``delta = delta_sigma * sigma_lr`` and
+   ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
+   by every relation residual (union bound), with mu0 off by 3 of its standard errors.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from workbench.channels import SECTIONS, branch_channel
+from workbench.diag.cusum import design_lambda, long_run_sigma
+from workbench.diag.sensor.settings import RelationSettings, SensorGeneral, SensorSettings
+from workbench.diag.settings import NOMINAL_FLOW_KG_S, Settings
+from workbench.record import TestRecord
+
+__all__ = ["calibrate_sensors", "default_sensor_settings", "channel_noise", "longest_hold_s"]
+
+_SUPPLY_PA = 60e5  # a-priori supply pressure [Pa] (SPEC's nominal table)
+_NOISE_KEYS = {"P1": ("KF-P", "sigma_p1"), "P2": ("KF-P", "sigma_p2"), "Q": ("KF-P", "sigma_q"),
+               "T_in": ("KF-T", "sigma_t_in"), "T_out": ("KF-T", "sigma_t_out"),
+               "T_wall": ("KF-T", "sigma_t_wall")}  # fmt: skip
+
+
+def channel_noise(settings: Settings) -> dict[str, float]:
+    """Channel -> calibrated noise sigma [SI], read off the diagnoser settings."""
+    out = {}
+    for sec in SECTIONS:
+        for sig, (diag, key) in _NOISE_KEYS.items():
+            out[branch_channel(sec, sig)] = float(getattr(settings.get(diag, sec), key))
+    return out
+
+
+def longest_hold_s(t: np.ndarray, x: np.ndarray) -> float:
+    """Longest time [s] a channel kept exactly the same present value."""
+    ok = np.isfinite(x)
+    t, x = t[ok], x[ok]
+    if x.size < 2:
+        return 0.0
+    fresh = np.concatenate(([True], x[1:] != x[:-1]))
+    idx = np.flatnonzero(fresh)
+    ends = np.concatenate((idx[1:] - 1, [x.size - 1]))
+    return float(np.max(t[ends] - t[idx]))
+
+
+def _relation_names() -> tuple[str, ...]:
+    from workbench.diag.sensor import RELATION_CHECKS
+
+    return tuple(RELATION_CHECKS)
+
+
+def default_sensor_settings(
+    settings: Settings, general: SensorGeneral | None = None
+) -> SensorSettings:
+    """A-priori settings (no nominal test): constants from the SPEC's nominal branch, residual
+    sigmas from the channel noise through each relation's noise formula."""
+    g = general or SensorGeneral()
+    noise = channel_noise(settings)
+    rel: dict[str, RelationSettings] = {}
+    for sec in SECTIONS:
+        q = NOMINAL_FLOW_KG_S[sec]
+        dp, p2, heat, t_gap = 15e5, 30e5, 45.0, 500.0
+        n = {s: noise[branch_channel(sec, s)] for s in _NOISE_KEYS}
+        a = q * heat / t_gap
+        consts = {
+            "orifice": (settings.get("PI", sec).c_ref,
+                        math.hypot(n["Q"], 4 / 7 * q / dp * math.hypot(n["P1"], n["P2"]))),
+            "outlet": (q / math.sqrt(p2 - g.drain_pa),
+                       math.hypot(n["Q"], q / (2 * (p2 - g.drain_pa)) * n["P2"])),
+            "energy": (a, math.sqrt(((1 + a / q) * n["T_out"]) ** 2 + n["T_in"] ** 2
+                                    + (a / q * n["T_wall"]) ** 2 + (heat * n["Q"] / q) ** 2)),
+            "supply": ((_SUPPLY_PA - 45e5) / q**2,
+                       1.3 * math.hypot(n["P1"], 2 * (_SUPPLY_PA - 45e5) / q * n["Q"])),
+            "inlet": (0.0, n["T_in"] * math.sqrt(1 + math.pi / 8)),
+        }  # fmt: skip
+        for name, (const, sigma) in consts.items():
+            rel[f"{name}/{sec}"] = RelationSettings(constant=const, sigma=sigma, sigma_lr=sigma)
+    out = SensorSettings(general=g, noise=noise, relations=rel, source="defaults")
+    return design(out, settings)
+
+
+def design(sensor: SensorSettings, settings: Settings) -> SensorSettings:
+    """``delta`` and the designed ``lambda`` of every relation residual (module docstring)."""
+    g, sg = settings.general, sensor.general
+    n = max(len(sensor.relations), 1)
+    goal = sg.target_false_alarms / n
+    rel = {}
+    for key, r in sensor.relations.items():
+        delta = sg.delta_sigma * r.sigma_lr
+        se = r.sigma_lr / math.sqrt(max(sg.learn_s * g.rate_hz, 1.0))
+        lam = design_lambda(delta, r.sigma_lr, g.rate_hz, g.firing_s, goal, offset=3.0 * se)
+        rel[key] = replace(r, delta=delta, lambda_=lam)
+    return replace(sensor, relations=rel)
+
+
+def _ls(y: np.ndarray, x: np.ndarray) -> float:
+    ok = np.isfinite(x) & np.isfinite(y)
+    den = float(np.dot(x[ok], x[ok]))
+    return float(np.dot(x[ok], y[ok]) / den) if den > 0 else math.nan
+
+
+def calibrate_sensors(
+    records: Sequence[TestRecord], settings: Settings, general: SensorGeneral | None = None
+) -> SensorSettings:
+    """Sensor-check settings identified on nominal ``records`` (see the module docstring);
+    ``settings`` are the diagnoser settings calibrated on the same tests."""
+    from workbench.diag.sensor import run_sensor_checks
+
+    base = default_sensor_settings(settings, general)
+    recs = [r for r in records if r.n_samples > 10]
+    if not recs:
+        return base
+    g = settings.general
+    windows = [r.slice_time(g.start_s, g.for_record(float(r.t[-1])).stop_s) for r in recs]
+    hold = {c: max((longest_hold_s(w.t, w[c]) for w in windows if c in w), default=0.0)
+            for c in base.noise}  # fmt: skip
+
+    def cat(c: str) -> np.ndarray:
+        return np.concatenate([w[c] for w in windows if c in w] or [np.zeros(0)])
+
+    rel = dict(base.relations)
+    for sec in SECTIONS:
+        ch = {s: branch_channel(sec, s) for s in _NOISE_KEYS}
+        if not all(c in windows[0] for c in ch.values()):
+            continue
+        x = {s: cat(c) for s, c in ch.items()}
+        p2 = x["P2"] - base.general.drain_pa
+        consts = {
+            "outlet": _ls(x["Q"], np.sqrt(np.maximum(p2, 0.0))),
+            "energy": _ls(x["Q"] * (x["T_out"] - x["T_in"]), x["T_wall"] - x["T_out"]),
+            "supply": float(np.nanmean(_SUPPLY_PA - x["P1"]) / np.nanmean(x["Q"] * np.abs(x["Q"]))),
+        }
+        for name, const in consts.items():
+            if math.isfinite(const):
+                rel[f"{name}/{sec}"] = replace(rel[f"{name}/{sec}"], constant=const)
+    out = replace(base, hold_s=hold, relations=rel, source="calibrated")
+    # residual noise on the nominal tests, after each test's own learning seconds
+    residuals: dict[str, list[np.ndarray]] = {}
+    for r in recs:
+        stop = g.for_record(float(r.t[-1])).stop_s
+        keep = (r.t >= g.start_s + out.general.learn_s) & (r.t < stop)
+        for tr in run_sensor_checks(r, settings, out, checks=_relation_names()):
+            res = (tr.residual - tr.extra["mu0"])[keep]
+            residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
+    for key, parts in residuals.items():
+        res = np.concatenate(parts)
+        if res.size > 10:
+            sigma = float(np.std(res))
+            rel[key] = replace(rel[key], sigma=sigma,
+                               sigma_lr=max(long_run_sigma(res, max_lag=200), sigma))  # fmt: skip
+    return design(replace(out, relations=rel), settings)
+
+
+def nominal_records(records: Iterable[TestRecord]) -> list[TestRecord]:
+    """The records marked nominal."""
+    return [r for r in records if r.meta.nominal is True]

@@ -1,0 +1,59 @@
+"""Flowmeter against the orifice law of its branch.
+
+Steady state of paper Eq. 2: ``q^0.875 = c sqrt(P1 - P2)``, so the flow the pressures predict
+is ``q_p = (c sqrt(P1 - P2))^(8/7)``; residual ``r = Q - q_p`` [kg/s] with ``c`` the branch's
+calibrated ``c_ref``. Noise: ``sigma_r^2 = sigma_Q^2 + (4/7 q / dP)^2 (sigma_P1^2 +
+sigma_P2^2)``. Moved by a flowmeter fault (+), P1 (-), P2 (+), and a leak of cavity 1 (+).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from workbench.channels import branch_channel
+from workbench.diag.sensor import base as b
+from workbench.diag.sensor.relation import RelationCheck
+
+__all__ = ["OrificeCheck"]
+
+
+@njit(cache=True, nogil=True)
+def orifice_step(
+    state: np.ndarray, prm: np.ndarray, t_s: float, x: np.ndarray, out: np.ndarray
+) -> None:
+    q, p1, p2 = x[0], x[1], x[2]
+    r, status = np.nan, b.OK
+    if np.isnan(q) or np.isnan(p1) or np.isnan(p2):
+        status = b.MISSING
+    elif p1 <= p2:
+        status = b.NO_ROOT
+    else:
+        # r = Q - (c sqrt(P1 - P2))^(8/7)
+        r = q - (prm[b.R_CONST] * math.sqrt(p1 - p2)) ** (8.0 / 7.0)
+    b.relation_tail(state, prm, t_s, r, status, out)
+
+
+@njit(cache=True, nogil=True)
+def orifice_run(
+    state: np.ndarray, prm: np.ndarray, t: np.ndarray, x: np.ndarray, out: np.ndarray
+) -> None:
+    buf = np.empty(x.shape[0])
+    col = np.empty(out.shape[0])
+    for i in range(t.size):
+        b.run_loop_columns(x, i, buf)
+        orifice_step(state, prm, t[i], buf, col)
+        out[:, i] = col
+
+
+class OrificeCheck(RelationCheck):
+    name = "orifice"
+    involves = ("Q", "P1", "P2")
+    estimate_unit = "kg/s"
+    step_kernel = orifice_step
+    run_kernel = orifice_run
+
+    def inputs(self) -> tuple[str, ...]:
+        return tuple(branch_channel(self.section, s) for s in ("Q", "P1", "P2"))
