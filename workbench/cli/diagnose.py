@@ -34,6 +34,7 @@ def diagnose(
     result = diagnose_path(path, settings_file)
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
     skipped = dict(result.skipped)
+    verdicts = dict(result.verdicts)
     for test_id, rows in result.summaries:
         flagged = [r for r in rows if r["first_alarm_s"] is not None]
         typer.echo(f"{test_id}: no flag" if not flagged else f"{test_id}:")
@@ -44,6 +45,8 @@ def diagnose(
                 f"  {r['key']:<12} first alarm {r['first_alarm_s']:8.3f} s   "
                 f"flagged {100 * r['flagged_share']:6.2f} %   alarms {r['alarms']}"
             )
+        for line in verdicts[test_id].lines() if test_id in verdicts else ():
+            typer.echo(f"  verdict {line}")
     if out is not None:
         from workbench.diag.output import write_traces_parquet
 

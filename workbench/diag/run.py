@@ -143,6 +143,8 @@ class DiagnoseResult:
     tables: list[dict[str, np.ndarray]] = field(default_factory=list)
     #: per test, the diagnosers not run for lack of channels (see :func:`missing_inputs`)
     skipped: list[tuple[str, dict[str, tuple[str, ...]]]] = field(default_factory=list)
+    #: per test, the isolation of its flags (see :mod:`workbench.diag.isolation`)
+    verdicts: list[tuple[str, Any]] = field(default_factory=list)
 
 
 def _settings_for(path: Path, settings_file: Path | None) -> tuple[Settings, str]:
@@ -169,6 +171,7 @@ def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> 
     """Run every diagnoser on a test file or on every test of a campaign folder."""
     from workbench.campaign import load_test, open_campaign
     from workbench.diag.output import summary_rows, traces_columns
+    from workbench.diag.sensor import sensor_pass, sensor_settings_for
     from workbench.diag.settings import settings_hash
 
     path = Path(path)
@@ -176,6 +179,7 @@ def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> 
         raise WorkbenchError(path, "no such file or folder")
     settings, source = _settings_for(path, Path(settings_file) if settings_file else None)
     result = DiagnoseResult(settings, source, settings_hash(settings))
+    sensor = sensor_settings_for(path, settings)
     if path.is_dir():
         campaign = open_campaign(path)
         records: list[tuple[str, Path, Callable[[], TestRecord]]] = [
@@ -195,6 +199,9 @@ def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> 
                 "check the names or the campaign's [tags] mapping",
             )
         result.skipped.append((test_id, missing_inputs(record)))
+        checks, verdict = sensor_pass(record, settings, sensor, traces)
+        traces = [*traces, *checks]
+        result.verdicts.append((test_id, verdict))
         result.summaries.append((test_id, summary_rows(traces)))
         result.tables.append(traces_columns(test_id, traces))
     return result

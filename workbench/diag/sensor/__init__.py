@@ -11,7 +11,9 @@ Public API::
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from workbench.channels import SECTIONS
 from workbench.diag.base import Trace
@@ -31,6 +33,10 @@ from workbench.diag.sensor.supply import SupplyCheck
 from workbench.diag.settings import Settings
 from workbench.record import TestRecord
 
+if TYPE_CHECKING:
+    from workbench.campaign import Campaign
+    from workbench.diag.isolation import TestVerdict
+
 __all__ = [
     "SENSOR_CHECKS",
     "CHANNEL_CHECKS",
@@ -43,6 +49,8 @@ __all__ = [
     "default_sensor_settings",
     "gaps",
     "run_sensor_checks",
+    "sensor_pass",
+    "sensor_settings_for",
 ]
 
 #: Per-channel checks: name -> class (one flag row per branch signal).
@@ -96,3 +104,38 @@ def run_sensor_checks(
             if check.available(record):
                 out.append(check.run(record))
     return out
+
+
+def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
+    """Sensor-check settings for a test file or campaign folder: calibrated on the campaign's
+    nominal tests when there are any, else the a-priori defaults."""
+    from workbench.campaign import find_campaign_of, open_campaign
+
+    path = Path(path)
+    if path.is_dir():
+        campaign = open_campaign(path)
+    else:
+        found = find_campaign_of(path)
+        if found is None:
+            return default_sensor_settings(settings)
+        campaign = found[0]
+    return sensor_settings_of(campaign, settings)
+
+
+def sensor_settings_of(campaign: Campaign, settings: Settings) -> SensorSettings:
+    """Sensor-check settings calibrated on ``campaign``'s nominal tests (defaults if none)."""
+    ids = [e.id for e in campaign.entries if e.nominal is True]
+    if not ids:
+        return default_sensor_settings(settings)
+    return calibrate_sensors([campaign.load(i) for i in ids], settings)
+
+
+def sensor_pass(
+    record: TestRecord, settings: Settings, sensor: SensorSettings, traces: Sequence[Trace]
+) -> tuple[list[Trace], TestVerdict]:
+    """The sensor checks of ``record`` and the isolation of all flags (the diagnosers'
+    ``traces`` and the checks'): ``(check traces, verdict)``."""
+    from workbench.diag.isolation import isolate
+
+    checks = run_sensor_checks(record, settings, sensor)
+    return checks, isolate([*traces, *checks])

@@ -1,0 +1,322 @@
+"""Fault isolation: from the flags of the diagnosers and sensor checks to a verdict per test
+and time that names the fault class and the branch or channel.
+
+The **signature table** (:data:`SIGNATURES`) gives, for every fault class, the sign with which
+it moves each analytical-redundancy residual of its branch (``docs/diagnosers.md`` derives
+each entry from the circuit model; ``benchmarks/signatures.py`` checks them on the simulator).
+Sensor faults (bias and drift of a channel) may have either sign: the table gives the signs
+of a positive one. Stuck, out-of-range and dropout are named directly by the channel checks.
+
+Isolation, per sample (evaluated once per run of identical flags):
+
+1. a channel flagged stuck or out of range is named ("V1.P2 stuck"); the residuals and the
+   component diagnosers of its branch that read it are explained by it;
+2. on each branch, the signs of the unexplained residuals are scored against every
+   signature (a match +1, an opposite or unexpected sign -2, an expected residual still
+   silent -0.25; a component diagnoser that agrees with L2 or L3 +0.5): the best is named
+   ("L3 leak, V2 (orifice+, outlet+, energy+; PI, KF-P agree)");
+3. component flags left with no residual: thermal-only flags on two branches or more are
+   the combustion side ("L1, GH2 (KF-T on M, V2)"); otherwise "unexplained: KF-T/M only".
+
+Dropouts are not flags: they are reported as gaps with their length.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
+from workbench.diag.base import Trace
+
+__all__ = [
+    "RELATIONS",
+    "SIGNATURES",
+    "COMPONENT_DIAGNOSERS",
+    "Verdict",
+    "VerdictSpan",
+    "TestVerdict",
+    "isolate",
+]
+
+#: Analytical-redundancy residuals of a branch, in table order.
+RELATIONS: tuple[str, ...] = ("orifice", "outlet", "supply", "energy", "inlet")
+
+#: fault class -> sign of each residual it moves (positive fault; absent: not moved).
+SIGNATURES: dict[str, dict[str, int]] = {
+    "L2": {"outlet": -1, "energy": -1},
+    "L3": {"orifice": +1, "outlet": +1, "energy": +1},
+    "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1},
+    "P1": {"orifice": -1, "supply": +1},
+    "P2": {"orifice": +1, "outlet": -1},
+    "T_in": {"energy": -1, "inlet": +1},
+    "T_out": {"energy": +1},
+    "T_wall": {"energy": -1},
+}
+#: Component failures of a branch in the table; the other keys are branch signals.
+BRANCH_FAULTS: tuple[str, ...] = ("L2", "L3")
+_NAMES = {"L2": "L2 outlet obstruction", "L3": "L3 leak"}
+
+#: Component diagnosers and the branch signals each reads.
+COMPONENT_DIAGNOSERS: dict[str, tuple[str, ...]] = {
+    "PI": ("Q", "P1", "P2"),
+    "KF-P": ("Q", "P1", "P2"),
+    "KF-T": ("Q", "T_in", "T_out", "T_wall"),
+    "redline": tuple(BRANCH_SIGNALS),
+}
+#: Component diagnosers that see each branch failure (a tie-breaker in the scoring).
+_AGREE = {"L2": ("KF-T", "redline"), "L3": ("PI", "KF-P", "KF-T", "redline")}
+_RELATION_READS = {
+    "orifice": ("Q", "P1", "P2"),
+    "outlet": ("Q", "P2"),
+    "supply": ("P1", "Q"),
+    "energy": ("Q", "T_in", "T_out", "T_wall"),
+    "inlet": ("T_in",),
+}
+_THERMAL = ("KF-T", "redline")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One isolated fault: ``kind`` (``L1``, ``L2``, ``L3``, ``bias/drift``, ``stuck``,
+    ``out of range``, ``unexplained``), ``where`` (branch, channel, ``GH2``, or the flags left
+    unexplained), its ``sign`` (bias/drift) and the flags that ``support`` it."""
+
+    kind: str
+    where: str
+    sign: int = 0
+    support: tuple[str, ...] = ()
+
+    @property
+    def text(self) -> str:
+        if self.kind in ("L2", "L3"):
+            return f"{_NAMES[self.kind]}, {self.where} ({', '.join(self.support)} agree)"
+        if self.kind == "L1":
+            return f"L1 GH2 valve obstruction ({', '.join(self.support)})"
+        if self.kind == "bias/drift":
+            sign = "+" if self.sign > 0 else "-"
+            return f"{self.where} bias/drift {sign} ({', '.join(self.support)})"
+        if self.kind == "unexplained":
+            return f"unexplained: {self.where} only"
+        return f"{self.where} {self.kind}"
+
+    def names(self, kind: str, where: str) -> bool:
+        """True when this verdict names fault ``kind`` at ``where`` (a branch for L2/L3, a
+        channel for a sensor fault; bias and drift are one class of the verdict)."""
+        if kind in ("bias", "drift"):
+            return self.kind == "bias/drift" and self.where == where
+        if kind == "L1":
+            return self.kind == "L1"
+        return self.kind == kind and self.where == where
+
+
+@dataclass(frozen=True)
+class VerdictSpan:
+    """Verdicts holding over test time ``[start_s, stop_s)``."""
+
+    start_s: float
+    stop_s: float
+    verdicts: tuple[Verdict, ...]
+
+    @property
+    def text(self) -> str:
+        return "; ".join(v.text for v in self.verdicts)
+
+    @property
+    def key(self) -> tuple[tuple[str, str, int], ...]:
+        """What the verdicts name (class, place, sign), without their support."""
+        return tuple((v.kind, v.where, v.sign) for v in self.verdicts)
+
+
+@dataclass
+class TestVerdict:
+    """A test's isolation: verdict spans (only where something is flagged), gaps per channel
+    (start [s], duration [s]) and spikes per channel."""
+
+    __test__ = False
+
+    spans: list[VerdictSpan] = field(default_factory=list)
+    gaps: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    spikes: dict[str, int] = field(default_factory=dict)
+
+    def held(self, start_s: float, stop_s: float) -> dict[Verdict, float]:
+        """Seconds each verdict holds inside ``[start_s, stop_s)``."""
+        out: dict[Verdict, float] = {}
+        for s in self.spans:
+            d = min(s.stop_s, stop_s) - max(s.start_s, start_s)
+            if d > 0:
+                for v in s.verdicts:
+                    out[v] = out.get(v, 0.0) + d
+        return out
+
+    def main(self, start_s: float, stop_s: float) -> Verdict | None:
+        """The verdict held longest inside the window (None: nothing flagged)."""
+        held = self.held(start_s, stop_s)
+        return max(held, key=lambda v: held[v]) if held else None
+
+    def merged(self, gap_s: float = 1.0) -> list[VerdictSpan]:
+        """The spans with the same verdict texts merged across gaps shorter than ``gap_s``
+        (a CUSUM hovering at its threshold) and across changes of the supporting flags."""
+        out: list[VerdictSpan] = []
+        longest: list[float] = []
+        for s in self.spans:
+            d = s.stop_s - s.start_s
+            if out and out[-1].key == s.key and s.start_s - out[-1].stop_s < gap_s:
+                # keep the support of the longest part
+                verdicts = s.verdicts if d > longest[-1] else out[-1].verdicts
+                longest[-1] = max(longest[-1], d)
+                out[-1] = VerdictSpan(out[-1].start_s, s.stop_s, verdicts)
+            else:
+                out.append(s)
+                longest.append(d)
+        return out
+
+    def first(self, start_s: float = -np.inf) -> VerdictSpan | None:
+        return next((s for s in self.spans if s.stop_s > start_s), None)
+
+    def lines(self, most: int = 8) -> list[str]:
+        """Text lines printed by ``diagnose``: verdict spans (the first ``most``), gaps."""
+        spans = self.merged()
+        out = [f"{s.start_s:8.3f} - {s.stop_s:8.3f} s  {s.text}" for s in spans[:most]]
+        if len(spans) > most:
+            out.append(f"... and {len(spans) - most} more verdict changes")
+        for ch, g in self.gaps.items():
+            total = sum(d for _, d in g)
+            longest = max(d for _, d in g)
+            out.append(f"{ch} dropout: {len(g)} gap{'s' * (len(g) != 1)}, {total:.3f} s lost, "
+                       f"longest {longest:.3f} s, first at {g[0][0]:.3f} s")  # fmt: skip
+        for ch, n in self.spikes.items():
+            out.append(f"{ch}: {n} spike{'s' * (n != 1)}")
+        return out
+
+
+def _signs(tr: Trace) -> np.ndarray:
+    """+1 / -1 where a relation's CUSUM flags on its upper / lower sum, else 0."""
+    up = tr.flag & (tr.s1 > tr.threshold)
+    down = tr.flag & ~up
+    return up.astype(np.int8) - down.astype(np.int8)
+
+
+def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, int]:
+    """(score, sign) of fault class ``kind`` against the observed residual signs."""
+    sig = SIGNATURES[kind]
+    best = (-np.inf, 0)
+    for sign in (+1, -1) if kind not in BRANCH_FAULTS else (+1,):
+        score = 0.0
+        for rel, obs in observed.items():
+            exp = sign * sig.get(rel, 0)
+            if obs != 0 and obs == exp:
+                score += 1.0
+            elif obs != 0:
+                score -= 2.0
+            elif exp != 0:
+                score -= 0.25
+        if kind in BRANCH_FAULTS:
+            score += 0.5 * agree
+        best = max(best, (score, sign))
+    return best
+
+
+def _branch_verdicts(
+    sec: str, column: Mapping[str, int], available: Sequence[str]
+) -> tuple[list[Verdict], list[str]]:
+    """Verdicts of one branch from one column of flags, and its unexplained component keys."""
+    verdicts: list[Verdict] = []
+    explained: set[str] = set()
+    for sig in BRANCH_SIGNALS:
+        ch = branch_channel(sec, sig)
+        for kind in ("stuck", "range"):
+            if column.get(f"{kind}/{ch}", 0):
+                verdicts.append(Verdict("stuck" if kind == "stuck" else "out of range", ch))
+                explained.add(sig)
+    observed = {rel: column.get(f"{rel}/{sec}", 0) for rel in RELATIONS
+                if f"{rel}/{sec}" in available
+                and not explained.intersection(_RELATION_READS[rel])}  # fmt: skip
+    comp = [d for d in COMPONENT_DIAGNOSERS if column.get(f"{d}/{sec}", 0)
+            and not explained.intersection(COMPONENT_DIAGNOSERS[d])]  # fmt: skip
+    if any(observed.values()):
+        scores = {}
+        for kind in SIGNATURES:
+            agree = sum(d in comp for d in _AGREE.get(kind, ()))
+            scores[kind] = _score(kind, observed, agree)
+        kind = max(scores, key=lambda k: scores[k][0])
+        support = tuple(f"{r}{'+' if s > 0 else '-'}" for r, s in observed.items() if s)
+        if kind in BRANCH_FAULTS:
+            agreeing = tuple(d for d in _AGREE[kind] if d in comp)
+            verdicts.append(Verdict(kind, sec, +1, support + agreeing))
+        else:
+            verdicts.append(Verdict("bias/drift", branch_channel(sec, kind), scores[kind][1],
+                                    support))  # fmt: skip
+        comp = []
+    return verdicts, [f"{d}/{sec}" for d in comp]
+
+
+def _evaluate(column: Mapping[str, int], available: Sequence[str]) -> tuple[Verdict, ...]:
+    verdicts: list[Verdict] = []
+    leftover: list[str] = []
+    for sec in SECTIONS:
+        v, left = _branch_verdicts(sec, column, available)
+        verdicts += v
+        leftover += left
+    thermal = [k for k in leftover if k.split("/")[0] in _THERMAL]
+    if len({k.split("/")[1] for k in thermal}) >= 2:
+        verdicts.append(Verdict("L1", "GH2", 0, tuple(thermal)))
+        leftover = [k for k in leftover if k not in thermal]
+    if leftover:
+        verdicts.append(Verdict("unexplained", ", ".join(leftover)))
+    return tuple(verdicts)
+
+
+def isolate(traces: Sequence[Trace]) -> TestVerdict:
+    """The verdicts of one test from all its traces (diagnosers and sensor checks)."""
+    from workbench.diag.sensor import gaps
+
+    out = TestVerdict()
+    if not traces:
+        return out
+    t = traces[0].t
+    rows: dict[str, np.ndarray] = {}
+    for tr in traces:
+        name = tr.diagnoser
+        if name in RELATIONS:
+            rows[tr.key] = _signs(tr)
+        elif name in COMPONENT_DIAGNOSERS:
+            rows[tr.key] = tr.flag.astype(np.int8)
+        elif name in ("stuck", "range"):
+            for sig in BRANCH_SIGNALS:
+                f = tr.extra.get(f"flag.{sig}")
+                if f is not None and f.any():
+                    rows[f"{name}/{branch_channel(tr.section, sig)}"] = f.astype(np.int8)
+        elif name == "dropout":
+            for sig in BRANCH_SIGNALS:
+                g = gaps(t, tr.extra[f"flag.{sig}"])
+                if g:
+                    out.gaps[branch_channel(tr.section, sig)] = g
+        elif name == "spike":
+            for sig in BRANCH_SIGNALS:
+                n = int(np.count_nonzero(tr.extra[f"flag.{sig}"]))
+                if n:
+                    out.spikes[branch_channel(tr.section, sig)] = n
+    available = [tr.key for tr in traces]
+    rows = {k: v for k, v in rows.items() if v.any()}
+    if not rows:
+        return out
+    keys = list(rows)
+    m = np.vstack([rows[k] for k in keys])
+    change = np.flatnonzero(np.any(m[:, 1:] != m[:, :-1], axis=0)) + 1
+    starts = np.concatenate(([0], change))
+    stops = np.concatenate((change, [t.size]))
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    for i0, i1 in zip(starts, stops, strict=True):
+        col = m[:, i0]
+        if not col.any():
+            continue
+        verdicts = _evaluate({k: int(v) for k, v in zip(keys, col, strict=True) if v}, available)
+        t1 = float(t[i1]) if i1 < t.size else float(t[-1]) + dt
+        if out.spans and out.spans[-1].verdicts == verdicts and out.spans[-1].stop_s == t[i0]:
+            out.spans[-1] = VerdictSpan(out.spans[-1].start_s, t1, verdicts)
+        else:
+            out.spans.append(VerdictSpan(float(t[i0]), t1, verdicts))
+    return out
