@@ -1,17 +1,24 @@
-"""Threshold check against an archive: would NEW settings have stopped a good test or missed a
-known anomaly? (``workbench check``)
+"""Threshold check against an archive: would NEW settings have stopped a good test, missed a
+known anomaly, or put it in the wrong place? (``workbench check``)
 
-Every archived test is re-run under NEW and CURRENT settings (one Dask job per test). Per test
-and settings: the alarms (every diagnoser/branch with a raised flag: its first alarm, its alarm
-events = rising edges), the alarms gained and lost from CURRENT to NEW, and for an annotated
-anomaly its detection (the earliest flag at or after the annotated onset, any diagnoser, any
-branch) and delay.
+Every archived test is re-run under NEW and CURRENT settings (one Dask job per test): the
+diagnosers, the sensor checks (calibrated on the campaign's nominal tests with each setting's
+channel noise) and the isolation step. Per test and settings:
 
-Verdict on NEW: it **fails** if it raises any alarm on a test marked nominal, or misses an
-annotated anomaly (a test with a fault annotation, or marked ``nominal = false`` without one:
-then any alarm counts as its detection). Tests whose state is unknown are reported, not judged.
-A ``dropout`` annotation (missing samples) is reported but not judged: by design a missing
-sample neither raises nor clears a flag, so no setting can "detect" it.
+* the alarms: every diagnoser/branch, and every channel of a channel check, with a raised
+  flag (first alarm, alarm events = rising edges);
+* per annotated fault, its **detection**: the earliest flag at or after the onset *on the
+  faulted place* (the branch of an L2 or L3, the channel of a sensor fault; for L1, the
+  thermal flags of any branch), or the first time the verdict names the fault; and its
+  **isolation**: whether the verdict held longest after the onset names the fault's class and
+  place (:meth:`workbench.diag.isolation.Verdict.names`; a dropout is isolated when its
+  channel's gaps are reported);
+* the **false alarms**: on a test marked nominal, every alarm; on an annotated test, every
+  alarm raised before the first onset, and every alarm raised elsewhere than a fault's place.
+
+Verdict on NEW: it **passes** when it raises no false alarm and every annotated fault is
+detected and isolated; an anomaly marked ``nominal = false`` without annotation only needs an
+alarm. Tests whose state is unknown are reported, not judged.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -27,47 +35,180 @@ from workbench.bench.cluster import run_jobs
 from workbench.bench.metrics import alarm_events, detection_delay
 from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
+from workbench.channels import BRANCH_SIGNALS
+from workbench.diag.base import Trace
 from workbench.record import Fault
 
-#: Annotated fault kinds reported but not judged (see the module docstring).
+#: Fault kinds no diagnoser threshold can detect (missing samples; the sweep skips them):
+#: ``check`` judges them through the dropout check's gaps instead.
 NOT_JUDGED: frozenset[str] = frozenset({"dropout"})
+#: Channel checks whose flags are alarms of one channel (the dropout check is a lane).
+_CHANNEL_ALARMS = ("stuck", "spike", "range")
+#: Flags that see the combustion side (L1) on every branch.
+_THERMAL = ("KF-T", "redline", "energy")
 
 __all__ = [
     "TraceOutcome",
+    "FaultOutcome",
     "RunOutcome",
     "TestCheck",
     "CheckReport",
     "check_campaign",
     "format_report",
+    "on_place",
+    "score_run",
 ]
 
 
 @dataclass(frozen=True)
 class TraceOutcome:
-    """One diagnoser on one branch under one setting."""
+    """One diagnoser on one branch (``"KF-P/V2"``), or one channel check on one channel
+    (``"stuck/V1.P2"``), under one setting."""
 
     key: str
     first_alarm_s: float | None
     events: int
     flagged_share: float
-    delays_s: tuple[float, ...]  # per annotated fault: delay [s] or NaN
+    delays_s: tuple[float, ...] = ()  # per annotated fault: delay [s] or NaN
     standing: tuple[bool, ...] = ()  # per fault: the flag was already up just before the onset
+
+    @property
+    def diagnoser(self) -> str:
+        return self.key.split("/", 1)[0]
+
+    @property
+    def place(self) -> str:
+        """The branch (``"V2"``) or channel (``"V1.P2"``) the flag is on."""
+        return self.key.split("/", 1)[1]
+
+
+@dataclass(frozen=True)
+class FaultOutcome:
+    """One annotated fault under one setting: detection delay [s] (NaN: missed) and by what,
+    whether the verdict isolates it, and the verdict held longest after the onset."""
+
+    delay_s: float
+    by: str
+    isolated: bool
+    verdict: str
+
+    @property
+    def detected(self) -> bool:
+        return not math.isnan(self.delay_s)
 
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """One test under one setting: the traces that alarmed (others are silent)."""
+    """One test under one setting: the traces that alarmed (others are silent), the outcome
+    of each annotated fault, the false alarms (key, reason) and the verdict lines."""
 
     alarms: tuple[TraceOutcome, ...]
+    faults: tuple[FaultOutcome, ...] = ()
+    false: tuple[tuple[str, str], ...] = ()
+    verdicts: tuple[str, ...] = ()
 
     @property
     def keys(self) -> set[str]:
         return {a.key for a in self.alarms}
 
     def detection(self, k: int) -> tuple[float, str] | None:
-        """(delay [s], key) of the earliest detection of fault ``k``, or None."""
+        """(delay [s], by) of the detection of fault ``k`` on its place, or None."""
+        if k < len(self.faults):
+            f = self.faults[k]
+            return (f.delay_s, f.by) if f.detected else None
         hits = [(a.delays_s[k], a.key) for a in self.alarms if not math.isnan(a.delays_s[k])]
         return min(hits) if hits else None
+
+
+def on_place(key: str, fault: Fault) -> bool:
+    """True when a flag keyed ``key`` is on ``fault``'s place: the branch of an L2 or L3 (its
+    branch-level flags), any branch's thermal flags for L1, and for a sensor fault the
+    channel's own flags and its branch's flags that read the channel."""
+    from workbench.diag.isolation import COMPONENT_DIAGNOSERS
+    from workbench.diag.sensor import RELATION_CHECKS
+
+    diagnoser, place = key.split("/", 1)
+    if fault.kind == "L1":
+        return diagnoser in _THERMAL and "." not in place
+    if not fault.is_sensor_fault:
+        return place == fault.section
+    if place == fault.channel:
+        return True
+    signal = (fault.channel or "").split(".", 1)[-1]
+    if place != fault.section:
+        return False
+    if diagnoser in COMPONENT_DIAGNOSERS:
+        return signal in COMPONENT_DIAGNOSERS[diagnoser]
+    rel = RELATION_CHECKS.get(diagnoser)
+    return rel is not None and signal in rel.involves
+
+
+def _alarm_flags(traces: Sequence[Trace]) -> list[tuple[str, np.ndarray, np.ndarray, float | None]]:
+    """(key, flags, t) of every alarm series: each diagnoser/branch, each channel of the
+    channel checks; the dropout lane is not an alarm."""
+    out: list[tuple[str, np.ndarray, np.ndarray, float | None]] = []
+    for tr in traces:
+        if tr.diagnoser == "dropout":
+            continue
+        if tr.diagnoser in _CHANNEL_ALARMS:
+            for sig in BRANCH_SIGNALS:
+                f = tr.extra.get(f"flag.{sig}")
+                if f is not None and f.any():
+                    idx = np.flatnonzero(f)
+                    out.append((f"{tr.diagnoser}/{tr.section}.{sig}", f, tr.t,
+                                float(tr.t[idx[0]])))  # fmt: skip
+        elif tr.flag.any():
+            out.append((tr.key, np.asarray(tr.flag, bool), tr.t, tr.first_alarm_s))
+    return out
+
+
+def _fault_outcome(
+    fault: Fault, alarms: Sequence[TraceOutcome], k: int, verdict: Any
+) -> FaultOutcome:
+    end = math.inf
+    main = verdict.main(fault.onset_s, end)
+    text = main.text if main is not None else "-"
+    if fault.kind == "dropout":
+        g = [s for s, _ in verdict.gaps.get(fault.channel, []) if s >= fault.onset_s]
+        delay = g[0] - fault.onset_s if g else math.nan
+        return FaultOutcome(delay, f"dropout/{fault.channel}", bool(g),
+                            f"{fault.channel} dropout" if g else text)  # fmt: skip
+    hits = [(a.delays_s[k], a.key) for a in alarms
+            if on_place(a.key, fault) and not math.isnan(a.delays_s[k])]  # fmt: skip
+    where = fault.channel if fault.is_sensor_fault else fault.section
+    named = [s.start_s for s in verdict.spans if s.stop_s > fault.onset_s
+             and any(v.names(fault.kind, where) for v in s.verdicts)]  # fmt: skip
+    if named:
+        hits.append((max(named[0] - fault.onset_s, 0.0), "verdict"))
+    delay, by = min(hits) if hits else (math.nan, "-")
+    isolated = main is not None and main.names(fault.kind, where or "")
+    return FaultOutcome(delay, by, isolated, text)
+
+
+def score_run(traces: Sequence[Trace], verdict: Any, faults: Sequence[Fault],
+              nominal: bool | None) -> RunOutcome:  # fmt: skip
+    """The outcome of one test's traces and verdict against its annotated faults (pure)."""
+    alarms = []
+    for key, flags, t, first in _alarm_flags(traces):
+        whole = (float(t[0]), math.inf)
+        delays = tuple(detection_delay(flags, t, f.onset_s) for f in faults)
+        before = [int(np.searchsorted(t, f.onset_s, side="left")) - 1 for f in faults]
+        standing = tuple(bool(i >= 0 and flags[i]) for i in before)
+        alarms.append(TraceOutcome(key, first, alarm_events(flags, t, whole),
+                                   float(np.mean(flags)), delays, standing))  # fmt: skip
+    outcomes = tuple(_fault_outcome(f, alarms, k, verdict) for k, f in enumerate(faults))
+    false: list[tuple[str, str]] = []
+    if nominal is True and not faults:
+        false = [(a.key, "nominal test") for a in alarms]
+    elif faults:
+        onset = min(f.onset_s for f in faults)
+        for a in alarms:
+            if a.first_alarm_s is not None and a.first_alarm_s < onset:
+                false.append((a.key, "before the onset"))
+            elif not any(on_place(a.key, f) for f in faults):
+                false.append((a.key, "elsewhere"))
+    lines = tuple(verdict.lines()) if verdict is not None else ()
+    return RunOutcome(tuple(alarms), outcomes, tuple(false), lines)
 
 
 @dataclass
@@ -81,20 +222,26 @@ class TestCheck:
 
     @property
     def is_anomaly(self) -> bool:
-        """A judged anomaly: a fault annotation (other than a dropout), or ``nominal = false``."""
-        if self.faults:
-            return any(f.kind not in NOT_JUDGED for f in self.faults)
-        return self.nominal is False
+        """A judged anomaly: a fault annotation, or ``nominal = false``."""
+        return bool(self.faults) or self.nominal is False
 
     def false_alarm(self, label: str) -> bool:
-        return self.nominal is True and bool(self.runs[label].alarms)
+        run = self.runs[label]
+        if self.nominal is True and not self.faults:
+            return bool(run.alarms)
+        return bool(run.false)
 
     def missed(self, label: str) -> list[Fault | None]:
-        """Annotated anomalies not detected under ``label`` (None: an unannotated anomaly)."""
+        """Annotated faults not detected on their place, or not isolated, under ``label``
+        (None: an unannotated anomaly without any alarm)."""
         run = self.runs[label]
         if self.faults:
-            return [f for k, f in enumerate(self.faults)
-                    if f.kind not in NOT_JUDGED and run.detection(k) is None]  # fmt: skip
+            out: list[Fault | None] = []
+            for k, f in enumerate(self.faults):
+                o = run.faults[k] if k < len(run.faults) else None
+                if o is None or not (o.detected and o.isolated):
+                    out.append(f)
+            return out
         if self.nominal is False and not run.alarms:
             return [None]
         return []
@@ -121,33 +268,26 @@ class CheckReport:
 
     @property
     def passed(self) -> bool:
-        """NEW raises no alarm on a nominal test and misses no annotated anomaly."""
+        """NEW raises no false alarm, and detects and isolates every annotated fault."""
         return not self.false_alarms(self.new.label) and not self.misses(self.new.label)
 
 
-def _outcome(traces: Sequence, faults: Sequence[Fault]) -> RunOutcome:
-    alarms = []
-    for tr in traces:
-        flags = np.asarray(tr.flag, dtype=bool)
-        if not flags.any():
-            continue
-        whole = (float(tr.t[0]), math.inf)
-        delays = tuple(detection_delay(flags, tr.t, f.onset_s) for f in faults)
-        before = [int(np.searchsorted(tr.t, f.onset_s, side="left")) - 1 for f in faults]
-        standing = tuple(bool(i >= 0 and flags[i]) for i in before)
-        alarms.append(TraceOutcome(tr.key, tr.first_alarm_s, alarm_events(flags, tr.t, whole),
-                                   tr.flagged_share, delays, standing))  # fmt: skip
-    return RunOutcome(tuple(alarms))
-
-
-def _check_job(job: tuple[str, str, tuple[LabelledSettings, ...]]) -> dict[str, RunOutcome]:
+def _check_job(
+    job: tuple[str, str, tuple[tuple[LabelledSettings, Any], ...]],
+) -> dict[str, RunOutcome]:
     """One test under every setting (runs on a worker: loads the file itself)."""
     from workbench import diag
+    from workbench.diag.sensor import sensor_pass
 
     root, test_id, runs = job
     record = open_campaign(root).load(test_id)
-    faults = record.meta.faults
-    return {r.label: _outcome(diag.run_diagnosers(record, r.settings), faults) for r in runs}
+    out = {}
+    for r, sensor in runs:
+        traces = diag.run_diagnosers(record, r.settings)
+        checks, verdict = sensor_pass(record, r.settings, sensor, traces)
+        out[r.label] = score_run([*traces, *checks], verdict, record.meta.faults,
+                                 record.meta.nominal)  # fmt: skip
+    return out
 
 
 def check_campaign(
@@ -159,24 +299,29 @@ def check_campaign(
     scheduler: str | None = None,
 ) -> CheckReport:
     """Re-run every test of ``campaign`` under ``new`` and ``current``."""
+    from workbench.diag.sensor import sensor_settings_of
+
     root = str(campaign.root.resolve())
-    jobs = [(root, e.id, (new, current)) for e in campaign.entries]
+    runs = tuple((s, sensor_settings_of(campaign, s.settings)) for s in (new, current))
+    jobs = [(root, e.id, runs) for e in campaign.entries]
     outcomes = run_jobs(_check_job, jobs, workers=workers, scheduler=scheduler)
     tests = []
-    for e, runs in zip(campaign.entries, outcomes, strict=True):
+    for e, res in zip(campaign.entries, outcomes, strict=True):
         meta = e.meta(campaign.name)
-        tests.append(TestCheck(e.id, e.nominal, meta.faults, dict(runs)))
+        tests.append(TestCheck(e.id, e.nominal, meta.faults, dict(res)))
     return CheckReport(campaign.name, new, current, tests)
 
 
 # --- text report -----------------------------------------------------------------------------
 
 
+def _fault_name(f: Fault) -> str:
+    return f"{f.kind} {f.channel if f.is_sensor_fault else f.section}"
+
+
 def _truth(t: TestCheck) -> str:
     if t.faults:
-        return "anomaly " + ", ".join(
-            f"{f.kind} {f.section} at {f.onset_s:.3f} s" for f in t.faults
-        )
+        return "anomaly " + ", ".join(f"{_fault_name(f)} at {f.onset_s:.3f} s" for f in t.faults)
     return {True: "nominal", False: "anomaly (not annotated)", None: "unknown"}[t.nominal]
 
 
@@ -192,25 +337,27 @@ def _alarms_text(run: RunOutcome) -> str:
 
 def _verdict(t: TestCheck, label: str) -> str:
     run = t.runs[label]
-    if t.nominal is True:
+    if t.nominal is True and not t.faults:
         return "FALSE ALARM" if run.alarms else "ok"
-    if t.faults:
-        words = []
-        for k, f in enumerate(t.faults):
-            hit = run.detection(k)
-            if hit is None:
-                words.append(f"{f.kind} {'missed' if f.kind not in NOT_JUDGED else 'not seen'}"
-                             + (" (not judged)" if f.kind in NOT_JUDGED else ""))  # fmt: skip
-                continue
-            text = f"{f.kind} detected after {hit[0]:.3f} s by {hit[1]}"
-            by = next(a for a in run.alarms if a.key == hit[1])
-            if by.standing and by.standing[k]:
-                text += " (alarm already raised before the onset)"
-            words.append(text)
-        return "; ".join(words)
-    if t.nominal is False:
-        return "detected" if run.alarms else "MISSED"
-    return "not judged"
+    words = []
+    for k, f in enumerate(t.faults):
+        o = run.faults[k] if k < len(run.faults) else None
+        if o is None or not o.detected:
+            words.append(f"{f.kind} MISSED")
+            continue
+        text = f"{f.kind} detected after {o.delay_s:.3f} s by {o.by}"
+        by = next((a for a in run.alarms if a.key == o.by), None)
+        if by is not None and by.standing and by.standing[k]:
+            text += " (alarm already raised before the onset)"
+        text += f", isolated: {o.verdict}" if o.isolated else f", WRONG ISOLATION: {o.verdict}"
+        words.append(text)
+    for key, why in run.false:
+        words.append(f"FALSE ALARM {key} ({why})")
+    if not t.faults and t.nominal is False:
+        words.append("detected" if run.alarms else "MISSED")
+    if not t.faults and t.nominal is None:
+        words.append("not judged")
+    return "; ".join(words)
 
 
 def format_report(report: CheckReport) -> str:
@@ -226,6 +373,8 @@ def format_report(report: CheckReport) -> str:
         lines.append(f"{t.test_id}: {_truth(t)}")
         for tag, s in (("NEW    ", n), ("CURRENT", c)):
             lines.append(f"  {tag} {_verdict(t, s.label)} | {_alarms_text(t.runs[s.label])}")
+        for v in t.runs[n.label].verdicts:
+            lines.append(f"  verdict {v}")
         gained, lost = t.gained(n.label, c.label), t.lost(n.label, c.label)
         lines.append(f"  gained: {', '.join(gained) or '-'}   lost: {', '.join(lost) or '-'}")
     nominal = sum(1 for t in report.tests if t.nominal is True)
@@ -234,12 +383,12 @@ def format_report(report: CheckReport) -> str:
     for tag, s in (("NEW    ", n), ("CURRENT", c)):
         fa, miss = report.false_alarms(s.label), report.misses(s.label)
         lines.append(
-            f"{tag} false alarms on {len(fa)}/{nominal} nominal tests"
+            f"{tag} false alarms on {len(fa)}/{len(report.tests)} tests ({nominal} nominal)"
             + (f" ({', '.join(fa)})" if fa else "")
-            + f"; missed {len(miss)}/{anomalies} annotated anomalies"
+            + f"; missed or misplaced {len(miss)}/{anomalies} annotated anomalies"
             + (f" ({', '.join(miss)})" if miss else "")
         )
-    lines.append("PASS: NEW raises no alarm on a nominal test and misses no annotated anomaly"
+    lines.append("PASS: NEW raises no false alarm and detects and isolates every annotated fault"
                  if report.passed else "FAIL: NEW " + _fail_reason(report))  # fmt: skip
     return "\n".join(lines)
 
@@ -247,9 +396,9 @@ def format_report(report: CheckReport) -> str:
 def _fail_reason(report: CheckReport) -> str:
     why = []
     if report.false_alarms(report.new.label):
-        why.append("raises alarms on nominal tests")
+        why.append("raises false alarms")
     if report.misses(report.new.label):
-        why.append("misses annotated anomalies")
+        why.append("misses or misplaces annotated anomalies")
     return " and ".join(why)
 
 

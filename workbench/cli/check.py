@@ -24,8 +24,9 @@ def check(
     workers: Workers = None,
     scheduler: Scheduler = None,
 ) -> None:
-    """Re-run every archived test under NEW and CURRENT; exit 0 when NEW raises no alarm on a
-    nominal test and misses no annotated anomaly, 1 otherwise."""
+    """Re-run every archived test under NEW and CURRENT; exit 0 when NEW raises no false alarm
+    (none on a nominal test, none before an onset or away from the fault) and detects and
+    isolates every annotated fault, 1 otherwise."""
     from workbench.bench.check import check as run_check
     from workbench.bench.check import format_report, write_check_rrd
     from workbench.errors import WorkbenchError
