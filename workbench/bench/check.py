@@ -123,8 +123,9 @@ class RunOutcome:
 def on_place(key: str, fault: Fault) -> bool:
     """True when a flag keyed ``key`` is on ``fault``'s place: the branch of an L2 or L3 (its
     branch-level flags), any branch's thermal flags for L1, and for a sensor fault the
-    channel's own flags and its branch's flags that read the channel."""
-    from workbench.diag.isolation import COMPONENT_DIAGNOSERS
+    channel's own flags, its branch's flags that read the channel, and the cross-branch
+    residuals (supply, inlet) of every branch when they read it."""
+    from workbench.diag.isolation import COMPONENT_DIAGNOSERS, CROSS_BRANCH
     from workbench.diag.sensor import RELATION_CHECKS
 
     diagnoser, place = key.split("/", 1)
@@ -135,6 +136,9 @@ def on_place(key: str, fault: Fault) -> bool:
     if place == fault.channel:
         return True
     signal = (fault.channel or "").split(".", 1)[-1]
+    if diagnoser in CROSS_BRANCH and "." not in place:
+        # the cross-branch residuals of every branch read the faulted channel
+        return signal in RELATION_CHECKS[diagnoser].involves
     if place != fault.section:
         return False
     if diagnoser in COMPONENT_DIAGNOSERS:

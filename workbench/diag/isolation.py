@@ -14,9 +14,14 @@ Isolation, per sample (evaluated once per run of identical flags):
 2. on each branch, the signs of the unexplained residuals are scored against every
    signature (a match +1, an opposite or unexpected sign -2, an expected residual still
    silent -0.25; a component diagnoser that agrees with L2 or L3 +0.5): the best is named
-   ("L3 leak, V2 (orifice+, outlet+, energy+; PI, KF-P agree)");
-3. component flags left with no residual: thermal-only flags on two branches or more are
-   the combustion side ("L1, GH2 (KF-T on M, V2)"); otherwise "unexplained: KF-T/M only".
+   ("L3 leak, V2 (orifice+, outlet+, energy+, PI, KF-P agree)"); a tie goes to the class that
+   moves the fewest residuals;
+   KF-T's innovation is read with its sign as one more residual; a bias/drift verdict
+   supported only by the cross-branch residuals (supply, inlet) of a branch, while another
+   branch's sensor verdict names a channel they read, is that fault's echo and is dropped;
+3. thermal flags (KF-T, redlines) without any hydraulic residual on two branches or more are
+   the combustion side ("L1 GH2 valve obstruction (KF-T/M, KF-T/V2)"), checked first;
+   component flags left unexplained are named as such ("unexplained: KF-P/M only").
 
 Dropouts are not flags: they are reported as gaps with their length.
 """
@@ -43,17 +48,23 @@ __all__ = [
 
 #: Analytical-redundancy residuals of a branch, in table order.
 RELATIONS: tuple[str, ...] = ("orifice", "outlet", "supply", "energy", "inlet")
+#: Residuals read with their sign by the isolation: the relations and KF-T's innovation.
+SIGNED: tuple[str, ...] = (*RELATIONS, "KF-T")
+#: Cross-branch residuals: a sensor fault on one branch also moves the other branches' ones.
+CROSS_BRANCH: tuple[str, ...] = ("supply", "inlet")
+#: A residual the fault class moves with either sign (neither scored for nor against).
+ANY = 2
 
 #: fault class -> sign of each residual it moves (positive fault; absent: not moved).
 SIGNATURES: dict[str, dict[str, int]] = {
-    "L2": {"outlet": -1, "energy": -1},
-    "L3": {"orifice": +1, "outlet": +1, "energy": +1},
-    "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1},
+    "L2": {"outlet": -1, "energy": -1, "KF-T": ANY},
+    "L3": {"orifice": +1, "outlet": +1, "energy": +1, "KF-T": +1},
+    "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1, "KF-T": +1},
     "P1": {"orifice": -1, "supply": +1},
     "P2": {"orifice": +1, "outlet": -1},
-    "T_in": {"energy": -1, "inlet": +1},
-    "T_out": {"energy": +1},
-    "T_wall": {"energy": -1},
+    "T_in": {"energy": -1, "inlet": +1, "KF-T": -1},
+    "T_out": {"energy": +1, "KF-T": +1},
+    "T_wall": {"energy": -1, "KF-T": -1},
 }
 #: Component failures of a branch in the table; the other keys are branch signals.
 BRANCH_FAULTS: tuple[str, ...] = ("L2", "L3")
@@ -74,7 +85,9 @@ _RELATION_READS = {
     "supply": ("P1", "Q"),
     "energy": ("Q", "T_in", "T_out", "T_wall"),
     "inlet": ("T_in",),
+    "KF-T": COMPONENT_DIAGNOSERS["KF-T"],
 }
+_HYDRAULIC = ("orifice", "outlet", "supply")
 _THERMAL = ("KF-T", "redline")
 
 
@@ -206,6 +219,8 @@ def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, i
     for sign in (+1, -1) if kind not in BRANCH_FAULTS else (+1,):
         score = 0.0
         for rel, obs in observed.items():
+            if sig.get(rel) == ANY:
+                continue
             exp = sign * sig.get(rel, 0)
             if obs != 0 and obs == exp:
                 score += 1.0
@@ -231,7 +246,7 @@ def _branch_verdicts(
             if column.get(f"{kind}/{ch}", 0):
                 verdicts.append(Verdict("stuck" if kind == "stuck" else "out of range", ch))
                 explained.add(sig)
-    observed = {rel: column.get(f"{rel}/{sec}", 0) for rel in RELATIONS
+    observed = {rel: column.get(f"{rel}/{sec}", 0) for rel in SIGNED
                 if f"{rel}/{sec}" in available
                 and not explained.intersection(_RELATION_READS[rel])}  # fmt: skip
     comp = [d for d in COMPONENT_DIAGNOSERS if column.get(f"{d}/{sec}", 0)
@@ -241,7 +256,8 @@ def _branch_verdicts(
         for kind in SIGNATURES:
             agree = sum(d in comp for d in _AGREE.get(kind, ()))
             scores[kind] = _score(kind, observed, agree)
-        kind = max(scores, key=lambda k: scores[k][0])
+        # ties: the fault class that moves the fewest residuals (the simplest explanation)
+        kind = max(scores, key=lambda k: (scores[k][0], -len(SIGNATURES[k])))
         support = tuple(f"{r}{'+' if s > 0 else '-'}" for r, s in observed.items() if s)
         if kind in BRANCH_FAULTS:
             agreeing = tuple(d for d in _AGREE[kind] if d in comp)
@@ -253,17 +269,48 @@ def _branch_verdicts(
     return verdicts, [f"{d}/{sec}" for d in comp]
 
 
+def _thermal_only(sec: str, column: Mapping[str, int]) -> bool:
+    """Branch ``sec`` has thermal flags and neither a hydraulic residual nor a channel flag."""
+    if not any(column.get(f"{d}/{sec}", 0) for d in _THERMAL):
+        return False
+    if any(column.get(f"{r}/{sec}", 0) for r in _HYDRAULIC):
+        return False
+    return not any(column.get(f"{k}/{branch_channel(sec, s)}", 0)
+                   for k in ("stuck", "range") for s in BRANCH_SIGNALS)  # fmt: skip
+
+
+def _cross_branch_echo(v: Verdict, others: Sequence[Verdict]) -> bool:
+    """A bias/drift verdict supported only by cross-branch residuals, while another branch's
+    sensor verdict names a signal those residuals read: the echo of that fault."""
+    if v.kind != "bias/drift" or not v.support:
+        return False
+    rels = {s[:-1] for s in v.support}
+    if not rels <= set(CROSS_BRANCH):
+        return False
+    read = {sig for r in rels for sig in _RELATION_READS[r]}
+    return any(o is not v and o.kind in ("bias/drift", "stuck", "out of range")
+               and o.where.split(".")[1] in read
+               and o.where.split(".")[0] != v.where.split(".")[0]
+               and not {s[:-1] for s in o.support} <= set(CROSS_BRANCH)
+               for o in others)  # fmt: skip
+
+
 def _evaluate(column: Mapping[str, int], available: Sequence[str]) -> tuple[Verdict, ...]:
     verdicts: list[Verdict] = []
     leftover: list[str] = []
+    thermal = [sec for sec in SECTIONS if _thermal_only(sec, column)]
+    if len(thermal) >= 2:
+        # the combustion side heats every branch: thermal flags on two branches or more
+        support = tuple(f"{d}/{sec}" for sec in thermal for d in _THERMAL
+                        if column.get(f"{d}/{sec}", 0))  # fmt: skip
+        verdicts.append(Verdict("L1", "GH2", 0, support))
     for sec in SECTIONS:
+        if len(thermal) >= 2 and sec in thermal:
+            continue
         v, left = _branch_verdicts(sec, column, available)
         verdicts += v
         leftover += left
-    thermal = [k for k in leftover if k.split("/")[0] in _THERMAL]
-    if len({k.split("/")[1] for k in thermal}) >= 2:
-        verdicts.append(Verdict("L1", "GH2", 0, tuple(thermal)))
-        leftover = [k for k in leftover if k not in thermal]
+    verdicts = [v for v in verdicts if not _cross_branch_echo(v, verdicts)]
     if leftover:
         verdicts.append(Verdict("unexplained", ", ".join(leftover)))
     return tuple(verdicts)
@@ -280,7 +327,7 @@ def isolate(traces: Sequence[Trace]) -> TestVerdict:
     rows: dict[str, np.ndarray] = {}
     for tr in traces:
         name = tr.diagnoser
-        if name in RELATIONS:
+        if name in SIGNED:
             rows[tr.key] = _signs(tr)
         elif name in COMPONENT_DIAGNOSERS:
             rows[tr.key] = tr.flag.astype(np.int8)

@@ -1,0 +1,206 @@
+"""Sensor faults and isolation on the simulator (ideal profile).
+
+Calibrates the diagnosers and the sensor checks on ``--calibration`` simulated nominal tests,
+then runs, on further seeds:
+
+- every sensor-fault cell on one branch (``--section``): bias of 3 sigma of the channel's noise
+  (quick), drift (0.01 bar/s on a pressure, 0.02 K/s on a temperature, 0.1 %/s of the nominal
+  flow), stuck, and a dropout losing ``--dropout`` of the samples, on each of P1, P2, Q, T_in,
+  T_out, T_wall; and the component failures L2, L3 (mid, quick; L3 low, slow) and L1 (mid, quick);
+- ``--nominal`` nominal tests out of sample (seeds not used by the calibration).
+
+Prints per cell the detections (on the faulted branch or channel, or named by the verdict,
+:func:`workbench.bench.check.score_run`), the delays against the issue's goals (stuck 1 s,
+drift 10 s, bias 2 s), the share correctly isolated (class and branch/channel; bias and drift
+are one verdict class), the alarms elsewhere, the component flags raised in dropout runs, then
+the isolation matrix (true class x verdict held longest after the onset) and the false-alarm
+events per nominal firing of the sensor checks together.
+
+Usage: ``python benchmarks/sensor_faults.py [--seeds 2] [--duration 30] [--rate 1000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections import Counter
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from workbench.bench.check import score_run
+from workbench.bench.metrics import alarm_events
+from workbench.diag import calibrate, run_diagnosers
+from workbench.diag.isolation import COMPONENT_DIAGNOSERS
+from workbench.diag.sensor import SENSOR_CHECKS, calibrate_sensors, sensor_pass
+from workbench.record import Fault, TestRecord
+from workbench.sim import SimSpec, simulate
+
+SIGNALS = ("P1", "P2", "Q", "T_in", "T_out", "T_wall")
+#: sensor noise 1 sigma of the simulator's ideal profile [SI]
+NOISE = {"P": 0.05e5, "T": 0.3, "Q": 0.005}  # Q: a share of the nominal flow
+Q_NOM = {"M": 1.5, "V1": 1.2, "V2": 1.2, "V3": 1.2, "T": 2.0}
+GOALS_S = {"stuck": 1.0, "drift": 10.0, "bias": 2.0}
+
+
+def noise_of(channel: str) -> float:
+    sec, sig = channel.split(".")
+    if sig == "Q":
+        return NOISE["Q"] * Q_NOM[sec]
+    return NOISE[sig[0]]
+
+
+def drift_of(channel: str) -> float:
+    sec, sig = channel.split(".")
+    if sig == "Q":
+        return 0.001 * Q_NOM[sec]
+    return 0.01e5 if sig.startswith("P") else 0.02
+
+
+def sensor_fault(kind: str, channel: str, onset_s: float, dropout: float) -> Fault:
+    size = {"bias": 3.0 * noise_of(channel), "drift": drift_of(channel), "stuck": 0.0,
+            "dropout": dropout}[kind]  # fmt: skip
+    return Fault(kind, channel.split(".")[0], onset_s, 0.01, size, channel=channel)
+
+
+def cells(section: str, onset_s: float, dropout: float) -> list[tuple[str, Fault | None]]:
+    """(cell name, fault) of every cell; the fault is None for a nominal test."""
+    out: list[tuple[str, Fault | None]] = []
+    for kind in ("bias", "drift", "stuck", "dropout"):
+        for sig in SIGNALS:
+            ch = f"{section}.{sig}"
+            out.append((f"{kind} {ch}", sensor_fault(kind, ch, onset_s, dropout)))
+    out += [
+        (f"L2 {section} mid quick", Fault("L2", section, onset_s, 0.01, 0.3)),
+        (f"L3 {section} mid quick", Fault("L3", section, onset_s, 0.01, 0.3)),
+        (f"L3 {section} low slow", Fault("L3", section, onset_s, 2.0, 0.1)),
+        ("L1 mid quick", Fault("L1", "GH2", onset_s, 0.01, 0.3)),
+    ]
+    return out
+
+
+def simulated(test_id: str, seed: int, faults: Sequence[Fault], duration_s: float,
+              rate_hz: float) -> TestRecord:  # fmt: skip
+    spec = SimSpec(test_id=test_id, duration_s=duration_s, rate_hz=rate_hz, seed=seed,
+                   faults=tuple(faults))  # fmt: skip
+    return simulate(spec).record
+
+
+def calibrated(n: int, duration_s: float, rate_hz: float) -> tuple[Any, Any]:
+    """Diagnoser and sensor-check settings calibrated on ``n`` nominal tests."""
+    recs = [simulated(f"C{i}", 9000 + i, (), duration_s, rate_hz) for i in range(n)]
+    settings = calibrate(recs)
+    return settings, calibrate_sensors(recs, settings)
+
+
+def verdict_class(v: Any) -> str:
+    """A verdict as a matrix column: class and place (bias and drift are one class)."""
+    if v is None:
+        return "none"
+    return "L1" if v.kind == "L1" else f"{v.kind} {v.where}"
+
+
+def true_class(f: Fault) -> str:
+    if f.kind == "L1":
+        return "L1"
+    if f.kind in ("bias", "drift"):
+        return f"bias/drift {f.channel}"
+    return f"{f.kind} {f.channel if f.is_sensor_fault else f.section}"
+
+
+def run_one(record: TestRecord, settings: Any, sensor: Any) -> tuple[list, Any]:
+    traces = run_diagnosers(record, settings, workers=1)
+    checks, verdict = sensor_pass(record, settings, sensor, traces)
+    return [*traces, *checks], verdict
+
+
+def sensor_false_alarms(traces: Sequence[Any], start_s: float) -> int:
+    """Alarm events of the sensor checks together (dropout lanes excepted)."""
+    n = 0
+    for tr in traces:
+        if tr.diagnoser in SENSOR_CHECKS and tr.diagnoser != "dropout":
+            n += alarm_events(tr.flag, tr.t, (start_s, math.inf))
+    return n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--duration", type=float, default=30.0, help="test time after ignition [s]")
+    ap.add_argument("--rate", type=float, default=1000.0, help="sample rate [Hz]")
+    ap.add_argument("--onset", type=float, default=12.0, help="fault onset, test time [s]")
+    ap.add_argument("--section", default="V2")
+    ap.add_argument("--calibration", type=int, default=2, help="nominal tests to calibrate on")
+    ap.add_argument("--nominal", type=int, default=4, help="nominal tests out of sample")
+    ap.add_argument("--dropout", type=float, default=0.3, help="share of samples lost")
+    ap.add_argument("--only", default="", help="run only cells whose name contains this")
+    a = ap.parse_args()
+    t0 = time.perf_counter()
+    settings, sensor = calibrated(a.calibration, a.duration, a.rate)
+    print(f"ideal profile, {a.rate:g} Hz, {a.duration:g} s tests, onset {a.onset:g} s, "
+          f"{a.seeds} seed(s) per cell, calibrated on {a.calibration} nominal tests")  # fmt: skip
+    print()
+    print("| cell | detected | delay median / max [s] | goal [s] | isolated | alarms elsewhere |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    matrix: dict[str, Counter] = {}
+    iso_total = Counter()
+    for name, fault in cells(a.section, a.onset, a.dropout):
+        if a.only and a.only not in name:
+            continue
+        assert fault is not None
+        delays, isolated, elsewhere, comp_in_dropout = [], 0, 0, 0
+        for seed in range(a.seeds):
+            rec = simulated("F", 100 + seed, (fault,), a.duration, a.rate)
+            traces, verdict = run_one(rec, settings, sensor)
+            out = score_run(traces, verdict, (fault,), False)
+            fo = out.faults[0]
+            if fo.detected:
+                delays.append(fo.delay_s)
+            isolated += fo.isolated
+            elsewhere += len(out.false)
+            main_v = verdict.main(fault.onset_s, math.inf)
+            column = (f"dropout {fault.channel}" if fault.kind == "dropout" and fo.isolated
+                      else verdict_class(main_v))  # fmt: skip
+            matrix.setdefault(true_class(fault), Counter())[column] += 1
+            if fault.kind == "dropout":
+                comp_in_dropout += sum(bool(tr.flag.any()) for tr in traces
+                                       if tr.diagnoser in COMPONENT_DIAGNOSERS)  # fmt: skip
+            if fo.detected:
+                iso_total[fault.kind] += 1
+                iso_total[f"ok {fault.kind}"] += fo.isolated
+        d = f"{np.median(delays):.3f} / {max(delays):.3f}" if delays else "-"
+        goal = GOALS_S.get(fault.kind)
+        extra = f" (component flags: {comp_in_dropout})" if fault.kind == "dropout" else ""
+        print(f"| {name} | {len(delays)}/{a.seeds} | {d} | {goal if goal else '-'} | "
+              f"{isolated}/{a.seeds} | {elsewhere}{extra} |", flush=True)  # fmt: skip
+    print()
+    cols = sorted({c for row in matrix.values() for c in row})
+    print("Isolation matrix (rows: true class; columns: verdict held longest after the onset)")
+    print()
+    print("| true \\ verdict | " + " | ".join(cols) + " |")
+    print("| --- |" + " --- |" * len(cols))
+    for row, counts in matrix.items():
+        print(f"| {row} | " + " | ".join(str(counts.get(c, 0) or "") for c in cols) + " |")
+    print()
+    n_det = sum(v for k, v in iso_total.items() if not k.startswith("ok "))
+    n_ok = sum(v for k, v in iso_total.items() if k.startswith("ok "))
+    if n_det:
+        print(f"correct isolation: {n_ok}/{n_det} detected runs ({100 * n_ok / n_det:.1f} %)")
+    fa, comp_fa = [], []
+    for i in range(a.nominal):
+        rec = simulated(f"N{i}", 5000 + i, (), a.duration, a.rate)
+        traces, _ = run_one(rec, settings, sensor)
+        fa.append(sensor_false_alarms(traces, settings.general.start_s))
+        comp_fa.append(sum(alarm_events(tr.flag, tr.t, (settings.general.start_s, math.inf))
+                           for tr in traces if tr.diagnoser in COMPONENT_DIAGNOSERS))  # fmt: skip
+    if fa:
+        print(f"sensor-check false-alarm events per nominal firing (out of sample, {a.nominal} "
+              f"firings of {a.duration:g} s): {np.mean(fa):.3f} (per firing: {fa}); "
+              f"component diagnosers: {np.mean(comp_fa):.3f}")  # fmt: skip
+    print(f"wall time {time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
