@@ -57,14 +57,16 @@ ANY = 2
 
 #: fault class -> sign of each residual it moves (positive fault; absent: not moved).
 SIGNATURES: dict[str, dict[str, int]] = {
-    "L2": {"outlet": -1, "energy": -1, "KF-T": ANY},
+    # L2: the outlet law breaks; the 30 % lower flow also shows the few 0.1 % error of the
+    # calibrated c in the orifice residual, and KF-T re-identifies H (either sign)
+    "L2": {"outlet": -1, "energy": -1, "orifice": ANY, "KF-T": ANY},
     "L3": {"orifice": +1, "outlet": +1, "energy": +1, "KF-T": +1},
     "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1, "KF-T": +1},
     "P1": {"orifice": -1, "supply": +1},
     "P2": {"orifice": +1, "outlet": -1},
     "T_in": {"energy": -1, "inlet": +1, "KF-T": -1},
     "T_out": {"energy": +1, "KF-T": +1},
-    "T_wall": {"energy": -1, "KF-T": -1},
+    "T_wall": {"energy": -1, "KF-T": ANY},  # KF-T's H absorbs most of a wall-probe bias
 }
 #: Component failures of a branch in the table; the other keys are branch signals.
 BRANCH_FAULTS: tuple[str, ...] = ("L2", "L3")

@@ -1,0 +1,82 @@
+"""Isolation: flags (with their signs) to verdicts, on hand-built columns and traces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from workbench.diag.base import Trace
+from workbench.diag.isolation import RELATIONS, SIGNATURES, _evaluate, isolate
+
+AVAILABLE = [f"{r}/{s}" for r in (*RELATIONS, "PI", "KF-P", "KF-T", "redline")
+             for s in ("M", "V1", "V2", "V3", "T")]  # fmt: skip
+
+
+def texts(column: dict[str, int]) -> list[str]:
+    return [v.text for v in _evaluate(column, AVAILABLE)]
+
+
+def test_leak_and_obstruction_are_named_with_their_branch_and_support() -> None:
+    leak = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1, "PI/V2": 1, "KF-P/V2": 1}
+    assert texts(leak) == ["L3 leak, V2 (orifice+, outlet+, energy+, PI, KF-P agree)"]
+    assert texts({"outlet/V3": -1, "energy/V3": -1, "redline/V3": 1}) == [
+        "L2 outlet obstruction, V3 (outlet-, energy-, redline agree)"
+    ]
+
+
+@pytest.mark.parametrize("signal", ["Q", "P1", "P2", "T_in", "T_out", "T_wall"])
+@pytest.mark.parametrize("sign", [+1, -1])
+def test_each_sensor_signature_names_its_channel_and_sign(signal: str, sign: int) -> None:
+    column = {f"{r}/V1": sign * s for r, s in SIGNATURES[signal].items() if abs(s) == 1}
+    (v,) = _evaluate(column, AVAILABLE)
+    assert (v.kind, v.where, v.sign) == ("bias/drift", f"V1.{signal}", sign)
+
+
+def test_supply_residual_tells_a_flowmeter_bias_from_a_leak() -> None:
+    partial = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1}
+    assert _evaluate(partial, AVAILABLE)[0].kind == "L3"
+    (v,) = _evaluate({**partial, "supply/V2": 1}, AVAILABLE)
+    assert (v.kind, v.where) == ("bias/drift", "V2.Q")
+
+
+def test_stuck_explains_its_branch_and_cross_branch_echoes_are_dropped() -> None:
+    column = {"stuck/V1.P2": 1, "KF-P/V1": 1, "PI/V1": 1, "orifice/V1": -1, "outlet/V1": 1}
+    assert texts(column) == ["V1.P2 stuck"]
+    # a T_in bias on V2 also pulls the other branches' inlet residuals the other way
+    echo = {"energy/V2": -1, "inlet/V2": 1, "inlet/M": -1, "inlet/T": -1}
+    assert texts(echo) == ["V2.T_in bias/drift + (energy-, inlet+)"]
+
+
+def test_thermal_flags_on_several_branches_are_l1_and_a_lone_flag_is_unexplained() -> None:
+    assert texts({"KF-T/M": 1, "KF-T/V2": 1, "redline/T": 1}) == [
+        "L1 GH2 valve obstruction (KF-T/M, KF-T/V2, redline/T)"
+    ]
+    assert texts({"KF-P/M": 1}) == ["unexplained: KF-P/M only"]
+
+
+def _trace(key: str, t: np.ndarray, flag: np.ndarray, s1: np.ndarray | None = None) -> Trace:
+    diagnoser, section = key.split("/")
+    z = np.zeros(t.size)
+    s1 = z if s1 is None else s1
+    return Trace(diagnoser, section, t, z, z, z, z, s1, z, 1.0, flag, z.astype(np.int8))
+
+
+def test_isolate_gives_spans_over_time_and_the_verdict_held_longest() -> None:
+    t = np.arange(0.0, 30.0, 0.01)
+    up = (t >= 10.0).astype(float) * 5.0
+    traces = [
+        _trace("KF-P/V2", t, t >= 9.9),
+        _trace("orifice/V2", t, t >= 10.0, up),
+        _trace("outlet/V2", t, t >= 10.2, up),
+        _trace("energy/V2", t, t >= 10.5, up),
+        _trace("supply/V2", t, np.zeros(t.size, bool)),  # silent: no flowmeter or P1 fault
+    ]
+    tv = isolate(traces)
+    assert [(s.start_s, s.text) for s in tv.merged()][:2] == [
+        (pytest.approx(9.9), "unexplained: KF-P/V2 only"),
+        (pytest.approx(10.0), "L3 leak, V2 (orifice+, KF-P agree)"),
+    ]
+    main = tv.main(10.0, 30.0)
+    assert main is not None and main.names("L3", "V2") and not main.names("L3", "V1")
+    assert tv.lines()[-1].endswith("L3 leak, V2 (orifice+, outlet+, energy+, KF-P agree)")
+    assert isolate([_trace("KF-P/V2", t, np.zeros(t.size, bool))]).spans == []
