@@ -15,7 +15,8 @@ Isolation, per sample (evaluated once per run of identical flags):
    signature (a match +1, an opposite or unexpected sign -2, an expected residual still
    silent -0.25; a component diagnoser that agrees with L2 or L3 +0.5): the best is named
    ("L3 leak, V2 (orifice+, outlet+, energy+, PI, KF-P agree)"); a tie goes to the class that
-   moves the fewest residuals;
+   moves the fewest residuals; a branch's verdict is kept while no residual contradicts it
+   (a fault persists, and an adaptive residual such as KF-T's goes silent);
    KF-T's innovation is read with its sign as one more residual; a bias/drift verdict
    supported only by the cross-branch residuals (supply, inlet) of a branch, while another
    branch's sensor verdict names a channel they read, is that fault's echo and is dropped;
@@ -236,10 +237,29 @@ def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, i
     return best
 
 
+def _consistent(v: Verdict, observed: Mapping[str, int]) -> bool:
+    """No observed residual sign contradicts verdict ``v``'s signature (silent ones do not)."""
+    if v.kind in BRANCH_FAULTS:
+        kind, sign = v.kind, 1
+    elif v.kind == "bias/drift":
+        kind, sign = v.where.split(".", 1)[1], v.sign
+    else:
+        return False
+    sig = SIGNATURES[kind]
+    return all(obs == 0 or sig.get(rel) == ANY or obs == sign * sig.get(rel, 0)
+               for rel, obs in observed.items())  # fmt: skip
+
+
 def _branch_verdicts(
-    sec: str, column: Mapping[str, int], available: Sequence[str]
+    sec: str,
+    column: Mapping[str, int],
+    available: Sequence[str],
+    previous: Mapping[str, Verdict] | None = None,
 ) -> tuple[list[Verdict], list[str]]:
-    """Verdicts of one branch from one column of flags, and its unexplained component keys."""
+    """Verdicts of one branch from one column of flags, and its unexplained component keys.
+    ``previous``: the branch's verdict on the previous run of flags, kept while no residual
+    contradicts it (a fault persists; an adaptive residual such as KF-T's going silent does
+    not change the explanation)."""
     verdicts: list[Verdict] = []
     explained: set[str] = set()
     for sig in BRANCH_SIGNALS:
@@ -253,7 +273,14 @@ def _branch_verdicts(
                 and not explained.intersection(_RELATION_READS[rel])}  # fmt: skip
     comp = [d for d in COMPONENT_DIAGNOSERS if column.get(f"{d}/{sec}", 0)
             and not explained.intersection(COMPONENT_DIAGNOSERS[d])]  # fmt: skip
-    if any(observed.values()):
+    prev = (previous or {}).get(sec)
+    if any(observed.values()) and prev is not None and _consistent(prev, observed):
+        support = tuple(f"{r}{'+' if s > 0 else '-'}" for r, s in observed.items() if s)
+        if prev.kind in BRANCH_FAULTS:
+            support += tuple(d for d in _AGREE[prev.kind] if d in comp)
+        verdicts.append(Verdict(prev.kind, prev.where, prev.sign, support))
+        comp = []
+    elif any(observed.values()):
         scores = {}
         for kind in SIGNATURES:
             agree = sum(d in comp for d in _AGREE.get(kind, ()))
@@ -297,7 +324,11 @@ def _cross_branch_echo(v: Verdict, others: Sequence[Verdict]) -> bool:
                for o in others)  # fmt: skip
 
 
-def _evaluate(column: Mapping[str, int], available: Sequence[str]) -> tuple[Verdict, ...]:
+def _evaluate(
+    column: Mapping[str, int],
+    available: Sequence[str],
+    previous: Mapping[str, Verdict] | None = None,
+) -> tuple[Verdict, ...]:
     verdicts: list[Verdict] = []
     leftover: list[str] = []
     thermal = [sec for sec in SECTIONS if _thermal_only(sec, column)]
@@ -309,7 +340,7 @@ def _evaluate(column: Mapping[str, int], available: Sequence[str]) -> tuple[Verd
     for sec in SECTIONS:
         if len(thermal) >= 2 and sec in thermal:
             continue
-        v, left = _branch_verdicts(sec, column, available)
+        v, left = _branch_verdicts(sec, column, available, previous)
         verdicts += v
         leftover += left
     verdicts = [v for v in verdicts if not _cross_branch_echo(v, verdicts)]
@@ -358,11 +389,18 @@ def isolate(traces: Sequence[Trace]) -> TestVerdict:
     starts = np.concatenate(([0], change))
     stops = np.concatenate((change, [t.size]))
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    previous: dict[str, Verdict] = {}
     for i0, i1 in zip(starts, stops, strict=True):
         col = m[:, i0]
         if not col.any():
             continue
-        verdicts = _evaluate({k: int(v) for k, v in zip(keys, col, strict=True) if v}, available)
+        column = {k: int(v) for k, v in zip(keys, col, strict=True) if v}
+        verdicts = _evaluate(column, available, previous)
+        for v in verdicts:
+            if v.kind in ("L2", "L3"):
+                previous[v.where] = v
+            elif v.kind == "bias/drift":
+                previous[v.where.split(".")[0]] = v
         t1 = float(t[i1]) if i1 < t.size else float(t[-1]) + dt
         if out.spans and out.spans[-1].verdicts == verdicts and out.spans[-1].stop_s == t[i0]:
             out.spans[-1] = VerdictSpan(out.spans[-1].start_s, t1, verdicts)
