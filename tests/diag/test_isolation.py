@@ -24,12 +24,18 @@ def test_leak_and_obstruction_are_named_with_their_branch_and_support() -> None:
     ]
 
 
-@pytest.mark.parametrize("signal", ["Q", "P1", "P2", "T_in", "T_out", "T_wall"])
+@pytest.mark.parametrize("signal", ["Q", "P1", "P2", "T_in", "T_out"])
 @pytest.mark.parametrize("sign", [+1, -1])
 def test_each_sensor_signature_names_its_channel_and_sign(signal: str, sign: int) -> None:
     column = {f"{r}/V1": sign * s for r, s in SIGNATURES[signal].items() if abs(s) == 1}
     (v,) = _evaluate(column, AVAILABLE)
     assert (v.kind, v.where, v.sign) == ("bias/drift", f"V1.{signal}", sign)
+
+
+def test_energy_alone_names_the_more_visible_t_out() -> None:
+    # a wall-probe bias moves only the energy balance, as a T_out bias of the other sign
+    (v,) = _evaluate({"energy/V1": -1}, AVAILABLE)
+    assert (v.kind, v.where, v.sign) == ("bias/drift", "V1.T_out", -1)
 
 
 def test_supply_residual_tells_a_flowmeter_bias_from_a_leak() -> None:

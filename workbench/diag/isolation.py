@@ -66,7 +66,8 @@ SIGNATURES: dict[str, dict[str, int]] = {
     "P1": {"orifice": -1, "supply": +1},
     "P2": {"orifice": +1, "outlet": -1},
     "T_in": {"energy": -1, "inlet": +1, "KF-T": -1},
-    "T_out": {"energy": +1, "KF-T": +1},
+    # KF-T's H absorbs a T_out drift, or a bias after a second: either sign or none
+    "T_out": {"energy": +1, "KF-T": ANY},
     "T_wall": {"energy": -1, "KF-T": ANY},  # KF-T's H absorbs most of a wall-probe bias
 }
 #: Component failures of a branch in the table; the other keys are branch signals.
@@ -285,7 +286,9 @@ def _branch_verdicts(
         for kind in SIGNATURES:
             agree = sum(d in comp for d in _AGREE.get(kind, ()))
             scores[kind] = _score(kind, observed, agree)
-        # ties: the fault class that moves the fewest residuals (the simplest explanation)
+        # ties: the fault class that moves the fewest residuals (the simplest explanation),
+        # then the first in the table (T_out before T_wall: the energy balance alone cannot
+        # tell them apart, and it is six times more sensitive to T_out)
         kind = max(scores, key=lambda k: (scores[k][0], -len(SIGNATURES[k])))
         support = tuple(f"{r}{'+' if s > 0 else '-'}" for r, s in observed.items() if s)
         if kind in BRANCH_FAULTS:
