@@ -6,7 +6,8 @@ diagnosers and the sensor checks calibrated on nominal tests, and reads the sign
 each residual of the branch flagged over the ``--window`` seconds after the onset (+ / - from
 the CUSUM's upper / lower sum, the sign held longest; 0: never flagged). Prints the table's
 signs beside the observed ones and whether they match (a residual the table marks as moved
-with either sign, ``*``, matches anything).
+with either sign, ``*``, matches anything; ``p`` / ``m``, moved up / down or not at all, match
+that sign or 0).
 
 Usage: ``python benchmarks/signatures.py [--seeds 2] [--duration 30] [--rate 1000]``
 """
@@ -19,7 +20,7 @@ import time
 import numpy as np
 from sensor_faults import calibrated, noise_of, run_one, simulated
 
-from workbench.diag.isolation import ANY, SIGNATURES, SIGNED, _signs
+from workbench.diag.isolation import ANY, MAYBE_DOWN, MAYBE_UP, SIGNATURES, SIGNED, _signs
 from workbench.record import Fault
 
 
@@ -33,7 +34,7 @@ def fault_of(kind: str, section: str, onset_s: float) -> Fault:
 
 
 def sign_text(v: int) -> str:
-    return {1: "+", -1: "-", 0: "0", ANY: "*"}[v]
+    return {1: "+", -1: "-", 0: "0", ANY: "*", MAYBE_UP: "p", MAYBE_DOWN: "m"}[v]
 
 
 def main() -> None:
@@ -72,7 +73,8 @@ def main() -> None:
                 up, down = int(np.count_nonzero(s > 0)), int(np.count_nonzero(s < 0))
                 row.append(0 if up == down == 0 else (1 if up >= down else -1))
             seen.append("".join(sign_text(v) for v in row))
-            ok = ok and all(e == ANY or e == o for e, o in zip(expected, row, strict=True))
+            ok = ok and all(e == ANY or e == o or (abs(e) == MAYBE_UP and o in (0, e // 3))
+                            for e, o in zip(expected, row, strict=True))  # fmt: skip
         n_rows += 1
         n_match += ok
         print(f"| {kind} | {''.join(sign_text(v) for v in expected)} | {' '.join(seen)} | "

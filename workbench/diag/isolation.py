@@ -55,6 +55,8 @@ SIGNED: tuple[str, ...] = (*RELATIONS, "KF-T")
 CROSS_BRANCH: tuple[str, ...] = ("supply", "inlet")
 #: A residual the fault class moves with either sign (neither scored for nor against).
 ANY = 2
+#: A residual the fault class may move with this sign, or leave silent (an adaptive one).
+MAYBE_UP, MAYBE_DOWN = 3, -3
 
 #: fault class -> sign of each residual it moves (positive fault; absent: not moved).
 SIGNATURES: dict[str, dict[str, int]] = {
@@ -67,8 +69,8 @@ SIGNATURES: dict[str, dict[str, int]] = {
     "P2": {"orifice": +1, "outlet": -1},
     "T_in": {"energy": -1, "inlet": +1, "KF-T": -1},
     # KF-T's H absorbs a T_out drift, or a bias after a second: either sign or none
-    "T_out": {"energy": +1, "KF-T": ANY},
-    "T_wall": {"energy": -1, "KF-T": ANY},  # KF-T's H absorbs most of a wall-probe bias
+    "T_out": {"energy": +1, "KF-T": MAYBE_UP},
+    "T_wall": {"energy": -1, "KF-T": MAYBE_DOWN},  # KF-T's H absorbs most of a wall bias
 }
 #: Component failures of a branch in the table; the other keys are branch signals.
 BRANCH_FAULTS: tuple[str, ...] = ("L2", "L3")
@@ -223,9 +225,12 @@ def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, i
     for sign in (+1, -1) if kind not in BRANCH_FAULTS else (+1,):
         score = 0.0
         for rel, obs in observed.items():
-            if sig.get(rel) == ANY:
+            raw = sig.get(rel, 0)
+            if raw == ANY:
                 continue
-            exp = sign * sig.get(rel, 0)
+            exp = sign * int(np.sign(raw))
+            if abs(raw) == MAYBE_UP and obs == 0:
+                continue
             if obs != 0 and obs == exp:
                 score += 1.0
             elif obs != 0:
@@ -247,7 +252,7 @@ def _consistent(v: Verdict, observed: Mapping[str, int]) -> bool:
     else:
         return False
     sig = SIGNATURES[kind]
-    return all(obs == 0 or sig.get(rel) == ANY or obs == sign * sig.get(rel, 0)
+    return all(obs == 0 or sig.get(rel) == ANY or obs == sign * int(np.sign(sig.get(rel, 0)))
                for rel, obs in observed.items())  # fmt: skip
 
 
