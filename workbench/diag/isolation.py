@@ -13,7 +13,7 @@ Isolation, per sample (evaluated once per run of identical flags):
    component diagnosers of its branch that read it are explained by it;
 2. on each branch, the signs of the unexplained residuals are scored against every
    signature (a match +1, an opposite or unexpected sign -2, an expected residual still
-   silent -0.25; a component diagnoser that agrees with L2 or L3 +0.5): the best is named
+   silent -0.25; a component diagnoser that agrees with L2 or L3 +0.1): the best is named
    ("L3 leak, V2 (orifice+, outlet+, energy+, PI, KF-P agree)"); a tie goes to the class that
    moves the fewest residuals; a branch's verdict is kept while no residual contradicts it
    (a fault persists, and an adaptive residual such as KF-T's goes silent);
@@ -63,7 +63,8 @@ SIGNATURES: dict[str, dict[str, int]] = {
     # L2: the outlet law breaks; the 30 % lower flow also shows the few 0.1 % error of the
     # calibrated c in the orifice residual, and KF-T re-identifies H (either sign)
     "L2": {"outlet": -1, "energy": -1, "orifice": ANY, "KF-T": ANY},
-    "L3": {"orifice": +1, "outlet": +1, "energy": +1, "KF-T": +1},
+    # L3: a large leak raises the flow enough to show the inlet line's small laminar term
+    "L3": {"orifice": +1, "outlet": +1, "supply": MAYBE_UP, "energy": +1, "KF-T": +1},
     "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1, "KF-T": +1},
     "P1": {"orifice": -1, "supply": +1},
     "P2": {"orifice": +1, "outlet": -1},
@@ -229,8 +230,8 @@ def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, i
             if raw == ANY:
                 continue
             exp = sign * int(np.sign(raw))
-            if abs(raw) == MAYBE_UP and obs == 0:
-                continue
+            if abs(raw) == MAYBE_UP and obs in (0, exp):
+                continue  # neither for nor against: only an opposite sign counts
             if obs != 0 and obs == exp:
                 score += 1.0
             elif obs != 0:
@@ -238,7 +239,7 @@ def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, i
             elif exp != 0:
                 score -= 0.25
         if kind in BRANCH_FAULTS:
-            score += 0.5 * agree
+            score += 0.1 * agree
         best = max(best, (score, sign))
     return best
 
