@@ -145,7 +145,7 @@ def main() -> None:
     print("| cell | detected | delay median / max [s] | goal [s] | isolated | alarms elsewhere |")
     print("| --- | --- | --- | --- | --- | --- |")
     matrix: dict[str, Counter] = {}
-    iso_total = Counter()
+    iso_total: Counter[str] = Counter()
     for name, fault in cells(a.section, a.onset, a.dropout):
         if a.only and a.only not in name:
             continue
