@@ -37,6 +37,7 @@ from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
 from workbench.channels import BRANCH_SIGNALS
 from workbench.diag.base import Trace
+from workbench.diag.isolation import THERMAL_DIAGNOSERS
 from workbench.errors import WorkbenchError
 from workbench.record import Fault
 
@@ -46,7 +47,7 @@ NOT_JUDGED: frozenset[str] = frozenset({"dropout"})
 #: Channel checks whose flags are alarms of one channel (the dropout check is a lane).
 _CHANNEL_ALARMS = ("stuck", "spike", "range")
 #: Flags that see the combustion side (L1) on every branch.
-_THERMAL = ("KF-T", "redline", "energy")
+_THERMAL = (*THERMAL_DIAGNOSERS, "energy")
 
 __all__ = [
     "TraceOutcome",

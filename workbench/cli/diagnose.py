@@ -45,7 +45,8 @@ def diagnose(
     verdicts = dict(result.verdicts)
     for (test_id, rows), table in zip(result.summaries, result.tables, strict=True):
         flagged = [r for r in rows if r["first_alarm_s"] is not None]
-        typer.echo(f"{test_id}: {_unusable(table) or 'no flag'}" if not flagged else f"{test_id}:")
+        state = _unusable(table) or ("" if flagged else "no flag")
+        typer.echo(f"{test_id}: {state}" if state else f"{test_id}:")
         if skipped.get(test_id):
             typer.echo(f"  not run, channels missing: {_skipped_text(skipped[test_id])}")
         for r in flagged:
@@ -63,11 +64,13 @@ def diagnose(
 
 
 def _unusable(table: dict[str, Any]) -> str | None:
-    """Why no diagnoser could judge a test, or ``None`` when one used some sample: "no valid
-    samples" (every input sample missing or unusable) or "not armed" (too short to arm)."""
+    """Why no component diagnoser could judge a test, or ``None`` when one used some sample:
+    "no valid samples" (every input sample missing or unusable) or "not armed" (too short to
+    arm). The sensor checks are left out: they judge the channels, not the circuit."""
     from workbench.diag.base import Status
+    from workbench.diag.registry import REGISTRY
 
-    status = [v for k, v in table.items() if k.endswith(".status")]
+    status = [v for k, v in table.items() if k.endswith(".status") and k.split("/")[0] in REGISTRY]
     if not status or any(np.any(s == Status.OK) for s in status):
         return None
     bad = any(np.any((s == Status.MISSING) | (s == Status.NO_ROOT)) for s in status)

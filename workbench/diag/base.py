@@ -175,6 +175,9 @@ class Diagnoser(ABC, Generic[S]):
     has_cusum: ClassVar[bool]
     #: Whether it is in the default set (run when settings do not name the diagnosers).
     default_on: ClassVar[bool] = True
+    #: Failure classes whose signature it carries (``"L1"``, ``"L2"``, ``"L3"``): isolation
+    #: reads which diagnosers must agree on a verdict off this (empty: not used there).
+    sees: ClassVar[frozenset[str]] = frozenset()
 
     def __init__(self, section: str, settings: S, general: General | None = None) -> None:
         self.section = section

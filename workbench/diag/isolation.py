@@ -36,11 +36,13 @@ import numpy as np
 
 from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag.base import Trace
+from workbench.diag.registry import REGISTRY
 
 __all__ = [
     "RELATIONS",
     "SIGNATURES",
     "COMPONENT_DIAGNOSERS",
+    "THERMAL_DIAGNOSERS",
     "Verdict",
     "VerdictSpan",
     "TestVerdict",
@@ -79,13 +81,10 @@ _NAMES = {"L2": "L2 outlet obstruction", "L3": "L3 leak"}
 
 #: Component diagnosers and the branch signals each reads.
 COMPONENT_DIAGNOSERS: dict[str, tuple[str, ...]] = {
-    "PI": ("Q", "P1", "P2"),
-    "KF-P": ("Q", "P1", "P2"),
-    "KF-T": ("Q", "T_in", "T_out", "T_wall"),
-    "redline": tuple(BRANCH_SIGNALS),
+    name: cls.signals for name, cls in REGISTRY.items() if cls.sees
 }
 #: Component diagnosers that see each branch failure (a tie-breaker in the scoring).
-_AGREE = {"L2": ("KF-T", "redline"), "L3": ("PI", "KF-P", "KF-T", "redline")}
+_AGREE = {kind: tuple(n for n, c in REGISTRY.items() if kind in c.sees) for kind in ("L2", "L3")}
 _RELATION_READS = {
     "orifice": ("Q", "P1", "P2"),
     "outlet": ("Q", "P2"),
@@ -95,7 +94,8 @@ _RELATION_READS = {
     "KF-T": COMPONENT_DIAGNOSERS["KF-T"],
 }
 _HYDRAULIC = ("orifice", "outlet", "supply")
-_THERMAL = ("KF-T", "redline")
+#: Component diagnosers that see the combustion side (L1) through the wall temperatures.
+THERMAL_DIAGNOSERS = tuple(n for n, c in REGISTRY.items() if "L1" in c.sees)
 
 
 @dataclass(frozen=True)
@@ -310,7 +310,7 @@ def _branch_verdicts(
 
 def _thermal_only(sec: str, column: Mapping[str, int]) -> bool:
     """Branch ``sec`` has thermal flags and neither a hydraulic residual nor a channel flag."""
-    if not any(column.get(f"{d}/{sec}", 0) for d in _THERMAL):
+    if not any(column.get(f"{d}/{sec}", 0) for d in THERMAL_DIAGNOSERS):
         return False
     if any(column.get(f"{r}/{sec}", 0) for r in _HYDRAULIC):
         return False
@@ -344,7 +344,7 @@ def _evaluate(
     thermal = [sec for sec in SECTIONS if _thermal_only(sec, column)]
     if len(thermal) >= 2:
         # the combustion side heats every branch: thermal flags on two branches or more
-        support = tuple(f"{d}/{sec}" for sec in thermal for d in _THERMAL
+        support = tuple(f"{d}/{sec}" for sec in thermal for d in THERMAL_DIAGNOSERS
                         if column.get(f"{d}/{sec}", 0))  # fmt: skip
         verdicts.append(Verdict("L1", "GH2", 0, support))
     for sec in SECTIONS:
@@ -361,7 +361,7 @@ def _evaluate(
 
 def isolate(traces: Sequence[Trace]) -> TestVerdict:
     """The verdicts of one test from all its traces (diagnosers and sensor checks)."""
-    from workbench.diag.sensor import gaps
+    from workbench.diag.sensor.dropout import gaps
 
     out = TestVerdict()
     if not traces:

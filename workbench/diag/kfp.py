@@ -52,6 +52,7 @@ class KFPSettings(CusumSettings):
 class KFP(KernelDiagnoser[KFPSettings]):
     name: ClassVar[str] = "KF-P"
     signals = ("Q", "P1", "P2")
+    sees = frozenset({"L3"})
     settings_type = KFPSettings
     measured_signal = "P2"
     estimate_name = "P2"

@@ -55,6 +55,7 @@ class KFTSettings(CusumSettings):
 class KFT(KernelDiagnoser[KFTSettings]):
     name: ClassVar[str] = "KF-T"
     signals = ("Q", "T_in", "T_wall", "T_out")
+    sees = frozenset({"L1", "L2", "L3"})
     settings_type = KFTSettings
     measured_signal = "T_out"
     estimate_name = "T2"

@@ -55,6 +55,7 @@ def instant_c(window: TestRecord, section: str) -> np.ndarray:
 class PI(KernelDiagnoser[PISettings]):
     name: ClassVar[str] = "PI"
     signals = ("Q", "P1", "P2")
+    sees = frozenset({"L3"})  # c is the inlet orifice: an outlet obstruction leaves it
     settings_type = PISettings
     measured_signal = None
     estimate_name = "c"

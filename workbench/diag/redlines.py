@@ -60,6 +60,7 @@ class RedlineSettings:
 class Redline(Diagnoser[RedlineSettings]):
     name: ClassVar[str] = "redline"
     signals: ClassVar[tuple[str, ...]] = tuple(BRANCH_SIGNALS)
+    sees = frozenset({"L1", "L2", "L3"})
     settings_type = RedlineSettings
     has_cusum = False
 

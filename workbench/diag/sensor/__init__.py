@@ -15,21 +15,18 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from workbench.channels import SECTIONS
 from workbench.diag.base import Trace
 from workbench.diag.sensor.base import SensorCheck
 from workbench.diag.sensor.calibrate import calibrate_sensors, default_sensor_settings
-from workbench.diag.sensor.dropout import DropoutCheck, gaps
-from workbench.diag.sensor.energy import EnergyCheck
-from workbench.diag.sensor.inlet import InletCheck
-from workbench.diag.sensor.orifice import OrificeCheck
-from workbench.diag.sensor.outlet import OutletCheck
-from workbench.diag.sensor.range_check import RangeCheck
-from workbench.diag.sensor.relation import RelationCheck
+from workbench.diag.sensor.dropout import gaps
+from workbench.diag.sensor.registry import (
+    CHANNEL_CHECKS,
+    RELATION_CHECKS,
+    SENSOR_CHECKS,
+    build_sensor_check,
+    run_checks,
+)
 from workbench.diag.sensor.settings import SensorGeneral, SensorSettings
-from workbench.diag.sensor.spike import SpikeCheck
-from workbench.diag.sensor.stuck import StuckCheck
-from workbench.diag.sensor.supply import SupplyCheck
 from workbench.diag.settings import Settings
 from workbench.record import TestRecord
 
@@ -53,39 +50,6 @@ __all__ = [
     "sensor_settings_for",
 ]
 
-#: Per-channel checks: name -> class (one flag row per branch signal).
-CHANNEL_CHECKS: dict[str, type[SensorCheck]] = {
-    "stuck": StuckCheck,
-    "spike": SpikeCheck,
-    "range": RangeCheck,
-    "dropout": DropoutCheck,
-}
-#: Analytical-redundancy residuals: name -> class.
-RELATION_CHECKS: dict[str, type[RelationCheck]] = {
-    "orifice": OrificeCheck,
-    "outlet": OutletCheck,
-    "supply": SupplyCheck,
-    "energy": EnergyCheck,
-    "inlet": InletCheck,
-}
-#: Every sensor check: name -> class.
-SENSOR_CHECKS: dict[str, type[SensorCheck]] = {**CHANNEL_CHECKS, **RELATION_CHECKS}
-
-
-def build_sensor_check(
-    name: str,
-    section: str,
-    settings: Settings,
-    sensor: SensorSettings,
-    record: TestRecord | None = None,
-) -> SensorCheck:
-    """A fresh check ``name`` on ``section``; given the record, its arming window ends
-    ``end_margin_s`` before the record's end, as the diagnosers' does."""
-    general = settings.general
-    if record is not None and record.n_samples:
-        general = general.for_record(float(record.t[-1]))
-    return SENSOR_CHECKS[name](section, sensor, general)
-
 
 def run_sensor_checks(
     record: TestRecord,
@@ -94,16 +58,10 @@ def run_sensor_checks(
     checks: Iterable[str] | None = None,
 ) -> list[Trace]:
     """Every requested sensor check (default: all) on every branch whose channels the record
-    carries, as traces keyed ``"<check>/<section>"``."""
+    carries, as traces keyed ``"<check>/<section>"``; the a-priori sensor settings when
+    ``sensor`` is not given."""
     sensor = default_sensor_settings(settings) if sensor is None else sensor
-    names = list(SENSOR_CHECKS) if checks is None else list(checks)
-    out = []
-    for name in names:
-        for sec in SECTIONS:
-            check = build_sensor_check(name, sec, settings, sensor, record)
-            if check.available(record):
-                out.append(check.run(record))
-    return out
+    return run_checks(record, settings, sensor, checks)
 
 
 def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:

@@ -58,7 +58,7 @@ def longest_hold_s(t: np.ndarray, x: np.ndarray) -> float:
 
 
 def _relation_names() -> tuple[str, ...]:
-    from workbench.diag.sensor import RELATION_CHECKS
+    from workbench.diag.sensor.registry import RELATION_CHECKS
 
     return tuple(RELATION_CHECKS)
 
@@ -118,7 +118,7 @@ def calibrate_sensors(
 ) -> SensorSettings:
     """Sensor-check settings identified on nominal ``records`` (see the module docstring);
     ``settings`` are the diagnoser settings calibrated on the same tests."""
-    from workbench.diag.sensor import run_sensor_checks
+    from workbench.diag.sensor.registry import run_checks
 
     base = default_sensor_settings(settings, general)
     recs = [r for r in records if r.n_samples > 10]
@@ -153,7 +153,7 @@ def calibrate_sensors(
     for r in recs:
         stop = g.for_record(float(r.t[-1])).stop_s
         keep = (r.t >= g.start_s + out.general.learn_s) & (r.t < stop)
-        for tr in run_sensor_checks(r, settings, out, checks=_relation_names()):
+        for tr in run_checks(r, settings, out, checks=_relation_names()):
             res = (tr.residual - tr.extra["mu0"])[keep]
             residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
     for key, parts in residuals.items():
