@@ -24,6 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("workbench.campaign",),
     ("workbench.sim",),
     ("workbench.diag",),
+    ("workbench.sources",),
     ("workbench.bench", "workbench.replay"),
     ("workbench.cli", "workbench"),
 )
@@ -32,7 +33,6 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: imports), left to the passes that rework those packages; the test also fails when one
 #: disappears, so the lists only shrink.
 KNOWN_CYCLES: set[frozenset[str]] = {
-    frozenset({"workbench.replay.run", "workbench.replay.settings"}),
     frozenset({"workbench.sim.combustion", "workbench.sim.params"}),
 }
 #: Imports against the layer order today (the ``convert`` and ``info`` commands live in io).

@@ -31,7 +31,7 @@ def test_calibrate_then_diagnose(campaign, tmp_path):
     out = tmp_path / "settings.toml"
     r = runner.invoke(app, ["calibrate", str(campaign), "-o", str(out)])
     assert r.exit_code == 0, r.output
-    assert "calibrated on 2 nominal test(s): N1, N2" in r.output
+    assert "calibrated on 2 nominal tests: N1, N2\n" in r.output
     assert "KF-P/V2" in r.output
     s = load_settings(out)
     assert s.get("PI", "V2").c_ref > 0
@@ -63,7 +63,7 @@ def test_calibrate_then_diagnose(campaign, tmp_path):
 def test_diagnose_single_file_uses_its_campaign(campaign):
     r = runner.invoke(app, ["diagnose", str(campaign / "F1.mcap")])
     assert r.exit_code == 0, r.output
-    assert "calibrated on nominal test(s) N1, N2" in r.output
+    assert "settings: calibrated on 2 nominal tests: N1, N2 (" in r.output
     assert "KF-P/V2" in r.output
 
 

@@ -87,7 +87,8 @@ def test_replay_campaign_default_output_and_summary(campaign: Path, tmp_path: Pa
     settings, _ = calibrate_on_nominal(camp)
     props = readback.read_properties(rrd)
     assert props["settings_A"]["hash"] == diag.settings_hash(settings)
-    assert props["settings_A"]["source"] == "calibrated on 1 nominal test"
+    (nominal,) = [e.id for e in camp.entries if e.nominal]
+    assert props["settings_A"]["source"] == f"calibrated on 1 nominal test: {nominal}"
     record = camp.load("T02")
     traces = diag.run_diagnosers(record, settings)
     data = readback.read_rrd(rrd, content="/T02/**")

@@ -33,12 +33,12 @@ import numpy as np
 
 from workbench.bench.cluster import run_jobs
 from workbench.bench.metrics import alarm_events, detection_delay
-from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
 from workbench.channels import BRANCH_SIGNALS
 from workbench.diag.base import Trace
 from workbench.errors import WorkbenchError
 from workbench.record import Fault
+from workbench.sources import SettingsRun
 
 #: Fault kinds no diagnoser threshold can detect (missing samples; the sweep skips them):
 #: ``check`` judges them through the dropout check's gaps instead.
@@ -261,8 +261,8 @@ class TestCheck:
 @dataclass
 class CheckReport:
     campaign: str
-    new: LabelledSettings
-    current: LabelledSettings
+    new: SettingsRun
+    current: SettingsRun
     tests: list[TestCheck]
 
     def false_alarms(self, label: str) -> list[str]:
@@ -278,7 +278,7 @@ class CheckReport:
 
 
 def _check_job(
-    job: tuple[str, str, tuple[tuple[LabelledSettings, Any], ...]],
+    job: tuple[str, str, tuple[tuple[SettingsRun, Any], ...]],
 ) -> dict[str, RunOutcome]:
     """One test under every setting (runs on a worker: loads the file itself)."""
     from workbench import diag
@@ -297,8 +297,8 @@ def _check_job(
 
 def check_campaign(
     campaign: Campaign,
-    new: LabelledSettings,
-    current: LabelledSettings,
+    new: SettingsRun,
+    current: SettingsRun,
     *,
     workers: int | None = None,
     scheduler: str | None = None,
@@ -416,27 +416,28 @@ def check(
     scheduler: str | None = None,
 ) -> CheckReport:
     """The library side of ``workbench check``: open, resolve both settings, run."""
-    from workbench.bench.settings_source import settings_for_campaign, settings_from_file
+    from workbench.sources import settings_from_file, settings_of_source
 
     campaign = open_campaign(campaign_dir)
     if not campaign.entries:
         raise WorkbenchError(campaign.root / "campaign.toml", "no [[test]] to check")
     new = settings_from_file("NEW", new_settings)
     current = (settings_from_file("CURRENT", against) if against is not None
-               else settings_for_campaign("CURRENT", campaign))  # fmt: skip
+               else settings_of_source("CURRENT", campaign))  # fmt: skip
     return check_campaign(campaign, new, current, workers=workers, scheduler=scheduler)
 
 
 def write_check_rrd(campaign_dir: str | Path, report: CheckReport, output: Path) -> Path:
     """Both settings side by side in one recording (NEW as ``A``, CURRENT as ``B``), written
     by the replay engine (:func:`workbench.replay.run.write_replay`)."""
+    from dataclasses import replace
+
     from workbench.replay import settings as replay_settings
-    from workbench.replay.run import SettingsRun, open_source, write_replay
+    from workbench.replay.run import open_source, write_replay
 
     runs = [
-        SettingsRun(label, f"{s.label}: {s.source}", s.settings, s.digest,
-                    replay_settings.settings_text(s.settings))
+        replace(s, label=label, source=f"{s.label}: {s.source}")
         for label, s in (("A", report.new), ("B", report.current))
-    ]  # fmt: skip
+    ]
     write_replay(output, open_source(campaign_dir), runs, replay_settings.diagnose)
     return output

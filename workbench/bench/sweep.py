@@ -25,10 +25,10 @@ import pandas as pd
 from workbench.bench.check import NOT_JUDGED
 from workbench.bench.cluster import run_jobs
 from workbench.bench.metrics import alarm_events, any_flag, detection_delay
-from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
 from workbench.errors import WorkbenchError
 from workbench.io.atomic import atomic_output
+from workbench.sources import SettingsRun
 
 __all__ = ["SWEEP_COLUMNS", "parse_grid", "sweep_campaign", "summarise", "plot_sweep"]
 
@@ -89,7 +89,7 @@ def _sweep_job(job: tuple[str, str, Any, tuple[tuple[float, float], ...]]) -> li
 
 def sweep_campaign(
     campaign: Campaign,
-    base: LabelledSettings,
+    base: SettingsRun,
     lambdas: Sequence[float],
     delta_sigmas: Sequence[float],
     *,
@@ -183,11 +183,11 @@ def run_sweep(
     scheduler: str | None = None,
 ) -> tuple[str, list[Path]]:
     """The library side of ``workbench sweep``: returns the printed table and the files."""
-    from workbench.bench.settings_source import settings_for_campaign, settings_from_file
+    from workbench.sources import settings_from_file, settings_of_source
 
     campaign = open_campaign(campaign_dir)
     base = (settings_from_file("base", settings_file) if settings_file is not None
-            else settings_for_campaign("base", campaign))  # fmt: skip
+            else settings_of_source("base", campaign))  # fmt: skip
     rows = sweep_campaign(campaign, base, lambdas, delta_sigmas, workers=workers,
                           scheduler=scheduler)  # fmt: skip
     summary = summarise(rows)

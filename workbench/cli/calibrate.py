@@ -22,6 +22,7 @@ def calibrate(
     from workbench.diag.registry import REGISTRY
     from workbench.diag.settings import default_settings, save_settings, settings_hash
     from workbench.io.atomic import refuse_overwrite
+    from workbench.sources import calibrated_label
 
     if target is not None:
         from workbench.checks import in_range
@@ -33,7 +34,7 @@ def calibrate(
         base = base.with_general(target_false_alarms=target)
     settings, ids = calibrate_campaign(campaign, base=base)
     save_settings(settings, out)
-    typer.echo(f"calibrated on {len(ids)} nominal test(s): {', '.join(ids)}")
+    typer.echo(calibrated_label(ids))
     typer.echo(f"wrote {out} (settings {settings_hash(settings)})")
     from workbench.campaign import open_campaign
 

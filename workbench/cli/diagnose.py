@@ -31,7 +31,8 @@ def diagnose(
     force: Annotated[bool, typer.Option("--force", help="Replace an existing --out.")] = False,
 ) -> None:
     """Print per test which diagnoser flagged which branch, first alarm, flagged share."""
-    from workbench.diag.diagnose import diagnose_path
+    from workbench.diag.diagnose import diagnose_source
+    from workbench.sources import open_source, settings_runs
 
     if out is not None:
         from workbench.diag.results import check_result_path
@@ -39,7 +40,9 @@ def diagnose(
 
         check_result_path(out)
         refuse_overwrite(out, force)
-    result = diagnose_path(path, settings_file)
+    source = open_source(path)
+    run = settings_runs(source.campaign, [settings_file] if settings_file else [])[0]
+    result = diagnose_source(source, run)
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
     skipped = dict(result.skipped)
     verdicts = dict(result.verdicts)
@@ -58,7 +61,7 @@ def diagnose(
     if out is not None:
         from workbench.diag.results import write_diagnose_out
 
-        write_diagnose_out(out, path, result)
+        write_diagnose_out(out, source, result)
         typer.echo(f"wrote {out}")
 
 

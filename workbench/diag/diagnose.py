@@ -1,29 +1,28 @@
-"""``diagnose``: every diagnoser on a test file or on every test of a campaign folder, with
-the settings of a file, calibrated on the campaign's nominal tests, or the defaults."""
+"""``diagnose``: every diagnoser on a test file or on every test of a campaign folder (a
+:class:`workbench.sources.Source`), with the settings of a file, calibrated on the campaign's
+nominal tests, or the defaults (a :class:`workbench.sources.SettingsRun`)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from workbench.diag.calibrate import calibrate_on_nominal
 from workbench.diag.output import summary_rows, traces_columns
 from workbench.diag.run import missing_inputs, needs_text, run_diagnosers
-from workbench.diag.settings import Settings, default_settings, load_settings, settings_hash
+from workbench.diag.settings import Settings, settings_hash
 from workbench.errors import WorkbenchError
-from workbench.record import TestRecord
 
-__all__ = ["DiagnoseResult", "diagnose_path"]
+if TYPE_CHECKING:
+    from workbench.sources import SettingsRun, Source
+
+__all__ = ["DiagnoseResult", "diagnose_source"]
 
 
 @dataclass
 class DiagnoseResult:
-    """What :func:`diagnose_path` found: the settings used, per-test summaries and the full
+    """What :func:`diagnose_source` found: the settings used, per-test summaries and the full
     output columns of every test (see :mod:`workbench.diag.output`)."""
 
     settings: Settings
@@ -37,42 +36,20 @@ class DiagnoseResult:
     verdicts: list[tuple[str, Any]] = field(default_factory=list)
 
 
-def _settings_for(path: Path, settings_file: Path | None) -> tuple[Settings, str]:
-    from workbench.campaign import find_campaign_of, open_campaign
+def diagnose_source(source: Source, run: SettingsRun) -> DiagnoseResult:
+    """Run every diagnoser on every test of ``source`` (a campaign folder or a test file,
+    see :func:`workbench.sources.open_source`) with the settings of ``run``."""
+    from workbench.diag.sensor import default_sensor_settings, sensor_pass, sensor_settings_of
 
-    if settings_file is not None:
-        return load_settings(settings_file), str(settings_file)
-    if path.is_dir():
-        campaign = open_campaign(path)
-    else:
-        found = find_campaign_of(path)
-        if found is None:
-            return default_settings(), "defaults (uncalibrated)"
-        campaign = found[0]
-    settings, ids = calibrate_on_nominal(campaign)
-    if not ids:
-        return settings, "defaults (uncalibrated)"
-    return settings, f"calibrated on nominal test(s) {', '.join(ids)}"
-
-
-def diagnose_path(path: str | Path, settings_file: str | Path | None = None) -> DiagnoseResult:
-    """Run every diagnoser on a test file or on every test of a campaign folder."""
-    from workbench.campaign import load_test, open_campaign
-    from workbench.diag.sensor import sensor_pass, sensor_settings_for
-
-    path = Path(path)
-    if not path.exists():
-        raise WorkbenchError(path, "no such file or folder")
-    settings, source = _settings_for(path, Path(settings_file) if settings_file else None)
-    result = DiagnoseResult(settings, source, settings_hash(settings))
-    sensor = sensor_settings_for(path, settings)
-    if path.is_dir():
-        campaign = open_campaign(path)
-        records: list[tuple[str, Path, Callable[[], TestRecord]]] = [
-            (e.id, campaign.path_of(e.id), partial(campaign.load, e.id)) for e in campaign.entries
-        ]
-    else:
-        records = [(path.stem, path, partial(load_test, path))]
+    settings: Settings = run.settings
+    result = DiagnoseResult(settings, run.source, run.digest or settings_hash(settings))
+    campaign = source.campaign
+    sensor = (
+        sensor_settings_of(campaign, settings)
+        if campaign is not None
+        else default_sensor_settings(settings)
+    )
+    records = [(t.id, t.file, t.load) for t in source.tests]
     for test_id, file, load in records:
         record = load()
         test_id = record.meta.test_id or test_id

@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +35,9 @@ from workbench.channels import si_unit
 from workbench.errors import WorkbenchError
 from workbench.io.atomic import atomic_output
 from workbench.record import TestRecord
+
+if TYPE_CHECKING:
+    from workbench.sources import Source
 
 __all__ = [
     "RESULT_FORMATS",
@@ -274,23 +278,20 @@ def _sections(cols: dict[str, np.ndarray]) -> dict[str, list[tuple[str, str]]]:
     return out
 
 
-def write_diagnose_out(out: str | Path, source: str | Path, result: object) -> Path:
-    """``diagnose --out``: the outputs of ``result`` (a :class:`workbench.diag.run.
+def write_diagnose_out(out: str | Path, source: Source, result: object) -> Path:
+    """``diagnose --out``: the outputs of ``result`` (a :class:`workbench.diag.diagnose.
     DiagnoseResult` of ``source``, a campaign folder or a test file) with the measured channels
     of each test, written to ``out`` by its extension."""
-    from workbench.campaign import load_test, open_campaign
     from workbench.diag.settings import settings_text
 
-    source = Path(source)
     out = check_result_path(out)
-    if source.is_dir():
-        campaign = open_campaign(source)
-        ids = set(campaign.test_ids)
+    tests = {t.id: t for t in source.tests}
+    if source.folder:
 
         def load(test_id: str) -> TestRecord | None:
-            return campaign.load(test_id) if test_id in ids else None
+            return tests[test_id].load() if test_id in tests else None
     else:
-        record = load_test(source)
+        record = source.tests[0].load()
 
         def load(test_id: str) -> TestRecord | None:
             return record

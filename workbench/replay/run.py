@@ -27,6 +27,7 @@ from workbench.replay import blueprint as bp
 from workbench.replay import layout, logger, properties
 from workbench.replay.display import UnitMode, Units
 from workbench.replay.ranges import operating_range, steady_window
+from workbench.sources import SettingsRun
 
 __all__ = [
     "APPLICATION_ID",
@@ -46,27 +47,6 @@ APPLICATION_ID = "mascotte_workbench"
 
 #: ``diagnose(record, settings, sections)``: every diagnoser's trace on each of ``sections``.
 Diagnose = Callable[[TestRecord, Any, Sequence[str]], Sequence[Trace]]
-
-
-@dataclass(frozen=True)
-class SettingsRun:
-    """One set of diagnoser settings: its label (``A``/``B``), where it came from and its hash."""
-
-    label: str
-    source: str
-    settings: Any
-    digest: str = ""
-    text: str = ""
-
-    @property
-    def title(self) -> str:
-        return f"{self.label} ({self.source})"
-
-    @property
-    def name(self) -> str:
-        """What the run is called in views, lanes and tables: its settings file's name, else
-        its origin (``calibrated on 5 nominal tests``)."""
-        return self.source or self.label
 
 
 @dataclass(frozen=True)
@@ -127,37 +107,20 @@ class ReplaySource:
 
 def open_source(path: str | Path) -> ReplaySource:
     """A campaign folder (every test) or one test file (with its campaign, if any)."""
-    from workbench.campaign import find_campaign_of, load_test, open_campaign
+    from workbench import sources
 
-    path = Path(path)
-    if not path.exists():
-        raise WorkbenchError(path, "no such file or folder")
-    if path.is_dir():
-        camp = open_campaign(path)
-        if not camp.entries:
-            raise WorkbenchError(path / "campaign.toml", "the campaign lists no test")
-        facts = _campaign_facts(camp)
-
-        def loader(tid: str) -> Callable[[], TestRecord]:
-            return lambda: camp.load(tid)
-
-        tests = [(e.id, loader(e.id), e.file) for e in camp.entries]
-        return ReplaySource(camp.name, tests, facts, campaign=camp)
-    found = find_campaign_of(path)
-    if found is None:
-        return ReplaySource(
-            path.stem,
-            [(path.stem, lambda: _with_id(load_test(path), path.stem), path.name)],
-            {"name": path.stem, "source": str(path)},
-            single_test=path.stem,
-        )
-    camp, entry = found
+    src = sources.open_source(path)
+    camp = src.campaign
+    if src.folder and not src.tests:
+        raise WorkbenchError(src.path / "campaign.toml", "the campaign lists no test")
+    tests: list[tuple[str, Callable[[], TestRecord], str]] = [
+        (t.id, t.load, t.listed) for t in src.tests
+    ]
+    if camp is None:
+        facts: dict[str, object] = {"name": src.name, "source": str(src.path)}
+        return ReplaySource(src.name, tests, facts, single_test=src.single_test)
     return ReplaySource(
-        camp.name,
-        [(entry.id, lambda: camp.load(entry.id), entry.file)],
-        _campaign_facts(camp),
-        single_test=entry.id,
-        campaign=camp,
+        camp.name, tests, _campaign_facts(camp), single_test=src.single_test, campaign=camp
     )
 
 
@@ -417,6 +380,7 @@ def replay(
 ) -> ReplayResult:
     """The whole command: open, resolve settings, refuse to clobber, write."""
     from workbench.replay import settings as wsettings
+    from workbench.sources import settings_runs
 
     if len(settings_files) > 2:
         raise WorkbenchError(None, "at most two --settings files (A and B) can be compared")
@@ -428,7 +392,7 @@ def replay(
     _check_tab(active, source)
     if output is None:
         out.parent.mkdir(parents=True, exist_ok=True)
-    runs = wsettings.resolve(settings_files, source)
+    runs = settings_runs(source.campaign, settings_files)
     return write_replay(
         out,
         source,
