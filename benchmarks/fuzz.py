@@ -300,9 +300,9 @@ def _fuzz(strategy: st.SearchStrategy[Any], n: int, body: Callable[[Any], None])
 def fuzz_target(name: str, n: int, base: dict[str, bytes]) -> Tally:
     """Run ``n`` generated cases against target ``name``."""
     from workbench.campaign import open_campaign
+    from workbench.convert import convert_campaign, convert_file
     from workbench.diag.settings import load_settings
     from workbench.io import read_test_file
-    from workbench.io.convert import convert_campaign, convert_file
 
     tally = Tally()
     if name in FORMATS:

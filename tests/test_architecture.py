@@ -24,7 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("workbench.campaign",),
     ("workbench.sim",),
     ("workbench.diag",),
-    ("workbench.sources",),
+    ("workbench.sources", "workbench.info", "workbench.convert"),
     ("workbench.bench", "workbench.replay"),
     ("workbench.cli", "workbench"),
 )
@@ -35,11 +35,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 KNOWN_CYCLES: set[frozenset[str]] = {
     frozenset({"workbench.sim.combustion", "workbench.sim.params"}),
 }
-#: Imports against the layer order today (the ``convert`` and ``info`` commands live in io).
-KNOWN_UPWARD: set[str] = {
-    "workbench.io.convert -> workbench.campaign",
-    "workbench.io.info -> workbench.campaign",
-}
+#: Imports against the layer order today.
+KNOWN_UPWARD: set[str] = set()
 
 
 def _modules() -> dict[str, Path]:

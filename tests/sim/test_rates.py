@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.io.info import describe
+from workbench.info import describe
 from workbench.rates import channel_rates, stream_rates_hz
 from workbench.record import TestRecord
 from workbench.sim import SimSpec, simulate

@@ -29,12 +29,10 @@ def convert(
 ) -> None:
     """Convert between MCAP, Parquet, CSV, TDMS and MDF4 (atomic; never overwrites without
     --force)."""
-    from workbench.errors import WorkbenchError
-    from workbench.io.convert import convert_campaign, convert_file
+    from workbench.convert import convert_campaign, convert_file
+    from workbench.sources import open_source
 
-    if not src.exists():
-        raise WorkbenchError(src, "no such file or folder")
-    if src.is_dir():
+    if open_source(src).folder:
         out = convert_campaign(src, dst, fmt=to, force=force, layout=layout)
         typer.echo(f"converted campaign {src} -> {out} ({to})")
     else:

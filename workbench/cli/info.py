@@ -23,7 +23,7 @@ def info(
     from rich.console import Console
 
     from workbench.cli.info_view import campaign_view, rrd_view, test_view
-    from workbench.io.info import describe
+    from workbench.info import describe
     from workbench.replay.describe import RrdDescription, describe_rrd
 
     required = tuple(require or ())

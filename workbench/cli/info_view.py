@@ -7,7 +7,7 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from workbench.io.info import Description
+from workbench.info import Description
 from workbench.io.summary import ChannelSummary, TestSummary, describe_fault, merge_channels
 from workbench.replay.describe import RrdDescription
 

@@ -8,11 +8,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from workbench.campaign import CAMPAIGN_FILE, CampaignInfo, find_campaign_of, open_campaign
-from workbench.campaign import load_test as _load_test
-from workbench.errors import WorkbenchError
+from workbench.campaign import CAMPAIGN_FILE, CampaignInfo
 from workbench.io.summary import TestSummary, summarise
 from workbench.record import TestRecord
+from workbench.sources import open_source
 
 __all__ = ["Description", "describe"]
 
@@ -33,29 +32,26 @@ class Description:
 
 def describe(path: str | Path, *, required: Iterable[str] = ()) -> Description:
     """Summarise a campaign folder (every test) or one test file."""
-    path = Path(path)
+    source = open_source(path)
     required = tuple(required)
-    if not path.exists():
-        raise WorkbenchError(path, "no such file or folder")
-    if path.is_dir():
-        campaign = open_campaign(path)
-        records = [campaign.load(e.id, required=required) for e in campaign.entries]
+    records = [t.load(required=required) for t in source.tests]
+    if source.folder:
         return Description(
-            path=path,
-            campaign=campaign.info,
-            files=tuple(e.file for e in campaign.entries),
+            path=source.path,
+            campaign=source.campaign.info if source.campaign is not None else None,
+            files=tuple(t.listed for t in source.tests),
             tests=tuple(summarise(r) for r in records),
             rates_hz=tuple(_rates(r) for r in records),
         )
-    record = _load_test(path, required=required)
-    found = find_campaign_of(path)
+    (record,) = records
+    camp = source.campaign
     return Description(
-        path=path,
+        path=source.path,
         campaign=None,
-        files=(path.name,),
+        files=(source.path.name,),
         tests=(summarise(record),),
         rates_hz=(_rates(record),),
-        in_campaign="" if found is None else f"{found[0].name} ({path.parent / CAMPAIGN_FILE})",
+        in_campaign="" if camp is None else f"{camp.name} ({source.path.parent / CAMPAIGN_FILE})",
         states=tuple(
             (name, tuple(dict.fromkeys(v for v in values.tolist() if v)))
             for name, values in record.states.items()
