@@ -32,9 +32,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: Cycles that exist today outside the diagnoser package (hidden behind function-local
 #: imports), left to the passes that rework those packages; the test also fails when one
 #: disappears, so the lists only shrink.
-KNOWN_CYCLES: set[frozenset[str]] = {
-    frozenset({"workbench.sim.combustion", "workbench.sim.params"}),
-}
+KNOWN_CYCLES: set[frozenset[str]] = set()
 #: Imports against the layer order today.
 KNOWN_UPWARD: set[str] = set()
 
