@@ -19,6 +19,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "workbench.record",
         "workbench.checks",
         "workbench.rates",
+        "workbench.vocabulary",
     ),
     ("workbench.io", "workbench.align"),
     ("workbench.campaign",),

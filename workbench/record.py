@@ -23,13 +23,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["OperatingPoint", "Fault", "TestMeta", "TestRecord", "FAULT_KINDS", "SENSOR_FAULTS"]
+from workbench.vocabulary import COMPONENT_FAULTS, FAULT_KINDS, SENSOR_FAULTS
 
-#: Component failures of the paper (section VII.E).
-COMPONENT_FAULTS: tuple[str, ...] = ("L1", "L2", "L3")
-#: Sensor faults (beyond the paper); they name the affected channel.
-SENSOR_FAULTS: tuple[str, ...] = ("bias", "drift", "stuck", "dropout")
-FAULT_KINDS: tuple[str, ...] = COMPONENT_FAULTS + SENSOR_FAULTS
+__all__ = [
+    "OperatingPoint",
+    "Fault",
+    "TestMeta",
+    "TestRecord",
+    "COMPONENT_FAULTS",  # the fault vocabulary, re-exported from workbench.vocabulary
+    "FAULT_KINDS",
+    "SENSOR_FAULTS",
+]
 
 
 @dataclass(frozen=True)

@@ -34,16 +34,16 @@ def test_flag_lane_states() -> None:
     assert states == ["warm-up", "ok", "ALARM", "ok", "warm-up"]
 
 
-def test_alarm_events_text() -> None:
+def test_alarm_transitions_text() -> None:
     tr = _trace([False, True, True, False, True])
-    assert logger.alarm_events(tr) == [
+    assert logger.alarm_transitions(tr) == [
         (1, "PI V2 alarm at -0.500 s", "WARN"),
         (3, "PI V2 cleared at +0.500 s", "INFO"),
         (4, "PI V2 alarm at +1.000 s", "WARN"),
     ]
-    assert logger.alarm_events(_trace([False, False])) == []
+    assert logger.alarm_transitions(_trace([False, False])) == []
     # in the recording each line names its test
-    assert logger.alarm_events(tr, "T08")[0][1] == "T08 · PI V2 alarm at -0.500 s"
+    assert logger.alarm_transitions(tr, "T08")[0][1] == "T08 · PI V2 alarm at -0.500 s"
 
 
 def test_alarm_lane_names_the_diagnosers_in_alarm() -> None:
@@ -97,7 +97,7 @@ def test_redline_trips_lane_and_event_text() -> None:
     idx, labels = logger.trips_lane(tr)
     assert idx.tolist() == [0, 1, 2, 3, 4]
     assert labels == ["ok", "P2", "P2, Q", "Q", "ok"]
-    events = logger.alarm_events(tr)
+    events = logger.alarm_transitions(tr)
     assert events[0] == (1, "redline V2 alarm at -0.500 s (P2)", "WARN")
     assert events[1] == (4, "redline V2 cleared at +1.000 s", "INFO")
     assert logger.trips_lane(_trace([False, True]))[1] == []  # not a redline: no lane

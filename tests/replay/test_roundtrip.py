@@ -101,7 +101,7 @@ def test_alarm_events_and_truth_lanes(written) -> None:
     traces = fake_diagnose(rec, 1.0)
     events = data[layout.events_path("T02", "A")].strings("TextLog:text")
     expected = sorted(
-        (tr.t[i], text) for tr in traces for i, text, _ in logger.alarm_events(tr, "T02")
+        (tr.t[i], text) for tr in traces for i, text, _ in logger.alarm_transitions(tr, "T02")
     )
     assert events == [text for _, text in expected]
     pattern = re.compile(r"^T02 · (KF-P|redlines) V[12] (alarm|cleared) at [+-]\d+\.\d{3} s$")
@@ -115,7 +115,7 @@ def test_alarm_events_and_truth_lanes(written) -> None:
     assert data[layout.truth_path("T01", "V2")].strings("StateChange:state") == ["nominal"]
     summary = {s.test_id: s for s in result.tests}
     assert summary["T02"].truth == "L3 V2 at +1.500 s"
-    n_raises = sum(1 for tr in traces for _, _, lv in logger.alarm_events(tr) if lv == "WARN")
+    n_raises = sum(1 for tr in traces for _, _, lv in logger.alarm_transitions(tr) if lv == "WARN")
     assert summary["T02"].alarm_count("A") == n_raises
     # a higher threshold (B) raises no more alarms than A
     assert summary["T02"].alarm_count("B") <= summary["T02"].alarm_count("A")

@@ -39,6 +39,7 @@ from workbench.diag.base import Trace
 from workbench.errors import WorkbenchError
 from workbench.record import Fault
 from workbench.sources import SettingsRun
+from workbench.vocabulary import fault_text
 
 #: Fault kinds no diagnoser threshold can detect (missing samples; the sweep skips them):
 #: ``check`` judges them through the dropout check's gaps instead.
@@ -320,13 +321,9 @@ def check_campaign(
 # --- text report -----------------------------------------------------------------------------
 
 
-def _fault_name(f: Fault) -> str:
-    return f"{f.kind} {f.channel if f.is_sensor_fault else f.section}"
-
-
 def _truth(t: TestCheck) -> str:
     if t.faults:
-        return "anomaly " + ", ".join(f"{_fault_name(f)} at {f.onset_s:.3f} s" for f in t.faults)
+        return "anomaly " + ", ".join(fault_text(f) for f in t.faults)
     return {True: "nominal", False: "anomaly (not annotated)", None: "unknown"}[t.nominal]
 
 

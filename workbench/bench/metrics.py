@@ -25,6 +25,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.record import COMPONENT_FAULTS, Fault
+from workbench.vocabulary import alarm_events as count_alarm_events
 
 __all__ = [
     "WINDOW_S",
@@ -160,10 +161,7 @@ def alarm_events(flags: np.ndarray, t: np.ndarray, window: tuple[float, float]) 
     flag is already raised when the window starts."""
     f, tt = _check_aligned(flags, t)
     i0, i1 = _overlapping(tt, *window)
-    g = f[i0:i1]
-    if g.size == 0:
-        return 0
-    return int(g[0]) + int(np.count_nonzero(g[1:] & ~g[:-1]))
+    return count_alarm_events(f[i0:i1])
 
 
 def pre_onset_alarms(

@@ -16,6 +16,7 @@ import numpy as np
 from workbench.bench.metrics import WINDOW_S, Windows, paper_windows
 from workbench.errors import WorkbenchError
 from workbench.record import Fault, OperatingPoint
+from workbench.vocabulary import INTENSITIES, TRANSIENTS
 
 __all__ = [
     "FAILURES",
@@ -34,10 +35,6 @@ __all__ = [
 
 #: Failure id -> the section it acts on (SPEC section 2).
 FAILURES: dict[str, str] = {"L1": "GH2", "L2": "V2", "L3": "V2"}
-#: Transient type -> ramp duration [s] (A quick, B slow).
-TRANSIENTS: dict[str, float] = {"quick": 0.01, "slow": 2.0}
-#: Intensity level -> fraction of the nominal value.
-INTENSITIES: dict[str, float] = {"low": 0.1, "mid": 0.3, "max": 0.5}
 #: Name of the failure-free cell.
 NOMINAL = "nominal"
 #: First seed of the calibration runs (scored seeds are 0..N-1, N < this).

@@ -60,6 +60,7 @@ def simulate(
     from workbench.sim.failures import parse_fault_spec
     from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
     from workbench.sim.profile import check_profile
+    from workbench.vocabulary import fault_where
 
     check_profile(profile)
     if tests is not None:
@@ -104,7 +105,7 @@ def simulate(
             out_dir, name, specs, fmt, force=force, description=description, date=date
         )
     for s in specs:
-        kinds = ", ".join(f"{f.kind} {f.channel or f.section}@{f.onset_s:g}s" for f in s.faults)
+        kinds = ", ".join(f"{f.kind} {fault_where(f)}@{f.onset_s:g}s" for f in s.faults)
         typer.echo(
             f"{s.test_id}: {s.duration_s:g} s at {s.rate_hz:g} Hz, Pc "
             f"{s.operating_point.pc_bar:g} bar, MR {s.operating_point.mr:g}, "

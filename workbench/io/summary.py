@@ -8,6 +8,7 @@ import numpy as np
 
 from workbench.channels import si_unit
 from workbench.record import Fault, TestRecord
+from workbench.vocabulary import fault_text
 
 __all__ = ["ChannelSummary", "TestSummary", "summarise", "merge_channels", "describe_fault"]
 
@@ -105,10 +106,4 @@ def describe_fault(f: Fault) -> str:
     A sensor fault names its channel and has no transient type (``drift V3.T_out at 30.000 s,
     intensity 0.05``).
     """
-    if f.is_sensor_fault:
-        return f"{f.kind} {f.channel or f.section} at {f.onset_s:.3f} s, intensity {f.intensity:g}"
-    speed = "quick" if f.transient_s <= 0.1 else "slow"
-    return (
-        f"{f.kind} {f.section} at {f.onset_s:.3f} s, {speed} ({f.transient_s:g} s), "
-        f"intensity {f.intensity:g}"
-    )
+    return fault_text(f, details=True)

@@ -29,6 +29,7 @@ from workbench.diag.base import Status, Trace
 from workbench.record import Fault, TestRecord
 from workbench.replay import layout
 from workbench.replay.display import PI_UNIT, Units
+from workbench.vocabulary import nominal_text, transient_name
 
 __all__ = [
     "Precision",
@@ -40,7 +41,7 @@ __all__ = [
     "flag_codes",
     "flag_transitions",
     "fault_label",
-    "alarm_events",
+    "alarm_transitions",
     "log_record",
     "missing_lane",
     "log_missing",
@@ -151,8 +152,7 @@ def fault_label(fault: Fault) -> str:
     """Lane label of a fault, e.g. ``"L3 50 % quick"`` or ``"bias V2.P1"``."""
     if fault.is_sensor_fault:
         return f"{fault.kind} {fault.channel or fault.section}"
-    speed = "quick" if fault.transient_s < 0.5 else "slow"
-    return f"{fault.kind} {fault.intensity * 100:.0f} % {speed}"
+    return f"{fault.kind} {fault.intensity * 100:.0f} % {transient_name(fault.transient_s)}"
 
 
 def _series_style(
@@ -279,7 +279,7 @@ def log_faults(
     meta = record.meta
     test_id = meta.test_id or "test"
     t = record.t
-    base = {True: "nominal", False: "anomalous", None: "not annotated"}[meta.nominal]
+    base = nominal_text(meta.nominal)
     if meta.faults:
         base = "nominal"  # before the first onset the test runs as designed
     logged = []
@@ -631,7 +631,7 @@ def trips_lane(trace: Trace) -> tuple[np.ndarray, list[str]]:
     return union_lane([name for name, _ in trips], [f for _, f in trips])
 
 
-def alarm_events(trace: Trace, test_id: str = "") -> list[tuple[int, str, str]]:
+def alarm_transitions(trace: Trace, test_id: str = "") -> list[tuple[int, str, str]]:
     """(sample, text, level) of each flag raise and clear, e.g. ``"PI V2 alarm at +18.231 s"``,
     or ``"T08 · PI V2 alarm at +18.231 s"`` with ``test_id``."""
     pre = f"{test_id} · " if test_id else ""
@@ -657,7 +657,9 @@ def log_events(
     """All alarm raises and clears of one settings run as text-log events, in time order, each
     naming the test (``"T08 · KF-T V2 alarm at +18.040 s"``)."""
     rows = [
-        (tr.t[i], i, text, level) for tr in traces for i, text, level in alarm_events(tr, test_id)
+        (tr.t[i], i, text, level)
+        for tr in traces
+        for i, text, level in alarm_transitions(tr, test_id)
     ]
     rows.sort(key=lambda r: (r[0], r[2]))
     path = layout.events_path(test_id, label)

@@ -18,6 +18,7 @@ import rerun as rr
 
 from workbench.record import TestRecord
 from workbench.replay import layout
+from workbench.vocabulary import fault_text, nominal_text
 
 __all__ = [
     "provenance",
@@ -101,17 +102,12 @@ def log_test(rec: rr.RecordingStream, record: TestRecord, file: str = "") -> Non
         "test_id": m.test_id,
         "file": file,
         "ignition_s": m.ignition_s,
-        "nominal": {True: "nominal", False: "anomalous", None: "unknown"}[m.nominal],
+        "nominal": nominal_text(m.nominal),
         "pc_bar": op.pc_bar if op else None,
         "mr": op.mr if op else None,
         "duration_s": record.duration_s,
         "sample_rate_hz": record.sample_rate_hz,
-        "faults": "; ".join(
-            f"{f.kind} {f.section} at {f.onset_s:+.3f} s, transient "
-            f"{f.transient_s:g} s, intensity {f.intensity:g}"
-            for f in m.faults
-        )
-        or "none",
+        "faults": "; ".join(fault_text(f, sign=True, details=True) for f in m.faults) or "none",
     }
     rec.send_property(f"test_{layout.part(m.test_id or 'test')}", rr.AnyValues(**_clean(values)))
 

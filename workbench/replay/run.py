@@ -28,6 +28,7 @@ from workbench.replay import layout, logger, properties
 from workbench.replay.display import UnitMode, Units
 from workbench.replay.ranges import operating_range, steady_window
 from workbench.sources import SettingsRun
+from workbench.vocabulary import alarm_events, fault_text, nominal_text
 
 __all__ = [
     "APPLICATION_ID",
@@ -168,8 +169,8 @@ def _sections_of(record: TestRecord) -> list[str]:
 def _truth_text(record: TestRecord) -> str:
     m = record.meta
     if m.faults:
-        return ", ".join(f"{f.kind} {f.section} at {f.onset_s:+.3f} s" for f in m.faults)
-    return {True: "nominal", False: "anomalous", None: "not annotated"}[m.nominal]
+        return ", ".join(fault_text(f, sign=True) for f in m.faults)
+    return nominal_text(m.nominal)
 
 
 def _test_view(
@@ -245,7 +246,7 @@ def _summaries(traces: Sequence[Trace]) -> list[TraceSummary]:
     return [
         TraceSummary(
             tr.key,
-            sum(1 for _, _, lv in logger.alarm_events(tr) if lv == "WARN"),
+            alarm_events(tr.flag),
             tr.first_alarm_s,
             tr.flagged_share,
         )

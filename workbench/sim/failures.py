@@ -19,12 +19,11 @@ import numpy as np
 
 from workbench.channels import ALL_CHANNELS, SECTIONS
 from workbench.errors import WorkbenchError
-from workbench.record import COMPONENT_FAULTS, SENSOR_FAULTS, Fault
+from workbench.record import Fault
+from workbench.vocabulary import COMPONENT_FAULTS, INTENSITIES, SENSOR_FAULTS, TRANSIENTS
 
 __all__ = ["INTENSITIES", "TRANSIENTS", "parse_fault_spec", "check_faults", "fault_table"]
 
-INTENSITIES: dict[str, float] = {"low": 0.1, "mid": 0.3, "max": 0.5}
-TRANSIENTS: dict[str, float] = {"quick": 0.01, "slow": 2.0}
 _CODES = {"L1": 1.0, "L2": 2.0, "L3": 3.0}
 
 
