@@ -9,14 +9,14 @@ Public API::
     settings = calibrate(records)             # from nominal TestRecords
     traces = run_diagnosers(record, settings) # list[Trace]
     settings.with_cusum(lambda_=2.0, delta_sigma=1.0)
-    REGISTRY                                  # name -> class (DIAGNOSERS: the same)
+    REGISTRY                                  # name -> class
 """
 
 from workbench.diag.base import Diagnoser, NominalBranch, Status, Step, Trace
 from workbench.diag.calibrate import calibrate, calibration_report
 from workbench.diag.cusum import expected_false_alarms
 from workbench.diag.registry import REGISTRY, cusum_names, default_names, register
-from workbench.diag.run import DIAGNOSERS, build, run_diagnosers
+from workbench.diag.run import build, run_diagnosers
 from workbench.diag.settings import (
     General,
     KFPSettings,
@@ -31,7 +31,6 @@ from workbench.diag.settings import (
 )
 
 __all__ = [
-    "DIAGNOSERS",
     "Diagnoser",
     "General",
     "KFPSettings",

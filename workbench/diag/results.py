@@ -53,9 +53,9 @@ _DIMENSIONLESS = ("normalised", "s1", "s2", "flag", "status")
 
 
 def _estimate_units() -> dict[str, str]:
-    from workbench.diag.run import DIAGNOSERS
+    from workbench.diag.registry import REGISTRY
 
-    return {name: str(getattr(cls, "estimate_unit", "")) for name, cls in DIAGNOSERS.items()}
+    return {name: str(getattr(cls, "estimate_unit", "")) for name, cls in REGISTRY.items()}
 
 
 def column_unit(column: str, estimate_units: dict[str, str] | None = None) -> str:

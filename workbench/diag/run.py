@@ -15,15 +15,11 @@ from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
 __all__ = [
-    "DIAGNOSERS",
     "build",
     "missing_inputs",
     "needs_text",
     "run_diagnosers",
 ]
-
-#: The registry (name -> class), as exported by :mod:`workbench.diag`.
-DIAGNOSERS = REGISTRY
 
 
 def _unknown(name: str) -> WorkbenchError:

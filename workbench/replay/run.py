@@ -34,7 +34,7 @@ __all__ = [
     "APPLICATION_ID",
     "SettingsRun",
     "TraceSummary",
-    "TestSummary",
+    "TestAlarms",
     "ReplayResult",
     "ReplaySource",
     "open_source",
@@ -59,7 +59,7 @@ class TraceSummary:
 
 
 @dataclass
-class TestSummary:
+class TestAlarms:
     """Alarms of one test per settings label."""
 
     __test__ = False
@@ -87,7 +87,7 @@ class TestSummary:
 class ReplayResult:
     output: Path
     labels: list[str]
-    tests: list[TestSummary]
+    tests: list[TestAlarms]
     seconds: float
     size_bytes: int
     entities: list[logger.LoggedEntity]
@@ -275,7 +275,7 @@ def write_replay(
 
     start = time.perf_counter()
     labels = [r.label for r in runs]
-    summaries: list[TestSummary] = []
+    summaries: list[TestAlarms] = []
     entities: list[logger.LoggedEntity] = []
     views: list[bp.TestView] = []
     rec_id = source.name if not source.single_test else f"{source.name}_{source.single_test}"
@@ -303,7 +303,7 @@ def write_replay(
                 entities += logger.log_faults(rec, record, _sections_of(record))
                 for section in _sections_of(record):
                     entities += logger.log_missing(rec, record, section)
-                summary = TestSummary(record.meta.test_id, _truth_text(record))
+                summary = TestAlarms(record.meta.test_id, _truth_text(record))
                 by_label: dict[str, Sequence[Trace]] = {}
                 for r in runs:
                     traces: list[Trace] = []
