@@ -7,20 +7,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.diag import DIAGNOSERS, Status, Trace, build, calibrate, default_settings
+from workbench.diag import REGISTRY, Status, Trace, build, calibrate, default_settings
 from workbench.diag.base import SAMPLE_FIELDS
 from workbench.diag.registry import cusum_names
 from workbench.record import TestRecord
 
 FIELDS = SAMPLE_FIELDS
 #: CUSUM diagnosers that read the orifice law's P1 and P2 (P1 <= P2 has no real root).
-ORIFICE = [n for n in cusum_names() if {"P1", "P2"} <= set(DIAGNOSERS[n].signals)]
+ORIFICE = [n for n in cusum_names() if {"P1", "P2"} <= set(REGISTRY[n].signals)]
 
 
 @pytest.fixture(scope="module")
 def settings(make_synth):
     """Calibrated for every registered diagnoser (opt-in ones included)."""
-    s = calibrate([make_synth(seed=11)], base=default_settings(diagnosers=DIAGNOSERS))
+    s = calibrate([make_synth(seed=11)], base=default_settings(diagnosers=REGISTRY))
     return s.with_general(start_s=3.0)
 
 
@@ -57,7 +57,7 @@ def _with_holes(record: TestRecord) -> TestRecord:
     return TestRecord(record.t, data, record.channels, record.meta)
 
 
-@pytest.mark.parametrize("name", list(DIAGNOSERS))
+@pytest.mark.parametrize("name", list(REGISTRY))
 def test_streaming_equals_batch(name, synth, settings):
     rec = _with_holes(synth).slice_time(-2.0, 9.0)
     batch = build(name, "V2", settings).run(rec)
@@ -77,7 +77,7 @@ def test_streaming_equals_batch(name, synth, settings):
             np.testing.assert_array_equal(step.extra[k], extra[k][i], err_msg=k)
 
 
-@pytest.mark.parametrize("name", list(DIAGNOSERS))
+@pytest.mark.parametrize("name", list(REGISTRY))
 def test_reset_restores_initial_behaviour(name, synth, settings):
     d = build(name, "V1", settings)
     first = d.run(synth)
@@ -89,7 +89,7 @@ def test_reset_restores_initial_behaviour(name, synth, settings):
     _same(first, d.run(synth))
 
 
-@pytest.mark.parametrize("name", list(DIAGNOSERS))
+@pytest.mark.parametrize("name", list(REGISTRY))
 def test_run_leaves_the_record_alone_and_reads_only_its_branch(name, synth, settings):
     """``run`` never writes into the record it is given, and a diagnoser of branch M reads
     only M's channels: scrambling every other branch changes nothing in its trace."""
@@ -109,7 +109,7 @@ def test_run_leaves_the_record_alone_and_reads_only_its_branch(name, synth, sett
     assert not all(np.array_equal(getattr(a, f), getattr(c, f), equal_nan=True) for f in FIELDS)
 
 
-@pytest.mark.parametrize("name", list(DIAGNOSERS))
+@pytest.mark.parametrize("name", list(REGISTRY))
 def test_missing_sample_neither_raises_nor_flags(name, synth, settings):
     holes = _with_holes(synth)
     tr = build(name, "V2", settings).run(holes)
@@ -184,7 +184,7 @@ def test_threads_give_the_same_traces(synth, settings):
         _same(x, y)
 
 
-@pytest.mark.parametrize("name", list(DIAGNOSERS))
+@pytest.mark.parametrize("name", list(REGISTRY))
 def test_update_with_absent_channels(name, synth, settings):
     """A sample without the diagnoser's channels (a dropped message) is MISSING, never an
     exception; the next full samples carry on."""
