@@ -6,8 +6,8 @@
 Runs ``run_benchmark`` (calibration + 19 cells x seeds, every diagnoser under two settings and
 the threshold trade-off) on a LocalCluster of 2 workers and prints the wall time and the CPU
 time of the jobs; then, on a smaller matrix, 1 and 2 workers alternately (twice each, best of
-each) for the speed-up; then the cost of one job's parts, serially. The goal
-(issue 6): the full matrix with 10 seeds of 30 s tests in under 2 minutes on 2 cores.
+each) for the speed-up; then the cost of one job's parts, serially. The goal:
+the full matrix with 10 seeds of 30 s tests in under 2 minutes on 2 cores.
 """
 
 from __future__ import annotations

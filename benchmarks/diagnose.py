@@ -1,4 +1,4 @@
-"""Speed of the diagnosers (issue 4).
+"""Speed of the diagnosers.
 
 Prints, for a simulated 150 s x 1 kHz test (5 branches):
 - the batch time of all diagnosers (PI, KF-P, KF-T, redlines, with their CUSUMs) on all

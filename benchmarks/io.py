@@ -1,6 +1,6 @@
 """I/O benchmark: load time, write time and file size per format for one long test.
 
-A 150 s x 1 kHz x 35-channel test (sensor-noise levels of SPEC section 1 on plausible nominal
+A 150 s x 1 kHz x 35-channel test (the bench's sensor-noise levels on plausible nominal
 values) is written and loaded through every adapter, against two baselines measured in the same
 run: ``pandas.read_csv`` on the same CSV file, and an MCAP file holding one JSON message per
 sample. The MCAP adapter is measured in both layouts: ``mcap`` (compact sample blocks, the

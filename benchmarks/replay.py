@@ -1,4 +1,4 @@
-"""Speed and size of ``workbench replay`` on one 150 s x 1 kHz test (issue 5).
+"""Speed and size of ``workbench replay`` on one 150 s x 1 kHz test.
 
     python benchmarks/replay.py [--repeat 3] [--keep DIR]
 

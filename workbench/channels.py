@@ -1,4 +1,4 @@
-"""Channel names of the data contract (SPEC section 3) and their SI units.
+"""Channel names of the data contract (``docs/formats.md``) and their SI units.
 
 Channels are named ``<section>.<signal>``. The five water branches share one set of signals;
 the combustion side has its own.

@@ -94,7 +94,7 @@ def test_siegmund_arl_against_monte_carlo_white():
 
 
 def test_paper_setting_raises_many_false_alarms_per_firing():
-    """SPEC section 4: delta = sigma, lambda = 2 on white noise alarms every few hundred
+    """The paper's setting delta = sigma, lambda = 2 on white noise alarms every few hundred
     samples: dozens of false alarms in a 145 s firing at 1 kHz."""
     arl = arl_two_sided(1.0, 2.0, 1.0)
     assert 50 < arl < 500

@@ -1,4 +1,4 @@
-"""Failure signatures (SPEC section 2) on the noise-free truth, and their transients."""
+"""Failure signatures (docs/model.md) on the noise-free truth, and their transients."""
 
 from __future__ import annotations
 

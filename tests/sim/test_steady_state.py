@@ -1,4 +1,5 @@
-"""Steady state near the SPEC design table, balances, and the record's shape and metadata."""
+"""Steady state near the design table (docs/model.md), balances, the record's shape and
+metadata."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The diagnostic benchmark (paper VII, Table 1), threshold checks and sweeps (issue 6).
+"""The diagnostic benchmark (paper VII, Table 1), threshold checks and sweeps.
 
 Public API::
 

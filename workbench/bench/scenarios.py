@@ -33,7 +33,7 @@ __all__ = [
     "calibration_jobs",
 ]
 
-#: Failure id -> the section it acts on (SPEC section 2).
+#: Failure id -> the section it acts on.
 FAILURES: dict[str, str] = {"L1": "GH2", "L2": "V2", "L3": "V2"}
 #: Name of the failure-free cell.
 NOMINAL = "nominal"

@@ -1,4 +1,4 @@
-"""Replay: every diagnoser's results on Rerun timelines, saved as ``.rrd`` (issue 5).
+"""Replay: every diagnoser's results on Rerun timelines, saved as ``.rrd``.
 
 Public API (imported lazily, so that ``import workbench`` does not load Rerun)::
 

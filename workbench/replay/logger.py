@@ -274,7 +274,7 @@ def log_faults(
 ) -> list[LoggedEntity]:
     """One state lane per section: the test's annotation, then each fault from its onset on.
 
-    Faults persist once injected (SPEC section 2), so a lane switches at each onset and stays.
+    Faults persist once injected, so a lane switches at each onset and stays.
     """
     meta = record.meta
     test_id = meta.test_id or "test"

@@ -1,4 +1,4 @@
-"""Failures: component faults L1-L3 (SPEC section 2) and sensor faults, and their text grammar.
+"""Failures: component faults L1-L3 (``docs/model.md``) and sensor faults, and their text grammar.
 
 * L1: the GH2 control valve section is reduced by ``intensity`` (share of the nominal section);
 * L2: the V2 outlet orifice section is reduced by ``intensity``;

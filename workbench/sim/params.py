@@ -1,8 +1,8 @@
-"""Frozen, typed parameters of the bench model, sized from the SPEC design point.
+"""Frozen, typed parameters of the bench model, sized from the design point of ``docs/model.md``.
 
 All values are SI (Pa, kg/s, K, m, s, W). :func:`default_bench` builds the parameter set used
 everywhere; ``docs/model.md`` lists the table. The coefficients of the hydraulic laws (inlet line,
-orifice, outlet orifice) are sized so that the design point of SPEC section 1 (60 bar supply,
+orifice, outlet orifice) are sized so that the design point (60 bar supply,
 P1 = 45 bar, P2 = 30 bar, 1 bar drain, nominal branch flows) is the steady state.
 """
 

@@ -1,7 +1,8 @@
 """Simulation profiles: the ideal bench, and a realistic one that varies from test to test.
 
 ``ideal`` is the model of ``docs/model.md`` exactly: the a-priori parameters, a constant 60 bar
-supply, the SPEC noise and lags, every channel at the record's rate. Its outputs never change.
+supply, the nominal sensor noise and lags, every channel at the record's rate. Its outputs never
+change.
 
 ``realistic`` draws, per test from the test's seed, what differs between two firings on a real
 bench (:class:`Variation`, ranges in :class:`RealisticRanges`):

@@ -30,7 +30,7 @@ from workbench.record import TestRecord
 
 __all__ = ["calibrate_sensors", "default_sensor_settings", "channel_noise", "longest_hold_s"]
 
-_SUPPLY_PA = 60e5  # a-priori supply pressure [Pa] (SPEC's nominal table)
+_SUPPLY_PA = 60e5  # a-priori supply pressure [Pa] (the bench's nominal table)
 _NOISE_KEYS = {"P1": ("KF-P", "sigma_p1"), "P2": ("KF-P", "sigma_p2"), "Q": ("KF-P", "sigma_q"),
                "T_in": ("KF-T", "sigma_t_in"), "T_out": ("KF-T", "sigma_t_out"),
                "T_wall": ("KF-T", "sigma_t_wall")}  # fmt: skip
@@ -66,7 +66,7 @@ def _relation_names() -> tuple[str, ...]:
 def default_sensor_settings(
     settings: Settings, general: SensorGeneral | None = None
 ) -> SensorSettings:
-    """A-priori settings (no nominal test): constants from the SPEC's nominal branch, residual
+    """A-priori settings (no nominal test): constants from the bench's nominal branch, residual
     sigmas from the channel noise through each relation's noise formula."""
     g = general or SensorGeneral()
     noise = channel_noise(settings)

@@ -3,7 +3,7 @@
 Channel noise sigmas are the calibrated ones of the diagnoser settings (KF-P's ``sigma_p1``,
 ``sigma_p2``, ``sigma_q`` and KF-T's ``sigma_t_in``, ``sigma_t_out``, ``sigma_t_wall``); the
 relation constants and residual sigmas are identified on nominal tests by
-:func:`workbench.diag.sensor.calibrate.calibrate_sensors`, or taken from the SPEC's nominal
+:func:`workbench.diag.sensor.calibrate.calibrate_sensors`, or taken from the bench's nominal
 table when no nominal test is at hand.
 """
 
