@@ -12,6 +12,7 @@ Public API::
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from workbench.channels import SECTIONS
@@ -49,7 +50,7 @@ __all__ = [
     "gaps",
     "run_sensor_checks",
     "sensor_pass",
-    "sensor_settings_of",
+    "sensor_settings_for",
 ]
 
 #: Per-channel checks: name -> class (one flag row per branch signal).
@@ -103,6 +104,22 @@ def run_sensor_checks(
             if check.available(record):
                 out.append(check.run(record))
     return out
+
+
+def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
+    """Sensor-check settings for a test file or campaign folder: calibrated on the campaign's
+    nominal tests when there are any, else the a-priori defaults."""
+    from workbench.campaign import find_campaign_of, open_campaign
+
+    path = Path(path)
+    if path.is_dir():
+        campaign = open_campaign(path)
+    else:
+        found = find_campaign_of(path)
+        if found is None:
+            return default_sensor_settings(settings)
+        campaign = found[0]
+    return sensor_settings_of(campaign, settings)
 
 
 def sensor_settings_of(campaign: Campaign, settings: Settings) -> SensorSettings:
