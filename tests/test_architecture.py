@@ -19,11 +19,13 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "workbench.record",
         "workbench.checks",
         "workbench.rates",
+        "workbench.vocabulary",
     ),
     ("workbench.io", "workbench.align"),
     ("workbench.campaign",),
     ("workbench.sim",),
     ("workbench.diag",),
+    ("workbench.sources", "workbench.info", "workbench.convert"),
     ("workbench.bench", "workbench.replay"),
     ("workbench.cli", "workbench"),
 )
@@ -31,15 +33,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: Cycles that exist today outside the diagnoser package (hidden behind function-local
 #: imports), left to the passes that rework those packages; the test also fails when one
 #: disappears, so the lists only shrink.
-KNOWN_CYCLES: set[frozenset[str]] = {
-    frozenset({"workbench.replay.run", "workbench.replay.settings"}),
-    frozenset({"workbench.sim.combustion", "workbench.sim.params"}),
-}
-#: Imports against the layer order today (the ``convert`` and ``info`` commands live in io).
-KNOWN_UPWARD: set[str] = {
-    "workbench.io.convert -> workbench.campaign",
-    "workbench.io.info -> workbench.campaign",
-}
+KNOWN_CYCLES: set[frozenset[str]] = set()
+#: Imports against the layer order today.
+KNOWN_UPWARD: set[str] = set()
 
 
 def _modules() -> dict[str, Path]:

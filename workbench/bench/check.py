@@ -33,13 +33,14 @@ import numpy as np
 
 from workbench.bench.cluster import run_jobs
 from workbench.bench.metrics import alarm_events, detection_delay
-from workbench.bench.settings_source import LabelledSettings
 from workbench.campaign import Campaign, open_campaign
 from workbench.channels import BRANCH_SIGNALS
 from workbench.diag.base import Trace
 from workbench.diag.isolation import THERMAL_DIAGNOSERS
 from workbench.errors import WorkbenchError
 from workbench.record import Fault
+from workbench.sources import SettingsRun
+from workbench.vocabulary import fault_text
 
 #: Fault kinds no diagnoser threshold can detect (missing samples; the sweep skips them):
 #: ``check`` judges them through the dropout check's gaps instead.
@@ -262,8 +263,8 @@ class TestCheck:
 @dataclass
 class CheckReport:
     campaign: str
-    new: LabelledSettings
-    current: LabelledSettings
+    new: SettingsRun
+    current: SettingsRun
     tests: list[TestCheck]
 
     def false_alarms(self, label: str) -> list[str]:
@@ -279,7 +280,7 @@ class CheckReport:
 
 
 def _check_job(
-    job: tuple[str, str, tuple[tuple[LabelledSettings, Any], ...]],
+    job: tuple[str, str, tuple[tuple[SettingsRun, Any], ...]],
 ) -> dict[str, RunOutcome]:
     """One test under every setting (runs on a worker: loads the file itself)."""
     from workbench import diag
@@ -298,8 +299,8 @@ def _check_job(
 
 def check_campaign(
     campaign: Campaign,
-    new: LabelledSettings,
-    current: LabelledSettings,
+    new: SettingsRun,
+    current: SettingsRun,
     *,
     workers: int | None = None,
     scheduler: str | None = None,
@@ -321,13 +322,9 @@ def check_campaign(
 # --- text report -----------------------------------------------------------------------------
 
 
-def _fault_name(f: Fault) -> str:
-    return f"{f.kind} {f.channel if f.is_sensor_fault else f.section}"
-
-
 def _truth(t: TestCheck) -> str:
     if t.faults:
-        return "anomaly " + ", ".join(f"{_fault_name(f)} at {f.onset_s:.3f} s" for f in t.faults)
+        return "anomaly " + ", ".join(fault_text(f) for f in t.faults)
     return {True: "nominal", False: "anomaly (not annotated)", None: "unknown"}[t.nominal]
 
 
@@ -417,27 +414,28 @@ def check(
     scheduler: str | None = None,
 ) -> CheckReport:
     """The library side of ``workbench check``: open, resolve both settings, run."""
-    from workbench.bench.settings_source import settings_for_campaign, settings_from_file
+    from workbench.sources import settings_from_file, settings_of_source
 
     campaign = open_campaign(campaign_dir)
     if not campaign.entries:
         raise WorkbenchError(campaign.root / "campaign.toml", "no [[test]] to check")
     new = settings_from_file("NEW", new_settings)
     current = (settings_from_file("CURRENT", against) if against is not None
-               else settings_for_campaign("CURRENT", campaign))  # fmt: skip
+               else settings_of_source("CURRENT", campaign))  # fmt: skip
     return check_campaign(campaign, new, current, workers=workers, scheduler=scheduler)
 
 
 def write_check_rrd(campaign_dir: str | Path, report: CheckReport, output: Path) -> Path:
     """Both settings side by side in one recording (NEW as ``A``, CURRENT as ``B``), written
     by the replay engine (:func:`workbench.replay.run.write_replay`)."""
+    from dataclasses import replace
+
     from workbench.replay import settings as replay_settings
-    from workbench.replay.run import SettingsRun, open_source, write_replay
+    from workbench.replay.run import open_source, write_replay
 
     runs = [
-        SettingsRun(label, f"{s.label}: {s.source}", s.settings, s.digest,
-                    replay_settings.settings_text(s.settings))
+        replace(s, label=label, source=f"{s.label}: {s.source}")
         for label, s in (("A", report.new), ("B", report.current))
-    ]  # fmt: skip
+    ]
     write_replay(output, open_source(campaign_dir), runs, replay_settings.diagnose)
     return output
