@@ -23,11 +23,16 @@ How jobs travel and how failures end (nothing waits forever):
   longer than ``job_timeout_s`` is an error.
 - Local worker processes start with SIGINT ignored: Ctrl-C in a terminal reaches the whole
   process group, and only this process must react (it closes the cluster on its way out).
+
+Progress: ``progress(done, total)`` is called as jobs finish (``progress=`` of :func:`run_jobs`
+and :func:`job_runner`, or else the callback of an enclosing :func:`reporting` block, which is
+how the command line shows a bar without every caller passing one along).
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import re
 import signal
@@ -47,6 +52,8 @@ __all__ = [
     "local_cluster",
     "job_runner",
     "run_jobs",
+    "reporting",
+    "Progress",
     "WORKER_DEATHS",
     "NO_WORKER_S",
     "FETCH_S",
@@ -63,6 +70,12 @@ NO_WORKER_S = 60.0
 FETCH_S = 60.0
 #: Seconds between two looks at the jobs' states (Ctrl-C is handled at least this often).
 _POLL_S = 0.5
+
+#: ``progress(done, total)``: jobs finished so far, out of ``total``.
+Progress = Callable[[int, int], None]
+_REPORTING: contextvars.ContextVar[Progress | None] = contextvars.ContextVar(
+    "workbench_job_progress", default=None
+)
 
 _ADDRESS = re.compile(r"^tcp://(?P<host>[A-Za-z0-9.\-]+|\[[0-9a-fA-F:]+\]):(?P<port>\d{1,5})$")
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
@@ -154,8 +167,30 @@ def _job_name(fn: Callable[[Any], Any], index: int, n: int, item: Any) -> str:
 # ---------------------------------------------------------------- running and collecting
 
 
-def _run_serial(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
-    return [fn(item) for item in items]
+@contextlib.contextmanager
+def reporting(progress: Progress | None) -> Iterator[None]:
+    """Within the block, jobs run without a ``progress=`` of their own report to ``progress``."""
+    token = _REPORTING.set(progress)
+    try:
+        yield
+    finally:
+        _REPORTING.reset(token)
+
+
+def _progress(progress: Progress | None) -> Progress:
+    chosen = progress if progress is not None else _REPORTING.get()
+    return chosen if chosen is not None else (lambda done, total: None)
+
+
+def _run_serial(
+    fn: Callable[[T], R], items: Sequence[T], progress: Progress | None = None
+) -> list[R]:
+    report = _progress(progress)
+    results = []
+    for item in items:
+        results.append(fn(item))
+        report(len(results), len(items))
+    return results
 
 
 def _n_workers(client: Any) -> int:
@@ -184,9 +219,11 @@ def _run_on_client(
     items: Sequence[T],
     *,
     job_timeout_s: float | None = None,
+    progress: Progress | None = None,
 ) -> list[R]:
     from distributed import wait
 
+    report = _progress(progress)
     n = len(items)
     payloads = []
     for i, item in enumerate(items):
@@ -223,6 +260,7 @@ def _run_on_client(
                     raise WorkbenchError(None, f"{name} {value}")
                 results[i] = value
                 pending.discard(i)
+                report(len(results), n)
             now = time.monotonic()
             if pending and _n_workers(client) == 0:
                 if now - last_worker > NO_WORKER_S:
@@ -284,12 +322,13 @@ def job_runner(
     scheduler: str | None = None,
     timeout_s: float = 10.0,
     job_timeout_s: float | None = None,
+    progress: Progress | None = None,
 ) -> Iterator[Callable[[Callable[[T], R], Sequence[T]], list[R]]]:
     """A ``map(fn, items) -> list`` usable several times on one cluster (see the module
     docstring); the cluster (if any) is closed when the block ends.
 
     ``timeout_s`` bounds the connection to ``scheduler`` [s]; ``job_timeout_s`` (optional) bounds
-    each ``map`` call [s].
+    each ``map`` call [s]; ``progress(done, total)`` is told of each finished job.
     """
     if scheduler is not None:
         check_scheduler_address(scheduler)
@@ -300,18 +339,22 @@ def job_runner(
         except (OSError, TimeoutError) as e:
             raise WorkbenchError(None, f"--scheduler {scheduler}: cannot connect ({e})") from None
         with client:
-            yield lambda fn, items: _run_on_client(client, fn, items, job_timeout_s=job_timeout_s)
+            yield lambda fn, items: _run_on_client(
+                client, fn, items, job_timeout_s=job_timeout_s, progress=progress
+            )
         return
     n_workers = default_workers() if workers is None else workers
     if n_workers < 0:
         raise WorkbenchError(None, f"--workers must be >= 0, got {n_workers}")
     if n_workers == 0:
-        yield _run_serial
+        yield lambda fn, items: _run_serial(fn, items, progress)
         return
     from distributed import Client
 
     with local_cluster(n_workers) as cluster, Client(cluster) as client:
-        yield lambda fn, items: _run_on_client(client, fn, items, job_timeout_s=job_timeout_s)
+        yield lambda fn, items: _run_on_client(
+            client, fn, items, job_timeout_s=job_timeout_s, progress=progress
+        )
 
 
 def run_jobs(
@@ -322,11 +365,17 @@ def run_jobs(
     scheduler: str | None = None,
     timeout_s: float = 10.0,
     job_timeout_s: float | None = None,
+    progress: Progress | None = None,
 ) -> list[R]:
-    """``[fn(item) for item in items]``, serially or on Dask (see the module docstring)."""
+    """``[fn(item) for item in items]``, serially or on Dask (see the module docstring);
+    ``progress(done, total)`` is called as jobs finish."""
     if not items and scheduler is None:
         return []
     with job_runner(
-        workers=workers, scheduler=scheduler, timeout_s=timeout_s, job_timeout_s=job_timeout_s
+        workers=workers,
+        scheduler=scheduler,
+        timeout_s=timeout_s,
+        job_timeout_s=job_timeout_s,
+        progress=progress,
     ) as run:
         return run(fn, items)
