@@ -30,3 +30,16 @@ COMMANDS: dict[str, Callable[..., Any]] = {
     "sweep": sweep,
     "benchmark": benchmark,
 }
+
+#: One example per command, shown at the end of its ``--help`` page (and in docs/cli.md).
+EXAMPLES: dict[str, str] = {
+    "replay": "workbench replay campaigns/campaign_2014 -o recordings/c2014.rrd",
+    "info": "workbench info campaigns/campaign_2014 --format csv",
+    "convert": "workbench convert campaigns/campaign_2014/T01.mcap T01.parquet",
+    "simulate": "workbench simulate out/leak --tests 2 --fault L3:V2:max:quick@18",
+    "calibrate": "workbench calibrate campaigns/campaign_2014 -o settings.toml",
+    "diagnose": "workbench diagnose campaigns/campaign_2014 --format json",
+    "check": "workbench check campaigns/campaign_2014 --settings new.toml",
+    "sweep": "workbench sweep campaigns/campaign_2014 --lambda 5,10,20 -o sweep",
+    "benchmark": "workbench benchmark --seeds 1 --cells L3/quick/max --duration 20 -o small",
+}

@@ -5,20 +5,26 @@ call library functions and format results; heavy imports happen inside them so t
 ``workbench --help`` stays fast. A :class:`~workbench.errors.WorkbenchError` raised anywhere,
 or an :class:`OSError` (an unwritable or full output location), becomes one line on standard
 error and exit code 2, without a traceback. SIGINT and SIGTERM end a command with one line and
-exit code 130 / 143 once its cleanup has run (see :mod:`workbench.cli.signals`).
+exit code 130 / 143 once its cleanup has run (see :mod:`workbench.cli.signals`). A usage error
+(an unknown command or option, a bad option value, a missing argument) is one line too,
+``workbench: error: <command>: <problem>``, exit code 2. Help pages are written by
+:mod:`workbench.cli.help`; ``--quiet`` (before or after the command) turns the progress display
+of :mod:`workbench.cli.progress` off.
 """
 
 from __future__ import annotations
 
 import functools
+import inspect
 import signal
 from collections.abc import Callable
-from typing import Any
+from typing import Annotated, Any
 
 import typer
 from typer.core import TyperGroup
 
-from workbench.cli import signals
+from workbench.cli import progress, signals
+from workbench.cli.help import Command, format_command_list
 from workbench.errors import EXIT_BAD_INPUT, WorkbenchError
 
 
@@ -32,11 +38,40 @@ def _os_error_line(e: OSError) -> str:
     return " ".join(str(e).split()) or reason
 
 
+def _usage_line(e: Any) -> str:
+    """``<command>: <problem> (see workbench <command> --help)`` for a click UsageError."""
+    ctx = getattr(e, "ctx", None)
+    where = ctx.info_name if ctx is not None and ctx.parent is not None else ""
+    see = f"workbench {where} --help" if where else "workbench --help"
+    message = " ".join(e.format_message().split()).rstrip(".")
+    return f"{where + ': ' if where else ''}{message} (see {see})"
+
+
+def _usage_error(e: Exception) -> bool:
+    """A click usage error that is not "no arguments, show the help"."""
+    from typer._click.exceptions import NoArgsIsHelpError, UsageError
+
+    return isinstance(e, UsageError) and not isinstance(e, NoArgsIsHelpError)
+
+
 class _WorkbenchGroup(TyperGroup):
-    """Turns input errors into one line and exit code 2, signals into one line and exit code
-    128 + N (also under ``CliRunner``)."""
+    """Turns input and usage errors into one line and exit code 2, signals into one line and
+    exit code 128 + N (also under ``CliRunner``)."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        try:
+            return list(super().parse_args(ctx, args))
+        except Exception as e:
+            if not _usage_error(e):
+                raise
+            typer.echo(f"workbench: error: {_usage_line(e)}", err=True)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        format_command_list([(n, self.commands[n]) for n in self.list_commands(ctx)], formatter)
 
     def invoke(self, ctx: Any) -> Any:  # a click Context (typer vendors click since 0.29)
+        progress.start_clock()
         try:
             if "--help" not in [*getattr(ctx, "_protected_args", ()), *ctx.args]:
                 signals.quiet_library_handlers()
@@ -51,6 +86,11 @@ class _WorkbenchGroup(TyperGroup):
             signum = e.signum if isinstance(e, signals.Interrupted) else signal.SIGINT
             typer.echo(f"workbench: {signals.describe(signum)}", err=True)
             ctx.exit(signals.exit_code(signum))
+        except Exception as e:
+            if not _usage_error(e):
+                raise
+            typer.echo(f"workbench: error: {_usage_line(e)}", err=True)
+            ctx.exit(EXIT_BAD_INPUT)
 
 
 app = typer.Typer(
@@ -64,17 +104,61 @@ app = typer.Typer(
 )
 
 
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            number = version("workbench")
+        except PackageNotFoundError:  # pragma: no cover - run from a source tree
+            number = "unknown"
+        typer.echo(f"workbench {number}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _options(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", is_eager=True, callback=_version, help="Show the version and exit."
+        ),
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("-q", "--quiet", help="No progress display on standard error.")
+    ] = False,
+) -> None:
+    """Health-monitoring analysis and replay workbench for the MASCOTTE water cooling circuit."""
+    progress.set_quiet(quiet)
+
+
+_QUIET = inspect.Parameter(
+    "quiet",
+    inspect.Parameter.KEYWORD_ONLY,
+    default=False,
+    annotation=Annotated[
+        bool, typer.Option("-q", "--quiet", help="No progress display on standard error.")
+    ],
+)
+
+
 def _publishing(function: Callable[..., Any]) -> Callable[..., Any]:
-    """Run a command under the publication rule of :mod:`workbench.io.atomic`: its outputs
-    never replace anything unless it was given ``--force``."""
+    """Run a command under the publication rule of :mod:`workbench.io.atomic` (its outputs
+    never replace anything unless it was given ``--force``), with a ``--quiet`` option."""
 
     @functools.wraps(function)
     def command(*args: Any, **kwargs: Any) -> Any:
         from workbench.io.atomic import publishing
 
+        if kwargs.pop("quiet", False):
+            progress.set_quiet(True)
         with publishing(force=bool(kwargs.get("force", False))):
             return function(*args, **kwargs)
 
+    signature = inspect.signature(function, eval_str=True)
+    command.__signature__ = signature.replace(  # type: ignore[attr-defined]
+        parameters=[*signature.parameters.values(), _QUIET]
+    )
     return command
 
 
@@ -83,7 +167,7 @@ def _register() -> None:
     from workbench.cli import commands
 
     for name, function in commands.COMMANDS.items():
-        app.command(name)(_publishing(function))
+        app.command(name, cls=Command, epilog=commands.EXAMPLES[name])(_publishing(function))
 
 
 _register()
@@ -91,7 +175,7 @@ _register()
 
 def main() -> None:  # pragma: no cover - console-script shim
     signals.install()
-    app()
+    app(prog_name="workbench")
 
 
 if __name__ == "__main__":  # python -m workbench.cli.main

@@ -1,0 +1,155 @@
+"""Progress of long commands: one rich display on standard error, silent when not wanted.
+
+A command wraps its work in :func:`work`, which yields a :class:`Reporter`::
+
+    with progress.work("calibrating on the nominal tests") as report:
+        settings = calibrate(...)           # a spinner runs meanwhile
+        report.phase("running the tests")   # the spinner moves to the next phase
+        results = run_jobs(...)             # Dask or serial jobs: a bar, advanced as they finish
+
+Library code never imports this module (nor rich): it is handed plain callbacks,
+``progress(done, total)`` (:meth:`Reporter.jobs`), or reaches one through
+:func:`workbench.bench.cluster.reporting`, which :func:`work` sets up for the block.
+
+Nothing is drawn with ``--quiet`` or when standard error is not a terminal (a pipe, a log file,
+CI, the test runner), so redirected output stays exactly the command's results.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import time
+from collections.abc import Iterator
+from typing import Any
+
+__all__ = [
+    "set_quiet",
+    "quiet",
+    "enabled",
+    "work",
+    "Reporter",
+    "start_clock",
+    "elapsed_s",
+    "done_line",
+]
+
+_quiet = False
+
+
+def set_quiet(value: bool) -> None:
+    """``--quiet``: no progress display for the rest of this process's command."""
+    global _quiet
+    _quiet = bool(value)
+
+
+def quiet() -> bool:
+    """Whether ``--quiet`` was given."""
+    return _quiet
+
+
+def enabled() -> bool:
+    """A display is drawn: not ``--quiet`` and standard error is a terminal."""
+    return not _quiet and sys.stderr.isatty()
+
+
+class Reporter:
+    """Phases (spinner lines) and counted work (bars) of one command; no-ops when disabled."""
+
+    def __init__(self, bar: Any | None) -> None:
+        self._bar = bar  # a rich.progress.Progress, or None when nothing is drawn
+        self._phase: Any | None = None
+        self._tasks: dict[str, Any] = {}
+
+    def phase(self, label: str) -> None:
+        """Start an open-ended step (the previous one is shown as done)."""
+        if self._bar is None:
+            return
+        self._end_phase()
+        self._phase = self._bar.add_task(label, total=None)
+
+    def _end_phase(self) -> None:
+        if self._bar is not None and self._phase is not None:
+            self._bar.update(self._phase, total=1, completed=1)
+            self._phase = None
+
+    def count(self, label: str, done: int, total: int) -> None:
+        """``done`` of ``total`` items of the bar ``label`` (created on first use)."""
+        if self._bar is None:
+            return
+        if label not in self._tasks:
+            self._end_phase()
+            self._tasks[label] = self._bar.add_task(label, total=total)
+        self._bar.update(self._tasks[label], completed=done, total=total)
+
+    def jobs(self, done: int, total: int) -> None:
+        """Callback for :func:`workbench.bench.cluster.run_jobs`: ``done`` of ``total`` jobs."""
+        self.count("jobs", done, total)
+
+    def steps(self, label: str) -> Any:
+        """``progress(steps, total) -> steps`` for library loops that take an iterator wrapper
+        (the replay's tests): each item taken advances the bar ``label``."""
+
+        def wrap(items: Iterator[int], total: int) -> Iterator[int]:
+            done = 0
+            self.count(label, done, total)
+            for item in items:
+                yield item
+                done += 1
+                self.count(label, done, total)
+
+        return wrap
+
+
+@contextlib.contextmanager
+def work(label: str) -> Iterator[Reporter]:
+    """A progress display for the block, starting with the phase ``label``; Dask jobs run
+    inside it report to its ``jobs`` bar."""
+    from workbench.bench.cluster import reporting
+
+    if not enabled():
+        with reporting(None):
+            yield Reporter(None)
+        return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    bar = Progress(
+        SpinnerColumn(finished_text="✓"),
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    )
+    reporter = Reporter(bar)
+    with bar, reporting(reporter.jobs):
+        reporter.phase(label)
+        yield reporter
+
+
+_started = time.perf_counter()
+
+
+def start_clock() -> None:
+    """Mark the start of the command (called before the command's own imports run)."""
+    global _started
+    _started = time.perf_counter()
+
+
+def elapsed_s() -> float:
+    """Seconds since :func:`start_clock`: the whole command, imports and calibration included."""
+    return time.perf_counter() - _started
+
+
+def done_line() -> str:
+    """``done in 3.2 s`` (the whole command)."""
+    return f"done in {elapsed_s():.1f} s"
