@@ -1,0 +1,129 @@
+"""``--format csv|json`` of ``info``, ``diagnose`` and ``check``: rows for scripts.
+
+Machine-readable output is in SI units (the stored truth), and every field says its unit:
+either in its name (``first_alarm_s``, ``duration_s``, ``rate_hz``, ``flagged_share`` as a
+fraction) or, for channel values whose unit depends on the channel, in a ``unit`` field next to
+them (``min``/``max`` of ``V1.P2`` in ``Pa``). ``csv`` is one header line and one line per row;
+``json`` is a list of objects with the same fields (``null`` for a missing value).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from typing import Any
+
+__all__ = [
+    "render",
+    "num",
+    "info_rows",
+    "diagnose_rows",
+    "check_rows",
+]
+
+Row = dict[str, Any]
+
+
+def _plain(value: Any) -> Any:
+    """JSON-safe: NaN and infinities become ``None``."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def render(rows: Sequence[Row], fmt: str) -> str:
+    """``rows`` as CSV (header = the first row's keys) or JSON (a list of objects)."""
+    if fmt == "json":
+        return json.dumps([{k: _plain(v) for k, v in r.items()} for r in rows], indent=1) + "\n"
+    buffer = io.StringIO()
+    if rows:
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: "" if _plain(v) is None else v for k, v in r.items()})
+    return buffer.getvalue()
+
+
+def num(x: float, digits: int = 4) -> str:
+    """A number for a table: fixed notation where it reads well (``30.25``, ``4521.6``),
+    ``-`` for NaN; never mixed with ``e+06`` notation within the usual ranges."""
+    if math.isnan(x):
+        return "-"
+    if x == 0 or 1e-3 <= abs(x) < 1e7:
+        decimals = max(0, digits - 1 - int(math.floor(math.log10(abs(x))))) if x else 0
+        return f"{x:.{decimals}f}"
+    return f"{x:.{digits - 1}e}"
+
+
+def info_rows(descriptions: Sequence[Any]) -> list[Row]:
+    """One row per test and channel: where, test, channel, SI unit, min, max, missing [%],
+    rate [Hz] (campaigns and test files); one row per test of a ``.rrd`` recording."""
+    from workbench.replay.describe import RrdDescription
+
+    rows: list[Row] = []
+    for d in descriptions:
+        if isinstance(d, RrdDescription):
+            for test_id, values in sorted(d.tests.items()):
+                rows.append({"path": str(d.path), "test": test_id, **dict(sorted(values.items()))})
+            continue
+        for k, s in enumerate(d.tests):
+            rates = d.rates_hz[k] if k < len(d.rates_hz) else {}
+            for c in s.channels:
+                rows.append(
+                    {
+                        "path": str(d.path),
+                        "test": s.test_id,
+                        "duration_s": s.duration_s,
+                        "nominal": s.nominal,
+                        "channel": c.name,
+                        "unit": c.unit,
+                        "min": c.min,
+                        "max": c.max,
+                        "missing_pct": c.missing_pct,
+                        "rate_hz": rates.get(c.name, s.rate_hz),
+                    }
+                )
+    return rows
+
+
+def diagnose_rows(result: Any) -> list[Row]:
+    """One row per test and diagnoser/branch: alarms, first alarm [s], flagged share."""
+    rows: list[Row] = []
+    for test_id, summary in result.summaries:
+        for r in summary:
+            rows.append(
+                {
+                    "test": test_id,
+                    "key": r["key"],
+                    "alarms": r["alarms"],
+                    "first_alarm_s": r["first_alarm_s"],
+                    "flagged_share": r["flagged_share"],
+                }
+            )
+    return rows
+
+
+def check_rows(report: Any) -> list[Row]:
+    """One row per test and settings (NEW, CURRENT): false alarm, faults missed, alarms."""
+    rows: list[Row] = []
+    for t in report.tests:
+        for s in (report.new, report.current):
+            run = t.runs[s.label]
+            firsts = [a.first_alarm_s for a in run.alarms if a.first_alarm_s is not None]
+            rows.append(
+                {
+                    "test": t.test_id,
+                    "nominal": t.nominal,
+                    "settings": s.label,
+                    "source": s.source,
+                    "false_alarm": t.false_alarm(s.label),
+                    "missed": len(t.missed(s.label)),
+                    "first_alarm_s": min(firsts) if firsts else None,
+                    "alarms": ";".join(a.key for a in run.alarms),
+                    "passed": report.passed if s is report.new else None,
+                }
+            )
+    return rows
