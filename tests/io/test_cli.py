@@ -69,7 +69,7 @@ def test_info_on_a_campaign_lists_tests_channels_and_truth(tmp: Path) -> None:
     assert "campaign unit_campaign" in out and "2 tests" in out
     assert "T07" in out and "T08" in out and "T07.mcap" in out
     assert "L3 V2 at 0.500 s" in out  # ground truth, in test time
-    assert "V2.T_wall" in out and "kg/s" in out and "1000" in out  # channel, unit, rate
+    assert "V2.T_wall" in out and "g/s" in out and "°C" in out and "1000" in out  # display units
 
 
 def test_info_on_one_file_shows_ranges_and_missing(tmp: Path) -> None:
@@ -79,7 +79,8 @@ def test_info_on_one_file_shows_ranges_and_missing(tmp: Path) -> None:
     assert code == 0, err
     assert "test T07" in out and "1000 samples" in out and "duration 0.999 s" in out
     row = next(line for line in out.splitlines() if "M.P1 " in line)
-    assert f"{np.nanmin(quantised(rec)[0]):.6g}" in row and "0.30" in row  # 3 of 1000 missing
+    lo_bar = np.nanmin(quantised(rec)[0]) / 1e5  # shown in bar (display units)
+    assert f"{lo_bar:.3f}" in row and "bar" in row and "0.30" in row  # 3 of 1000 missing
 
 
 def test_info_on_a_file_in_a_campaign_uses_the_campaign(tmp: Path) -> None:

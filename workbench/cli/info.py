@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Format, check_format
+
 
 def info(
     paths: Annotated[
@@ -17,21 +19,29 @@ def info(
         list[str] | None,
         typer.Option("--require", "-r", help="A channel that must be present (repeatable)."),
     ] = None,
+    fmt: Format = "table",
 ) -> None:
-    """Show tests, duration, sample rate, channels (SI unit, range, % missing) and ground truth;
-    for a .rrd its recordings, tests, settings and provenance."""
+    """Show what campaign folders, test files or .rrd recordings hold: tests, duration, sample
+    rate, channels (range in display units, % missing) and ground truth; for a .rrd its
+    recordings, tests, settings and provenance."""
     from rich.console import Console
 
     from workbench.cli.info_view import campaign_view, rrd_view, test_view
     from workbench.io.info import describe
     from workbench.replay.describe import RrdDescription, describe_rrd
 
+    check_format(fmt)
     required = tuple(require or ())
     # everything is read before anything is shown: a bad path is one line, exit 2
     found = [
         describe_rrd(p) if p.suffix.lower() == ".rrd" else describe(p, required=required)
         for p in paths
     ]
+    if fmt != "table":
+        from workbench.cli import tables
+
+        typer.echo(tables.render(tables.info_rows(found), fmt), nl=False)
+        return
     console = Console(width=max(Console().width, 120), highlight=False)
     for k, d in enumerate(found):
         if k:

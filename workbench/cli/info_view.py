@@ -10,14 +10,31 @@ from rich.table import Table
 from workbench.io.info import Description
 from workbench.io.summary import ChannelSummary, TestSummary, describe_fault, merge_channels
 from workbench.replay.describe import RrdDescription
+from workbench.units import to_display
 
 
 def _nominal(value: bool | None) -> str:
     return {True: "yes", False: "no", None: "unknown"}[value]
 
 
-def _num(x: float) -> str:
-    return "-" if math.isnan(x) else f"{x:.6g}"
+#: Decimals of a channel's range per display unit (about its sensor's resolution).
+_DECIMALS = {"bar": 3, "°C": 2, "g/s": 1, "kg/s": 4, "s": 3}
+
+
+def _num(x: float, unit: str = "") -> str:
+    from workbench.cli.tables import num
+
+    if unit in _DECIMALS and not math.isnan(x):
+        return f"{x:.{_DECIMALS[unit]}f}"
+    return num(x)
+
+
+def _shown(unit: str, lo: float, hi: float) -> tuple[str, float, float]:
+    """(display unit, min, max): a range in the unit a bench engineer reads (bar, °C, g/s)."""
+    import numpy as np
+
+    values, label = to_display(unit or None, np.array([lo, hi]))
+    return label or unit, float(values[0]), float(values[1])
 
 
 def _channels_table(
@@ -36,7 +53,9 @@ def _channels_table(
     for c in channels:
         seen = sorted({f"{r[c.name]:.4g}" for r in rates if c.name in r}, key=float)
         rate = "-" if not seen else seen[0] if len(seen) == 1 else f"{seen[0]}-{seen[-1]}"
-        table.add_row(c.name, c.unit or "-", _num(c.min), _num(c.max), f"{c.missing_pct:.2f}", rate)
+        unit, lo, hi = _shown(c.unit, c.min, c.max)
+        low, high = _num(lo, unit), _num(hi, unit)
+        table.add_row(c.name, unit or "-", low, high, f"{c.missing_pct:.2f}", rate)
     return table
 
 
@@ -77,7 +96,7 @@ def campaign_view(console: Console, d: Description) -> None:
     console.print(tests)
     console.print(
         _channels_table(
-            "channels (over all tests, SI units)", merge_channels(list(d.tests)), d.rates_hz
+            "channels (over all tests, display units)", merge_channels(list(d.tests)), d.rates_hz
         )
     )
 
@@ -99,7 +118,7 @@ def test_view(console: Console, d: Description) -> None:
     for name, values in d.states:
         console.print(f"state {name}: {', '.join(values[:12]) or '-'}")
     console.print(
-        _channels_table(f"channels ({len(s.channels)}, SI units)", s.channels, d.rates_hz)
+        _channels_table(f"channels ({len(s.channels)}, display units)", s.channels, d.rates_hz)
     )
 
 
