@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import os
 from pathlib import Path
 from typing import Annotated
 
 import typer
+
+from workbench.cli.options import Force, output_option
+
+#: What ``--open`` accepts besides a test id (the tab of one test's branch: ``T08/V2``).
+OPEN_TABS = "overview, a test id (T08), or a test's tab: T08/V1, T08/V2, T08/combustion"
 
 
 def replay(
@@ -20,23 +25,16 @@ def replay(
         ),
     ] = None,
     output: Annotated[
-        Path | None,
-        typer.Option(
-            "-o",
-            "--output",
-            help="Output .rrd (default recordings/<campaign>.rrd).",
-        ),
+        Path | None, output_option("Output .rrd file (default: recordings/<campaign>.rrd).")
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
+    force: Force = False,
     serve: Annotated[
         bool, typer.Option("--serve", help="Then serve the web viewer (until Ctrl-C).")
     ] = False,
     spawn: Annotated[bool, typer.Option("--spawn", help="Then open the native viewer.")] = False,
     open_tab: Annotated[
         str | None,
-        typer.Option(
-            "--open", help="Tab the viewer opens on: overview, <test> or <test>/<branch>."
-        ),
+        typer.Option("--open", metavar="TAB", help=f"Tab the viewer opens on: {OPEN_TABS}."),
     ] = None,
     bind: Annotated[
         str, typer.Option("--bind", help="Address the web viewer listens on with --serve.")
@@ -48,55 +46,77 @@ def replay(
         typer.Option(
             "--units",
             help="Units of the recording: display (bar, °C, kg/s, c in % of its reference) "
-            "or si (Pa, K, kg/s). Default: display.",
+            "or si (Pa, K, kg/s).",
         ),
     ] = "display",
 ) -> None:
-    """Load a campaign or a test, run every diagnoser on every branch, write a .rrd recording."""
+    """Run every diagnoser on every branch of a campaign or a test and write a .rrd
+    recording (default output: recordings/<campaign>.rrd)."""
     from rich.console import Console
 
     from workbench.checks import integer
+    from workbench.cli import progress
     from workbench.replay import viewer
+    from workbench.replay.properties import UNCALIBRATED
     from workbench.replay.run import replay as run_replay
     from workbench.replay.summary import summary_table
 
     integer(web_port, "--web-port", 1, 65535)
     integer(grpc_port, "--grpc-port", 1, 65535)
-    err = Console(stderr=True)
-
-    def progress(steps: Iterator[int], total: int) -> Iterator[int]:
-        if total < 2:
-            yield from steps
-            return
-        from rich.progress import Progress
-
-        with Progress(console=err, transient=True) as bar:
-            task = bar.add_task("replaying tests", total=total)
-            for k in steps:
-                yield k
-                bar.advance(task)
-
     if units not in ("display", "si"):
         from workbench.errors import WorkbenchError
 
         raise WorkbenchError(None, f"--units {units}: choose display or si")
-    result = run_replay(
-        path,
-        settings or (),
-        output,
-        force=force,
-        progress=progress,
-        active=open_tab,
-        units="si" if units == "si" else "display",
-    )
+    with progress.work("loading, calibrating on the nominal tests") as report:
+        result = run_replay(
+            path,
+            settings or (),
+            output,
+            force=force,
+            progress=report.steps("replaying tests"),
+            active=open_tab,
+            units="si" if units == "si" else "display",
+        )
     out = Console()
     out.print(summary_table(result))
+    if UNCALIBRATED in result.names:
+        out.print(
+            "note: no nominal test to calibrate on: the diagnosers ran on the default, "
+            "uncalibrated settings (mark nominal tests in campaign.toml, or give --settings)",
+            soft_wrap=True,
+        )
     size_mb = result.size_bytes / 1e6
-    out.print(f"wrote {result.output} ({size_mb:.1f} MB) in {result.seconds:.2f} s")
+    out.print(f"wrote {result.output} ({size_mb:.1f} MB); {progress.done_line()}", soft_wrap=True)
     if spawn:
-        viewer.spawn_viewer(result.output)
+        _spawn(result.output)
     if serve:
         from workbench.cli import signals
 
         viewer.serve_web(result.output, bind=bind, web_port=web_port, grpc_port=grpc_port)
         signals.raise_if_received()  # stopped by SIGINT / SIGTERM: exit 130 / 143
+
+
+def _spawn(rrd: Path) -> None:
+    """Open the native viewer, or say in one line why none could start (exit code 2)."""
+    import subprocess
+
+    from workbench.errors import EXIT_BAD_INPUT
+    from workbench.replay import viewer
+
+    how = f"open it on a machine with a display (rerun {rrd}) or use --serve"
+    if os.name == "posix" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        why = "no display (DISPLAY and WAYLAND_DISPLAY are not set)"
+    else:
+        try:
+            proc = viewer.spawn_viewer(rrd)
+            proc.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            return  # still running: the viewer is up
+        except OSError as e:
+            why = f"the viewer could not be run ({e.strerror or e})"
+        else:
+            if proc.returncode == 0:
+                return
+            why = f"the viewer exited at once (code {proc.returncode})"
+    typer.echo(f"workbench: error: no viewer could start: {why}; {how}", err=True)
+    raise typer.Exit(EXIT_BAD_INPUT)

@@ -26,7 +26,11 @@ __all__ = [
     "log_test",
     "log_settings",
     "log_provenance",
+    "UNCALIBRATED",
 ]
+
+#: Where the settings came from when there was nothing to calibrate them on.
+UNCALIBRATED = "defaults (uncalibrated: no nominal test to calibrate on)"
 
 
 @functools.cache
@@ -117,10 +121,12 @@ def log_test(rec: rr.RecordingStream, record: TestRecord, file: str = "") -> Non
 
 
 def log_settings(rec: rr.RecordingStream, label: str, source: str, digest: str, text: str) -> None:
-    """Property ``settings_<label>`` and the full settings TOML as a static document."""
-    rec.send_property(
-        f"settings_{layout.part(label)}", rr.AnyValues(**_clean({"source": source, "hash": digest}))
-    )
+    """Property ``settings_<label>`` and the full settings TOML as a static document; default
+    settings used for want of a nominal test are flagged ``calibrated = false``."""
+    values: dict[str, object] = {"source": source, "hash": digest}
+    if source == UNCALIBRATED:
+        values["calibrated"] = False
+    rec.send_property(f"settings_{layout.part(label)}", rr.AnyValues(**_clean(values)))
     rec.log(
         f"/settings/{layout.part(label)}",
         rr.TextDocument(

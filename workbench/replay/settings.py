@@ -57,7 +57,9 @@ def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[
     if ids:
         origin = f"calibrated on {len(ids)} nominal test" + ("s" if len(ids) > 1 else "")
     else:
-        origin = "defaults"
+        from workbench.replay.properties import UNCALIBRATED
+
+        origin = UNCALIBRATED
     return [
         SettingsRun("A", origin, settings, diag.settings_hash(settings), settings_text(settings))
     ]
