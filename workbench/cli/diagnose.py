@@ -8,6 +8,8 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from workbench.cli.options import Force, Format, check_format, output_option
+
 
 def diagnose(
     path: Annotated[Path, typer.Argument(help="A test file or a campaign folder.")],
@@ -22,16 +24,20 @@ def diagnose(
     ] = None,
     out: Annotated[
         Path | None,
-        typer.Option(
+        output_option(
+            "Also save the full outputs with the measured channels (.parquet, .csv or .mcap).",
             "--out",
-            "-o",
-            help="Save the full outputs with the measured channels (.parquet, .csv or .mcap).",
         ),
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace an existing --out.")] = False,
+    force: Force = False,
+    fmt: Format = "table",
 ) -> None:
-    """Print per test which diagnoser flagged which branch, first alarm, flagged share."""
+    """Run every diagnoser on a test file or a campaign's tests. Prints per test which
+    diagnoser flagged which branch, its first alarm and flagged share."""
+    from workbench.cli import progress
     from workbench.diag.diagnose import diagnose_path
+
+    check_format(fmt)
 
     if out is not None:
         from workbench.diag.results import check_result_path
@@ -39,7 +45,20 @@ def diagnose(
 
         check_result_path(out)
         refuse_overwrite(out, force)
-    result = diagnose_path(path, settings_file)
+    with progress.work("loading, calibrating, diagnosing") as report:
+        result = diagnose_path(path, settings_file)
+        if out is not None:
+            from workbench.diag.results import write_diagnose_out
+
+            report.phase(f"writing {out}")
+            write_diagnose_out(out, path, result)
+    if fmt != "table":
+        from workbench.cli import tables
+
+        typer.echo(tables.render(tables.diagnose_rows(result), fmt), nl=False)
+        if out is not None:
+            typer.echo(f"wrote {out}", err=True)
+        return
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
     skipped = dict(result.skipped)
     verdicts = dict(result.verdicts)
@@ -56,10 +75,8 @@ def diagnose(
         for line in verdicts[test_id].lines() if test_id in verdicts else ():
             typer.echo(f"  verdict {line}")
     if out is not None:
-        from workbench.diag.results import write_diagnose_out
-
-        write_diagnose_out(out, path, result)
         typer.echo(f"wrote {out}")
+    typer.echo(progress.done_line())
 
 
 def _unusable(table: dict[str, Any]) -> str | None:
