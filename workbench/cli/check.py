@@ -7,7 +7,15 @@ from typing import Annotated
 
 import typer
 
-from workbench.cli.options import Scheduler, Workers, check_workers
+from workbench.cli.options import (
+    Force,
+    Format,
+    Scheduler,
+    Workers,
+    check_format,
+    check_workers,
+    output_option,
+)
 
 
 def check(
@@ -18,28 +26,40 @@ def check(
         typer.Option(help="CURRENT settings TOML (default: calibrated on the nominal tests)."),
     ] = None,
     rrd: Annotated[
-        Path | None, typer.Option(help="Also write both settings side by side to this .rrd.")
+        Path | None,
+        output_option("Also write both settings side by side to this .rrd file.", "--rrd"),
     ] = None,
-    force: Annotated[bool, typer.Option(help="Replace an existing --rrd file.")] = False,
+    force: Force = False,
     workers: Workers = None,
     scheduler: Scheduler = None,
+    fmt: Format = "table",
 ) -> None:
-    """Re-run every archived test under NEW and CURRENT; exit 0 when NEW raises no false alarm
-    (none on a nominal test, none before an onset or away from the fault) and detects and
-    isolates every annotated fault, 1 otherwise."""
+    """Would NEW settings have stopped a good test or missed a fault? Every archived test is
+    re-run under NEW and CURRENT; exit 0 when NEW raises no false alarm (none on a nominal
+    test, none before an onset or away from the fault) and detects and isolates every
+    annotated fault, 1 otherwise."""
     from workbench.bench.check import check as run_check
     from workbench.bench.check import format_report, write_check_rrd
     from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite
 
     check_workers(workers)
+    check_format(fmt)
     if rrd is not None:
         if rrd.suffix != ".rrd":
-            raise WorkbenchError(rrd, "the --rrd output must be an .rrd file")
+            raise WorkbenchError(rrd, "the --output of check must be an .rrd file")
         refuse_overwrite(rrd, force)
-    report = run_check(campaign, settings, against, workers=workers, scheduler=scheduler)
-    typer.echo(format_report(report))
+    from workbench.cli import progress, tables
+
+    with progress.work("loading, calibrating CURRENT") as report_progress:
+        report = run_check(campaign, settings, against, workers=workers, scheduler=scheduler)
+        if rrd is not None:
+            report_progress.phase(f"writing {rrd}")
+            write_check_rrd(campaign, report, rrd)
+    if fmt == "table":
+        typer.echo(format_report(report))
+    else:
+        typer.echo(tables.render(tables.check_rows(report), fmt), nl=False)
     if rrd is not None:
-        write_check_rrd(campaign, report, rrd)
-        typer.echo(f"wrote {rrd}")
+        typer.echo(f"wrote {rrd}", err=fmt != "table")
     raise typer.Exit(0 if report.passed else 1)
