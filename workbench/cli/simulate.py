@@ -7,21 +7,37 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Force
+
 
 def simulate(
-    out_dir: Annotated[Path, typer.Argument(help="Campaign folder to write (created).")],
+    out_dir: Annotated[
+        Path, typer.Argument(metavar="OUT", help="Campaign folder to write (created).")
+    ],
     tests: Annotated[
-        int | None, typer.Option("--tests", "-n", help="Number of tests [default: 1].", min=1)
+        int | None,
+        typer.Option("--tests", "-n", metavar="INT", help="Number of tests.  [default: 1]"),
     ] = None,
     duration: Annotated[
         float | None,
-        typer.Option("--duration", help="Test time after ignition [s] [default: 30]."),
+        typer.Option(
+            "--duration", metavar="FLOAT", help="Test time after ignition [s].  [default: 30]"
+        ),
     ] = None,
     rate: Annotated[
         float | None,
-        typer.Option("--rate", help="Sample rate [Hz] [default: 1000; preset: 100]."),
+        typer.Option(
+            "--rate",
+            metavar="FLOAT",
+            help="Sample rate [Hz].  [default: 1000; with --preset: the preset's]",
+        ),
     ] = None,
-    seed: Annotated[int | None, typer.Option("--seed", help="Base random seed.")] = None,
+    seed: Annotated[
+        int | None,
+        typer.Option(
+            "--seed", metavar="INT", help="Base random seed (test k uses seed + k).  [default: 0]"
+        ),
+    ] = None,
     fault: Annotated[
         list[str] | None,
         typer.Option(
@@ -30,29 +46,43 @@ def simulate(
             "bias:V2.P2:5000:quick@20 (repeatable; every test carries it).",
         ),
     ] = None,
-    fmt: Annotated[str, typer.Option("--format", help="mcap, parquet, csv or tdms.")] = "mcap",
+    fmt: Annotated[
+        str,
+        typer.Option(
+            "--format", metavar="mcap|parquet|csv|tdms|mf4", help="Format of the test files."
+        ),
+    ] = "mcap",
     preset: Annotated[
         str | None,
         typer.Option(
-            "--preset", help="A ready-made campaign (campaign_2014, campaign_2015_realistic)."
+            "--preset",
+            metavar="NAME",
+            help="A ready-made campaign: campaign_2014 or campaign_2015_realistic.",
         ),
     ] = None,
     profile: Annotated[
         str,
         typer.Option(
             "--profile",
+            metavar="ideal|realistic|realistic-held",
             help="ideal, realistic (test-to-test variation) or realistic-held (slow channels "
             "held on the record's time base); see docs/model.md.",
         ),
     ] = "ideal",
-    force: Annotated[bool, typer.Option("--force", help="Replace existing files.")] = False,
+    force: Force = False,
     layout: Annotated[
         str | None,
-        typer.Option("--layout", help="MCAP layout: blocks (default) or samples (per sample)."),
+        typer.Option(
+            "--layout",
+            metavar="blocks|samples",
+            help="MCAP layout: blocks (default) or samples (one message per sample).",
+        ),
     ] = None,
 ) -> None:
-    """Simulate tests (water circuit, feed lines, chamber, failures, sensors) into OUT_DIR."""
+    """Simulate firing tests into a campaign folder OUT: water circuit, feed lines, chamber,
+    failures and sensors, each test with its ground truth."""
     from workbench.checks import finite, integer
+    from workbench.cli import progress
     from workbench.cli.options import check_timing
     from workbench.errors import WorkbenchError
     from workbench.io import write_layout
@@ -99,7 +129,7 @@ def simulate(
         description, date = "simulated tests (workbench simulate)", None
     if layout is not None and (fmt != "mcap" or layout not in ("blocks", "samples")):
         raise WorkbenchError(None, f"--layout {layout} needs --format mcap (blocks or samples)")
-    with write_layout(layout):
+    with progress.work(f"simulating {len(specs)} test(s)"), write_layout(layout):
         toml_path = simulate_campaign(
             out_dir, name, specs, fmt, force=force, description=description, date=date
         )
@@ -110,4 +140,4 @@ def simulate(
             f"{s.operating_point.pc_bar:g} bar, MR {s.operating_point.mr:g}, "
             f"{kinds or 'nominal'}"
         )
-    typer.echo(f"wrote {len(specs)} tests and {toml_path}")
+    typer.echo(f"wrote {len(specs)} tests and {toml_path}; {progress.done_line()}")

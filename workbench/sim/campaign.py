@@ -17,7 +17,7 @@ from workbench.sim.simulator import SimSpec, simulate
 
 __all__ = ["simulate_campaign", "reference_tables"]
 
-_EXT = {"mcap": ".mcap", "parquet": ".parquet", "csv": ".csv", "tdms": ".tdms"}
+_EXT = {"mcap": ".mcap", "parquet": ".parquet", "csv": ".csv", "tdms": ".tdms", "mf4": ".mf4"}
 
 
 def reference_tables(bench: BenchParams) -> dict[str, dict[str, float]]:
