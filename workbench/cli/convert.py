@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Force
+
 
 def convert(
     src: Annotated[Path, typer.Argument(metavar="IN", help="A test file or a campaign folder.")],
@@ -15,28 +17,36 @@ def convert(
         typer.Argument(metavar="OUT", help="Output file (format from its extension) or folder."),
     ],
     to: Annotated[
-        str, typer.Option("--to", help="Format of a converted campaign's test files.")
+        str,
+        typer.Option(
+            "--to",
+            metavar="mcap|parquet|csv|tdms|mf4",
+            help="Format of a converted campaign's test files.",
+        ),
     ] = "mcap",
-    force: Annotated[bool, typer.Option("--force", help="Replace OUT if it exists.")] = False,
+    force: Force = False,
     layout: Annotated[
         str | None,
         typer.Option(
             "--layout",
+            metavar="blocks|samples",
             help="MCAP layout: blocks (compact, default) or samples (one message per sample "
             "and section, for Foxglove, PlotJuggler, rerun mcap convert).",
         ),
     ] = None,
 ) -> None:
-    """Convert between MCAP, Parquet, CSV, TDMS and MDF4 (atomic; never overwrites without
-    --force)."""
+    """Convert a test file or a campaign folder between MCAP, Parquet, CSV, TDMS and MDF4.
+    The output is written atomically and never replaces a file without --force."""
+    from workbench.cli import progress
     from workbench.errors import WorkbenchError
     from workbench.io.convert import convert_campaign, convert_file
 
     if not src.exists():
         raise WorkbenchError(src, "no such file or folder")
     if src.is_dir():
-        out = convert_campaign(src, dst, fmt=to, force=force, layout=layout)
-        typer.echo(f"converted campaign {src} -> {out} ({to})")
+        with progress.work(f"converting the campaign {src.name} to {to}"):
+            out = convert_campaign(src, dst, fmt=to, force=force, layout=layout)
+        typer.echo(f"converted campaign {src} -> {out} ({to}); {progress.done_line()}")
     else:
         out = convert_file(src, dst, force=force, layout=layout)
-        typer.echo(f"converted {src} -> {out}")
+        typer.echo(f"converted {src} -> {out}; {progress.done_line()}")
