@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-from workbench.cli.options import Scheduler, Workers, check_timing, check_workers
+from workbench.cli.options import (
+    Force,
+    Scheduler,
+    Workers,
+    check_timing,
+    check_workers,
+    output_option,
+)
 
 #: The files ``benchmark`` writes into OUT (globs); none is replaced without ``--force``.
 BENCHMARK_OUTPUTS = ("results.csv", "tradeoff.csv", "summary.md", "heatmap_*.png", "tradeoff.png")
@@ -19,7 +26,9 @@ def benchmark(
         Path | None,
         typer.Option(help="Diagnoser settings TOML used instead of calibrating on nominal runs."),
     ] = None,
-    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("benchmark"),
+    out: Annotated[
+        Path, output_option("Output folder (results, summary.md, plots).", "--out")
+    ] = Path("benchmark"),
     duration: Annotated[float, typer.Option(help="Length of each simulated test [s].")] = 30.0,
     rate: Annotated[float, typer.Option(help="Sample rate [Hz].")] = 1000.0,
     window: Annotated[
@@ -28,8 +37,9 @@ def benchmark(
     cells: Annotated[
         list[str] | None,
         typer.Option(
+            metavar="CELL",
             help="Cells to run, e.g. L3/quick/max, L3/*/max or nominal (repeatable; "
-            "default: the whole matrix and the nominal runs)."
+            "default: the whole matrix and the nominal runs).",
         ),
     ] = None,
     calibration_runs: Annotated[
@@ -39,24 +49,28 @@ def benchmark(
     scheduler: Scheduler = None,
     spread_operating_point: Annotated[
         bool,
-        typer.Option(help="Run every test at its own operating point (Pc 25-35 bar, MR 4-5.5)."),
+        typer.Option(
+            "--spread-operating-point",
+            help="Run every test at its own operating point (Pc 25-35 bar, MR 4-5.5).",
+        ),
     ] = False,
     profile: Annotated[
         str,
         typer.Option(
+            metavar="LIST",
             help="Simulation profiles, comma-separated: ideal, realistic, realistic-held "
-            "(realistic ones calibrated leave-one-out; see docs/benchmark.md)."
+            "(realistic ones calibrated leave-one-out; see docs/benchmark.md).",
         ),
     ] = "ideal",
-    force: Annotated[
-        bool, typer.Option(help="Replace the results of an earlier benchmark in OUT.")
-    ] = False,
+    force: Force = False,
 ) -> None:
-    """Simulate L1-L3 x quick/slow x low/mid/max (+ nominal) x seeds, run every diagnoser, and
-    write results.csv, tradeoff.csv, summary.md and PNG plots into OUT."""
+    """The diagnostic benchmark of the paper's Table 1. Simulates L1-L3 x quick/slow x
+    low/mid/max (+ nominal) x seeds, runs every diagnoser, and writes results.csv,
+    tradeoff.csv, summary.md and PNG plots into the --output folder."""
     from workbench.bench.run import run_benchmark, write_benchmark
     from workbench.bench.scenarios import BenchConfig, parse_cells
     from workbench.checks import in_range, integer
+    from workbench.cli import progress
     from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite_in
     from workbench.sim.profile import check_profile
@@ -76,16 +90,20 @@ def benchmark(
         spread_operating_point=spread_operating_point,
     ).validate()  # fmt: skip
     chosen = parse_cells(cells) if cells else None
-    result = run_benchmark(
-        cells=chosen,
-        seeds=seeds,
-        config=config,
-        settings_file=settings,
-        n_calibration=calibration_runs,
-        workers=workers,
-        scheduler=scheduler,
-        profiles=profiles,
-    )
-    for path in write_benchmark(out, result):
+    with progress.work("calibrating on nominal runs"):
+        result = run_benchmark(
+            cells=chosen,
+            seeds=seeds,
+            config=config,
+            settings_file=settings,
+            n_calibration=calibration_runs,
+            workers=workers,
+            scheduler=scheduler,
+            profiles=profiles,
+        )
+        paths = write_benchmark(out, result)
+    for path in paths:
         typer.echo(f"wrote {path}")
-    typer.echo(f"{result.info['simulated tests']} tests in {result.wall_s:.1f} s")
+    typer.echo(
+        f"{result.info['simulated tests']} tests in {result.wall_s:.1f} s; {progress.done_line()}"
+    )

@@ -7,14 +7,20 @@ from typing import Annotated
 
 import typer
 
+from workbench.cli.options import Force, output_option
+
 
 def calibrate(
     campaign: Annotated[Path, typer.Argument(help="A campaign folder with nominal tests.")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Settings TOML file to write.")],
-    force: Annotated[bool, typer.Option("--force", help="Replace an existing file.")] = False,
+    out: Annotated[Path, output_option("Settings TOML file to write.", "--out")],
+    force: Force = False,
     target: Annotated[
         float | None,
-        typer.Option(help="Expected false alarms per firing, all residuals together."),
+        typer.Option(
+            metavar="FLOAT",
+            help="Expected false alarms per firing, all residuals together "
+            "(default: target_false_alarms of the default settings, 0.05).",
+        ),
     ] = None,
 ) -> None:
     """Identify c0, noise sigmas, mu0, delta, lambda and redline bands on the nominal tests."""
@@ -31,7 +37,10 @@ def calibrate(
     base = default_settings()
     if target is not None:
         base = base.with_general(target_false_alarms=target)
-    settings, ids = calibrate_campaign(campaign, base=base)
+    from workbench.cli import progress
+
+    with progress.work("calibrating on the nominal tests"):
+        settings, ids = calibrate_campaign(campaign, base=base)
     save_settings(settings, out)
     typer.echo(f"calibrated on {len(ids)} nominal test(s): {', '.join(ids)}")
     typer.echo(f"wrote {out} (settings {settings_hash(settings)})")

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from workbench.cli.options import Scheduler, Workers, check_workers
+from workbench.cli.options import Force, Scheduler, Workers, check_workers, output_option
 
 #: The files ``sweep`` writes into OUT; none is replaced without ``--force``.
 SWEEP_OUTPUTS = ("sweep.csv", "sweep_summary.csv", "sweep.png")
@@ -20,24 +20,28 @@ def sweep(
         typer.Option(help="Base settings TOML (default: calibrated on the nominal tests)."),
     ] = None,
     lambdas: Annotated[
-        str, typer.Option("--lambda", help="CUSUM thresholds lambda, comma-separated.")
+        str,
+        typer.Option("--lambda", metavar="LIST", help="CUSUM thresholds lambda, comma-separated."),
     ] = "2,5,10,20,50,100",
     deltas: Annotated[
-        str, typer.Option("--delta", help="CUSUM drifts delta in noise sigmas, comma-separated.")
+        str,
+        typer.Option(
+            "--delta", metavar="LIST", help="CUSUM drifts delta in noise sigmas, comma-separated."
+        ),
     ] = "0.5,1,2",
-    out: Annotated[Path, typer.Option(help="Output folder (sweep.csv, summary, plot).")] = Path(
-        "sweep"
-    ),
+    out: Annotated[
+        Path, output_option("Output folder (sweep.csv, sweep_summary.csv, sweep.png).", "--out")
+    ] = Path("sweep"),
     workers: Workers = None,
     scheduler: Scheduler = None,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace the results of an earlier sweep in OUT.")
-    ] = False,
+    force: Force = False,
 ) -> None:
-    """Run every test of CAMPAIGN at each (lambda, delta) and tabulate annotated faults
-    detected against alarm events per nominal firing."""
+    """Trade detection against false alarms over a CUSUM grid. Every test of CAMPAIGN runs at
+    each (lambda, delta); annotated faults detected are tabulated against alarm events per
+    nominal firing."""
     from workbench.bench.sweep import parse_grid, run_sweep
     from workbench.checks import in_range
+    from workbench.cli import progress
     from workbench.io.atomic import refuse_overwrite_in
 
     refuse_overwrite_in(out, SWEEP_OUTPUTS, force)
@@ -47,9 +51,11 @@ def sweep(
         for value in grid:
             in_range(value, name, 1e-6, 1e6)
     check_workers(workers)
-    summary, paths = run_sweep(
-        campaign, settings, grid_l, grid_d, out, workers=workers, scheduler=scheduler
-    )
+    with progress.work("loading, calibrating"):
+        summary, paths = run_sweep(
+            campaign, settings, grid_l, grid_d, out, workers=workers, scheduler=scheduler
+        )
     typer.echo(summary)
     for p in paths:
         typer.echo(f"wrote {p}")
+    typer.echo(progress.done_line())
