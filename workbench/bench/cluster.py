@@ -186,6 +186,7 @@ def _run_serial(
     fn: Callable[[T], R], items: Sequence[T], progress: Progress | None = None
 ) -> list[R]:
     report = _progress(progress)
+    report(0, len(items))
     results = []
     for item in items:
         results.append(fn(item))
@@ -236,6 +237,7 @@ def _run_on_client(
             ) from None
     # pure=False: every item is its own task even if two items compare equal.
     futures = client.map(_run_shipped, payloads, pure=False)
+    report(0, n)
     results: dict[int, R] = {}
     pending = set(range(n))
     start = last_worker = time.monotonic()

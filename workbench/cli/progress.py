@@ -66,7 +66,7 @@ class Reporter:
         if self._bar is None:
             return
         self._end_phase()
-        self._phase = self._bar.add_task(label, total=None)
+        self._phase = self._bar.add_task(label, total=None, count="")
 
     def _end_phase(self) -> None:
         if self._bar is not None and self._phase is not None:
@@ -79,12 +79,12 @@ class Reporter:
             return
         if label not in self._tasks:
             self._end_phase()
-            self._tasks[label] = self._bar.add_task(label, total=total)
-        self._bar.update(self._tasks[label], completed=done, total=total)
+            self._tasks[label] = self._bar.add_task(label, total=total, count="")
+        self._bar.update(self._tasks[label], completed=done, total=total, count=f"{done}/{total}")
 
     def jobs(self, done: int, total: int) -> None:
         """Callback for :func:`workbench.bench.cluster.run_jobs`: ``done`` of ``total`` jobs."""
-        self.count("jobs", done, total)
+        self.count("jobs finished", done, total)
 
     def steps(self, label: str) -> Any:
         """``progress(steps, total) -> steps`` for library loops that take an iterator wrapper
@@ -114,7 +114,6 @@ def work(label: str) -> Iterator[Reporter]:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
-        MofNCompleteColumn,
         Progress,
         SpinnerColumn,
         TextColumn,
@@ -125,7 +124,7 @@ def work(label: str) -> Iterator[Reporter]:
         SpinnerColumn(finished_text="✓"),
         TextColumn("{task.description}"),
         BarColumn(),
-        MofNCompleteColumn(),
+        TextColumn("{task.fields[count]}"),
         TimeElapsedColumn(),
         console=Console(stderr=True),
         transient=True,
