@@ -1,0 +1,102 @@
+"""Progress: jobs report as they finish; a display on a terminal's standard error only."""
+
+from __future__ import annotations
+
+import os
+import pty
+import subprocess
+import sys
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from workbench.bench.cluster import reporting, run_jobs
+from workbench.cli import progress
+from workbench.cli.main import app
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def test_serial_jobs_report_each_finished_job() -> None:
+    seen: list[tuple[int, int]] = []
+    out = run_jobs(_square, [1, 2, 3], workers=0, progress=lambda d, n: seen.append((d, n)))
+    assert out == [1, 4, 9]
+    assert seen == [(0, 3), (1, 3), (2, 3), (3, 3)]
+
+
+def test_an_enclosing_reporting_block_is_told_when_no_callback_is_given() -> None:
+    seen: list[tuple[int, int]] = []
+    with reporting(lambda d, n: seen.append((d, n))):
+        run_jobs(_square, [5, 6], workers=0)
+    run_jobs(_square, [7], workers=0)  # outside the block: nobody is told
+    assert seen == [(0, 2), (1, 2), (2, 2)]
+
+
+def test_dask_jobs_report_as_they_finish() -> None:
+    seen: list[tuple[int, int]] = []
+    out = run_jobs(_square, [1, 2, 3], workers=1, progress=lambda d, n: seen.append((d, n)))
+    assert out == [1, 4, 9]
+    assert seen[0] == (0, 3) and seen[-1] == (3, 3)
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen)
+
+
+def test_nothing_is_drawn_when_stderr_is_not_a_terminal(tmp_path: Path) -> None:
+    result = CliRunner().invoke(app, ["simulate", str(tmp_path / "c"), "--duration", "1"])
+    assert result.exit_code == 0, result.output
+    assert result.stderr == ""
+    assert not progress.enabled()
+    with progress.work("anything") as report:  # a silent reporter: every call is a no-op
+        report.phase("next")
+        report.jobs(1, 2)
+        assert list(report.steps("tests")(iter([0, 1]), 2)) == [0, 1]
+
+
+def _stderr_on_a_terminal(args: list[str], cwd: Path) -> tuple[int, str, str]:
+    """Run ``workbench ARGS`` with standard error on a pseudo-terminal (stdout on a pipe)."""
+    leader, follower = pty.openpty()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "100"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "workbench.cli.main", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=follower,
+        env=env,
+    )
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            data = os.read(leader, 65536)
+        except OSError:  # the terminal closed: the process has exited
+            break
+        if not data:
+            break
+        chunks.append(data)
+    out = proc.stdout.read().decode() if proc.stdout else ""
+    code = proc.wait(timeout=120)
+    os.close(leader)
+    return code, out, b"".join(chunks).decode(errors="replace")
+
+
+def test_a_terminal_gets_the_display_and_quiet_removes_it(tmp_path: Path) -> None:
+    args = ["-n", "2", "--duration", "1", "--rate", "100"]
+    code, out, err = _stderr_on_a_terminal(["simulate", "c", *args], tmp_path)
+    assert code == 0, err
+    assert "simulating 2 test(s)" in err
+    assert "wrote 2 tests" in out and "done in" in out and "simulating" not in out
+    code, out, err = _stderr_on_a_terminal(["simulate", "q", *args, "--quiet"], tmp_path)
+    assert code == 0, err
+    assert err == "" and "wrote 2 tests" in out
+
+
+def test_quiet_is_accepted_before_or_after_the_command(tmp_path: Path) -> None:
+    for k, args in enumerate((["--quiet", "info"], ["info", "--quiet"], ["-q", "info"])):
+        result = CliRunner().invoke(app, [*args, str(tmp_path / f"none{k}")])
+        assert result.exit_code == 2 and "no such" in result.stderr.lower(), result.output
+        assert progress.quiet()
+    CliRunner().invoke(app, ["info", str(tmp_path / "none")])
+    assert not progress.quiet()  # one command's --quiet does not outlive it
