@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import os
 import pty
-import subprocess
 import sys
+import threading
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from workbench.bench.cluster import reporting, run_jobs
 from workbench.cli import progress
 from workbench.cli.main import app
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _square(x: int) -> int:
@@ -55,40 +54,51 @@ def test_nothing_is_drawn_when_stderr_is_not_a_terminal(tmp_path: Path) -> None:
         assert list(report.steps("tests")(iter([0, 1]), 2)) == [0, 1]
 
 
-def _stderr_on_a_terminal(args: list[str], cwd: Path) -> tuple[int, str, str]:
-    """Run ``workbench ARGS`` with standard error on a pseudo-terminal (stdout on a pipe)."""
+def _stderr_on_a_terminal(
+    args: list[str], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> tuple[int, str, str]:
+    """Run ``workbench ARGS`` in this process with standard error on a pseudo-terminal."""
     leader, follower = pty.openpty()
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "100"}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "workbench.cli.main", *args],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=follower,
-        env=env,
-    )
-    os.close(follower)
-    chunks = []
-    while True:
-        try:
-            data = os.read(leader, 65536)
-        except OSError:  # the terminal closed: the process has exited
-            break
-        if not data:
-            break
-        chunks.append(data)
-    out = proc.stdout.read().decode() if proc.stdout else ""
-    code = proc.wait(timeout=120)
-    os.close(leader)
-    return code, out, b"".join(chunks).decode(errors="replace")
+    chunks: list[bytes] = []
+
+    def drain() -> None:
+        while True:
+            try:
+                data = os.read(leader, 65536)
+            except OSError:  # the terminal closed
+                return
+            if not data:
+                return
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    terminal = os.fdopen(follower, "w", buffering=1, encoding="utf-8")
+    monkeypatch.setattr(sys, "stderr", terminal)
+    monkeypatch.setenv("COLUMNS", "100")
+    try:
+        app(args, prog_name="workbench", standalone_mode=False)
+        code = 0
+    except SystemExit as e:  # pragma: no cover - an error would end here
+        code = int(e.code or 0)
+    finally:
+        monkeypatch.setattr(sys, "stderr", sys.__stderr__)
+        terminal.close()
+        reader.join(timeout=10)
+        os.close(leader)
+    return code, capsys.readouterr().out, b"".join(chunks).decode(errors="replace")
 
 
-def test_a_terminal_gets_the_display_and_quiet_removes_it(tmp_path: Path) -> None:
+def test_a_terminal_gets_the_display_and_quiet_removes_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
     args = ["-n", "2", "--duration", "1", "--rate", "100"]
-    code, out, err = _stderr_on_a_terminal(["simulate", "c", *args], tmp_path)
+    code, out, err = _stderr_on_a_terminal(["simulate", "c", *args], monkeypatch, capsys)
     assert code == 0, err
     assert "simulating 2 test(s)" in err
     assert "wrote 2 tests" in out and "done in" in out and "simulating" not in out
-    code, out, err = _stderr_on_a_terminal(["simulate", "q", *args, "--quiet"], tmp_path)
+    code, out, err = _stderr_on_a_terminal(["simulate", "q", *args, "-q"], monkeypatch, capsys)
     assert code == 0, err
     assert err == "" and "wrote 2 tests" in out
 
