@@ -175,6 +175,7 @@ _register()
 
 def main() -> None:  # pragma: no cover - console-script shim
     signals.install()
+    progress.start_clock(process=True)
     app(prog_name="workbench")
 
 

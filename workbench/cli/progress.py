@@ -136,12 +136,31 @@ def work(label: str) -> Iterator[Reporter]:
 
 
 _started = time.perf_counter()
+_pinned = False
 
 
-def start_clock() -> None:
-    """Mark the start of the command (called before the command's own imports run)."""
-    global _started
-    _started = time.perf_counter()
+def _process_age_s() -> float:
+    """Seconds since this process started (Linux ``/proc``; 0 where it cannot be read)."""
+    import os
+
+    try:
+        with open("/proc/self/stat", encoding="ascii") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        with open("/proc/uptime", encoding="ascii") as f:
+            uptime_s = float(f.read().split()[0])
+        return max(0.0, uptime_s - int(fields[19]) / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def start_clock(*, process: bool = False) -> None:
+    """Mark the start of the command: now, or with ``process=True`` when this process started
+    (the interpreter and the imports included; then later calls leave it alone)."""
+    global _started, _pinned
+    if process:
+        _started, _pinned = time.perf_counter() - _process_age_s(), True
+    elif not _pinned:
+        _started = time.perf_counter()
 
 
 def elapsed_s() -> float:
