@@ -18,6 +18,7 @@ import rerun as rr
 
 from workbench.record import TestRecord
 from workbench.replay import layout
+from workbench.sources import DEFAULTS_LABEL
 from workbench.vocabulary import fault_text, nominal_text
 
 __all__ = [
@@ -27,7 +28,11 @@ __all__ = [
     "log_test",
     "log_settings",
     "log_provenance",
+    "UNCALIBRATED",
 ]
+
+#: Where the settings came from when there was nothing to calibrate them on.
+UNCALIBRATED = DEFAULTS_LABEL
 
 
 @functools.cache
@@ -113,10 +118,12 @@ def log_test(rec: rr.RecordingStream, record: TestRecord, file: str = "") -> Non
 
 
 def log_settings(rec: rr.RecordingStream, label: str, source: str, digest: str, text: str) -> None:
-    """Property ``settings_<label>`` and the full settings TOML as a static document."""
-    rec.send_property(
-        f"settings_{layout.part(label)}", rr.AnyValues(**_clean({"source": source, "hash": digest}))
-    )
+    """Property ``settings_<label>`` and the full settings TOML as a static document; default
+    settings used for want of a nominal test are flagged ``calibrated = false``."""
+    values: dict[str, object] = {"source": source, "hash": digest}
+    if source == UNCALIBRATED:
+        values["calibrated"] = False
+    rec.send_property(f"settings_{layout.part(label)}", rr.AnyValues(**_clean(values)))
     rec.log(
         f"/settings/{layout.part(label)}",
         rr.TextDocument(
