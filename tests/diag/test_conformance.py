@@ -116,7 +116,7 @@ def test_missing_sample_neither_raises_nor_flags(name, synth, settings):
     nan_any = np.zeros(synth.n_samples, bool)
     for c in build(name, "V2", settings).channels:
         nan_any |= np.isnan(holes[c])
-    armed = synth.t >= settings.general.start_s
+    armed = synth.t >= float(tr.info.get("armed_at_s", settings.general.start_s))
     idx = np.flatnonzero(nan_any & armed)
     assert idx.size > 10
     assert np.all(tr.status[idx] == Status.MISSING)
@@ -140,8 +140,16 @@ def test_p1_below_p2_is_reported_not_propagated(name, synth, settings):
 
 @pytest.mark.parametrize("name", cusum_names())
 def test_warmup_before_arming(name, synth, settings):
+    """WARMUP before start_s and while the branch settles and the reference is identified;
+    every sample is used from the arming time on (a steady branch settles before the
+    bound)."""
     tr = build(name, "T", settings).run(synth)
     before = synth.t < settings.general.start_s
+    if "armed_by" in tr.info:  # the diagnosers that identify the test's own reference
+        armed_at = float(tr.info["armed_at_s"])
+        assert tr.info["armed_by"] == "settled"
+        assert settings.general.start_s < armed_at < settings.general.start_s + 6.0
+        before = synth.t <= armed_at
     assert np.all(tr.status[before] == Status.WARMUP)
     assert not tr.flag[before].any() and np.all(tr.s1[before] == 0.0)
     assert np.all(tr.status[~before] == Status.OK)
@@ -189,8 +197,13 @@ def test_update_with_absent_channels(name, synth, settings):
     """A sample without the diagnoser's channels (a dropped message) is MISSING, never an
     exception; the next full samples carry on."""
     d = build(name, "V3", settings)
-    full = {c: synth[c][5000] for c in synth.channels if c.startswith("V3.")}
-    d.update(3.0, full)
-    step = d.update(3.001, {})
+    own = [c for c in synth.channels if c.startswith("V3.")]
+    i = 0
+    while True:  # stream until armed (past start_s, settled, reference identified)
+        step = d.update(synth.t[i], {c: synth[c][i] for c in own})
+        i += 1
+        if step.status == Status.OK:
+            break
+    step = d.update(synth.t[i], {})
     assert step.status == Status.MISSING and not step.flag
-    assert d.update(3.002, full).status == Status.OK
+    assert d.update(synth.t[i + 1], {c: synth[c][i + 1] for c in own}).status == Status.OK

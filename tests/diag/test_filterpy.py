@@ -58,6 +58,13 @@ def _jac_kfp(x, q, p1, dt, b, sig_q, sig_p1, qd):
     return F, Q
 
 
+def _plain_ekf(s, name, sec):
+    """Settings that run the filter as a plain EKF: the reference window opens at start_s
+    and never ends, so the parameter state is never frozen (the freeze is tested on its own
+    in ``test_parameter_frozen_after_the_reference_window``)."""
+    return s.with_section(name, sec, settle_max_s=0.0, ref_s=math.inf)
+
+
 def _drive(ekf, x0, P0, z, R, steps):
     """Run filterpy over the samples; returns prior estimate, prior var, innovation, S, x1, P11."""
     ekf.x = np.array([[x0[0]], [x0[1]]])
@@ -78,7 +85,7 @@ def _drive(ekf, x0, P0, z, R, steps):
 @pytest.mark.parametrize("rate_hz", [1000.0, 100.0])
 def test_kfp_matches_filterpy(rate_hz, make_synth):
     rec = make_synth(n=int(6 * rate_hz), rate_hz=rate_hz, sections=("V2",), seed=2)
-    s = default_settings(rate_hz)
+    s = _plain_ekf(default_settings(rate_hz), "KF-P", "V2")
     k = s.get("KF-P", "V2")
     tr = build("KF-P", "V2", s).run(rec)
     q, p1, p2, t = rec["V2.Q"], rec["V2.P1"], rec["V2.P2"], rec.t
@@ -117,7 +124,7 @@ def _fx_kft(rho_v):
 @pytest.mark.parametrize("rate_hz", [1000.0, 100.0])
 def test_kft_matches_filterpy(rate_hz, make_synth):
     rec = make_synth(n=int(10 * rate_hz), rate_hz=rate_hz, sections=("M",), seed=4)
-    s = default_settings(rate_hz)
+    s = _plain_ekf(default_settings(rate_hz), "KF-T", "M")
     k = s.get("KF-T", "M")
     tr = build("KF-T", "M", s).run(rec)
     t = rec.t
@@ -149,8 +156,9 @@ def test_kft_matches_filterpy(rate_hz, make_synth):
         g = [dinput(0, 1e-6), dinput(1, 1e-3), dinput(2, 1e-3)]
         var_u = [k.sigma_q**2, k.sigma_t_in**2, k.sigma_t_wall**2]
         q00 = sum(gi * gi * v for gi, v in zip(g, var_u, strict=True)) + k.qt**2 * dt
-        # H's random walk is fast outside the arming window, slow inside (both covered here)
-        qh = k.qh if window.start_s <= t[i] < window.stop_s else k.qh_warmup
+        # H's random walk is fast until the first sample of the arming window, slow from the
+        # next one (the reference window of the kernel's schedule; both covered here)
+        qh = k.qh if window.start_s <= t[i - 1] < window.stop_s else k.qh_warmup
         return u, F, np.diag([q00, qh**2 * dt])
 
     ref = _drive(
@@ -197,3 +205,23 @@ def test_kfp_discretisation_stable_and_accurate(dt):
         assert abs(p2_euler - p2_eq) > 1e4
     # at equilibrium the step is exact for any dt
     assert kfp_predict(p2_eq, d, q, p1, b, 0.05)[0] == pytest.approx(p2_eq, abs=1e-6)
+
+
+@pytest.mark.parametrize(("name", "sec", "x1"), [("KF-P", "V2", "d"), ("KF-T", "M", "H")])
+def test_parameter_frozen_after_the_reference_window(name, sec, x1, make_synth):
+    """Once armed, d (KF-P) and H (KF-T) stay at the test's reference, the mean of their
+    estimate over the reference window, with zero variance: no state can follow a
+    persistent failure away."""
+    rec = make_synth(n=12_000, rate_hz=1000.0, sections=(sec,), seed=3)
+    s = default_settings(1000.0)
+    tr = build(name, sec, s).run(rec)
+    k = s.get(name, sec)
+    t_arm = float(tr.info["armed_at_s"])
+    after = rec.t >= t_arm
+    assert after.sum() > 1000
+    est = tr.extra[x1]
+    assert np.all(est[after] == tr.info["reference"])
+    assert np.all(tr.extra[f"var_{x1}"][after] == 0.0)
+    window = (rec.t < t_arm) & (rec.t >= t_arm - k.ref_s)
+    # the reference is the mean of the estimate over the window (to the sample at its ends)
+    np.testing.assert_allclose(tr.info["reference"], np.mean(est[window]), rtol=1e-4)

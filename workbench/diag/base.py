@@ -43,6 +43,7 @@ class Status(IntEnum):
     MISSING = 1  # an input sample is NaN: the step is skipped (prediction only), no flag change
     NO_ROOT = 2  # P1 <= P2: no real square root in the orifice law; the sample is not used
     WARMUP = 3  # before the diagnoser is armed (before its start time or while converging)
+    HELD = 4  # the measurement repeats its previous value (a held sample): prediction only
 
 
 class Step(NamedTuple):

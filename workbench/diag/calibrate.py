@@ -3,7 +3,8 @@ nominal firing interval").
 
 On the armed steady-state interval of each nominal test and for each branch:
 
-1. sensor noise sigmas from first differences (robust: 1.4826 MAD / sqrt 2); a channel with
+1. sensor noise sigmas from first differences of each channel's fresh samples (held samples
+   of a multi-rate export left out; robust: 1.4826 MAD / sqrt 2); a channel with
    no valid sample or a zero estimate (constant, stuck) is an error naming it;
 2. each diagnoser's own hook (:meth:`~workbench.diag.base.Diagnoser.calibrate`): ``c0`` by
    closed-form least squares of ``y = h c`` (``c_ref = c0`` unless the campaign's
@@ -36,6 +37,7 @@ from workbench.diag.run import run_diagnosers
 from workbench.diag.settings import Settings, check_settings, default_settings
 from workbench.diag.settings_base import POSITIVE
 from workbench.errors import WorkbenchError
+from workbench.rates import channel_rate
 from workbench.record import TestRecord
 
 if TYPE_CHECKING:
@@ -47,6 +49,7 @@ __all__ = [
     "calibrate_on_nominal",
     "calibration_report",
     "noise_sigma",
+    "fresh_noise_sigma",
 ]
 
 #: ``[reference.<section>]`` keys calibration reads; each must be a positive finite number.
@@ -55,10 +58,22 @@ REFERENCE_KEYS = ("c0", "wave_speed_m_s", "volume2_m3", "density_kg_m3")
 
 def noise_sigma(x: np.ndarray) -> float:
     """White-noise std estimated from first differences, robust to steps: 1.4826 MAD / sqrt 2."""
-    d = np.diff(x[np.isfinite(x)])
+    return _mad_sigma(np.diff(x[np.isfinite(x)]))
+
+
+def _mad_sigma(d: np.ndarray) -> float:
     if d.size < 4:
         return float("nan")
     return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(2.0))
+
+
+def fresh_noise_sigma(windows: Sequence[TestRecord], channel: str) -> float:
+    """White-noise std of one channel over several tests, from the first differences of its
+    **fresh** samples only (:mod:`workbench.rates`: a channel held on a faster grid repeats
+    each acquisition; its differences over held samples are zero and say nothing about the
+    noise). Differences never span two tests."""
+    diffs = [np.diff(w[channel][channel_rate(w, channel).fresh]) for w in windows if channel in w]
+    return _mad_sigma(np.concatenate(diffs) if diffs else np.zeros(0))
 
 
 def _window(rec: TestRecord, settings: Settings) -> TestRecord:
@@ -83,13 +98,16 @@ def _check_reference(reference: Mapping[str, Mapping[str, float]]) -> None:
                     raise WorkbenchError(None, f"[reference.{sec}] {key}: {problem}")
 
 
-def _noise(sec: str, data: Mapping[str, np.ndarray], ids: Sequence[str]) -> dict[str, float]:
-    """Each signal's noise sigma; an unusable one (no valid samples, or a zero estimate: a
-    constant or stuck channel) is an error naming the channel and the tests."""
+def _noise(
+    sec: str, windows: Sequence[TestRecord], names: Iterable[str], ids: Sequence[str]
+) -> dict[str, float]:
+    """Each signal's noise sigma on its fresh samples; an unusable one (no valid samples, or
+    a zero or non-finite estimate: a constant or stuck channel) is an error naming the channel
+    and the tests."""
     sig = {}
-    for name, v in data.items():
-        sigma = noise_sigma(v)
+    for name in names:
         channel = branch_channel(sec, name)
+        sigma = fresh_noise_sigma(windows, channel)
         if not math.isfinite(sigma):
             raise WorkbenchError(
                 None, f"{channel}: no valid samples in the armed window of {_tests(ids)}"
@@ -146,7 +164,7 @@ def calibrate(
         nominal = NominalBranch(
             section=sec,
             data=data,
-            sigma=_noise(sec, data, ids),
+            sigma=_noise(sec, windows, data, ids),
             reference=reference.get(sec, {}),
             windows=windows,
             test_ids=tuple(ids),
@@ -168,11 +186,17 @@ def _calibrate_residuals(
     s: Settings, recs: list[TestRecord], windows: Sequence[TestRecord], delta_sigma: float
 ) -> Settings:
     residuals: dict[tuple[str, str], list[np.ndarray]] = {}
+    refs: dict[tuple[str, str], list[float]] = {}
     for rec in recs:
         for tr in run_diagnosers(rec, s, diagnosers=cusum_names(s.diagnosers)):
+            # monitoring samples only: the residual against the test's own reference
             r = tr.residual[(tr.status == Status.OK) & np.isfinite(tr.residual)]
             if r.size > 10:
                 residuals.setdefault((tr.diagnoser, tr.section), []).append(r)
+            ref = float(tr.info.get("reference", math.nan))
+            if math.isfinite(ref):
+                refs.setdefault((tr.diagnoser, tr.section), []).append(ref)
+    s = _calibrate_references(s, refs)
     for (name, sec), parts in residuals.items():
         cls = REGISTRY[name]
         r = _cat(parts)
@@ -180,6 +204,13 @@ def _calibrate_residuals(
         max_lag = cls.long_run_lag(cur, s.general.rate_hz)
         slr = max(long_run_sigma(p, max_lag) for p in parts)
         sig = cls.residual_noise(cur, sec, r, windows)
+        for key, value in (("sigma", sig), ("sigma_lr", slr)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise WorkbenchError(
+                    None,
+                    f"{name}/{sec}: residual {key} = {value:g} on the nominal tests (the "
+                    f"channels {', '.join(cls.signals)} of {sec} carry no usable noise)",
+                )
         # uncertainty of mu0 on a new test: spread of the per-test means (when there are
         # several tests) plus the standard error of the pooled mean
         means = np.array([p.mean() for p in parts])
@@ -194,6 +225,26 @@ def _calibrate_residuals(
             delta=delta_sigma * sig,
             mu0_se=mu0_se,
         )
+    return s
+
+
+#: Smallest relative spread of the per-test references written (a single nominal test, or
+#: references identical to the digit, would otherwise give a zero spread).
+MIN_REF_SPREAD = 1e-3
+
+
+def _calibrate_references(s: Settings, refs: Mapping[tuple[str, str], list[float]]) -> Settings:
+    """The archive's nominal reference (the mean of the per-test references identified on the
+    nominal tests) and its relative spread (their std, ``MIN_REF_SPREAD`` at least), for the
+    between-test check of each diagnoser that identifies its own reference."""
+    for (name, sec), values in refs.items():
+        field = getattr(REGISTRY[name], "reference_field", None)
+        if field is None or not values:
+            continue
+        v = np.asarray(values)
+        mean = float(np.mean(v))
+        spread = float(np.std(v, ddof=1)) / abs(mean) if v.size > 1 and mean else 0.0
+        s = s.with_section(name, sec, **{field: mean, "ref_spread": max(spread, MIN_REF_SPREAD)})
     return s
 
 

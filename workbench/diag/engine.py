@@ -17,7 +17,7 @@ import numpy as np
 from workbench.channels import branch_channel
 from workbench.diag import kernels as k
 from workbench.diag.base import SAMPLE_FIELDS, Diagnoser, Status, Step, Trace
-from workbench.diag.settings_base import CusumSettings, General
+from workbench.diag.settings_base import CusumSettings, General, ReferenceSettings
 from workbench.diag.slots import Layout
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
@@ -71,6 +71,12 @@ class KernelDiagnoser(Diagnoser[C]):
     prm_layout: ClassVar[Layout]
     step_kernel: ClassVar[Callable[..., None]]
     run_kernel: ClassVar[Callable[..., None]]
+    #: Settings field holding the archive's nominal value of the parameter each test
+    #: identifies as its own reference (``c_ref``, ``d0``, ``H0``), and its name in reports.
+    reference_field: ClassVar[str | None] = None
+    reference_name: ClassVar[str] = ""
+    #: Offset of the arming block in the state vector.
+    arm_offset: ClassVar[int] = k.X_KF_ARM
 
     def __init__(self, section: str, settings: C, general: General | None = None) -> None:
         super().__init__(section, settings, general)
@@ -89,6 +95,10 @@ class KernelDiagnoser(Diagnoser[C]):
         prm[k.P_MU0], prm[k.P_DELTA], prm[k.P_LAM] = s.mu0, s.delta, s.lambda_
         prm[k.P_PERSIST], prm[k.P_START], prm[k.P_STOP] = s.persist_s, g.start_s, g.stop_s
         prm[k.P_SIGMA] = s.sigma
+        if isinstance(s, ReferenceSettings):
+            lay = self.prm_layout
+            for slot in k.ARM_SLOTS:
+                prm[lay[slot]] = float(getattr(s, slot))
         return prm
 
     def _init_state(self) -> None:
@@ -118,7 +128,44 @@ class KernelDiagnoser(Diagnoser[C]):
         out = np.empty((k.N_OUT, record.n_samples))
         inputs = [record[c] for c in self.channels]
         type(self).run_kernel(self._state, self._prm, record.t, *inputs, out)
-        return self._trace(record.t, out)
+        trace = self._trace(record.t, out)
+        trace.info = {**trace.info, **self.reference_info()}
+        return trace
+
+    def reference_info(self) -> dict[str, float | str]:
+        """The test's own reference as identified so far and the between-test check against
+        the archive: ``reference`` (NaN before the reference window ended), ``armed_at_s``,
+        ``armed_by`` (``settled`` or ``bound``), ``reference_dev`` (relative deviation from
+        the archive's nominal value), ``reference_z`` (in units of the archive's spread of
+        per-test references), ``between_test`` (one sentence) and ``between_test_outside``
+        (1.0 when the deviation exceeds 3 spreads)."""
+        if self.reference_field is None:
+            return {}
+        st = self._state
+        ka = self.arm_offset
+        if st[ka + k.A_PHASE] != k.PH_MONITOR:
+            return {"reference": float("nan"), "armed_at_s": float("nan"), "armed_by": "never"}
+        ref = float(st[ka + k.A_REF])
+        nominal = float(getattr(self.settings, self.reference_field))
+        spread = float(getattr(self.settings, "ref_spread", 0.0))
+        dev = ref / nominal - 1.0 if nominal else float("nan")
+        z = dev / spread if spread > 0.0 else float("nan")
+        where = "above" if dev >= 0 else "below"
+        sentence = (
+            f"{self.reference_name} on {self.section} is {abs(dev) * 100:.1f} % {where} the "
+            "archive's nominal"
+        )
+        if spread > 0.0:
+            sentence += f" ({abs(z):.1f} x its spread of {spread * 100:.1f} %)"
+        return {
+            "reference": ref,
+            "armed_at_s": float(st[ka + k.A_TARMED]),
+            "armed_by": "bound" if st[ka + k.A_BOUND] > 0.5 else "settled",
+            "reference_dev": dev,
+            "reference_z": z,
+            "between_test": sentence,
+            "between_test_outside": 1.0 if abs(z) > 3.0 else 0.0,
+        }
 
     def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
         s, g = self.settings, self.general

@@ -43,8 +43,9 @@ OUT_X1, OUT_X1VAR = OUT.indices("x1", "x1var")
 N_OUT = OUT.size
 
 # Status codes, read off the enum (floats in the output row, ints in the redline status array)
-OK, MISSING, NO_ROOT, WARMUP = (float(s) for s in (Status.OK, Status.MISSING,
-                                                   Status.NO_ROOT, Status.WARMUP))  # fmt: skip
+OK, MISSING, NO_ROOT, WARMUP, HELD = (float(s) for s in (Status.OK, Status.MISSING,
+                                                         Status.NO_ROOT, Status.WARMUP,
+                                                         Status.HELD))  # fmt: skip
 OK_CODE, MISSING_CODE, WARMUP_CODE = int(Status.OK), int(Status.MISSING), int(Status.WARMUP)
 
 #: Smallest pressure drop used inside the orifice law [Pa] (keeps the Jacobian finite).
@@ -104,18 +105,96 @@ def store_column(out: np.ndarray, i: int, buf: np.ndarray) -> None:
         out[j, i] = buf[j]
 
 
+# --- arming on a settled branch, then a reference window (shared by PI, KF-P, KF-T) -------
+#: Parameter slots of the arming rule (in each diagnoser's own block, read by name).
+ARM_SLOTS = ("settle_s", "settle_tol", "settle_max_s", "ref_s")
+#: State block of the arming rule: phase (0 waiting for start_s, 1 settling, 2 reference
+#: window, 3 monitoring), the last checkpoint (time, estimate), the reference window's start,
+#: sum and count, the reference, the time monitoring began and whether the bound armed it.
+ARM_STATE = Block(
+    "arming",
+    ("phase", "t_ck", "est_ck", "t_ref0", "ref_sum", "ref_n", "ref", "t_armed", "bound"),
+)
+_ARM = Layout("arming state", ARM_STATE)
+A_PHASE, A_TCK, A_ESTCK, A_TREF0, A_SUM, A_N, A_REF, A_TARMED, A_BOUND = _ARM.indices(
+    *ARM_STATE.slots
+)
+N_ARM = len(ARM_STATE)
+PH_WAIT, PH_SETTLE, PH_REF, PH_MONITOR = 0.0, 1.0, 2.0, 3.0
+
+
+@njit(cache=True, nogil=True)
+def arming_advance(
+    state: np.ndarray, ka: int, prm: np.ndarray, kp: int, t: float, est: float, used: bool
+) -> bool:
+    """Advance the arming phase stored at ``state[ka:]`` at test time ``t`` [s] with the
+    diagnoser's current parameter estimate ``est`` (``used``: this sample updated it).
+
+    Settling: every ``settle_s`` seconds the estimate is compared with the previous
+    checkpoint; the branch has settled when the relative change is at most ``settle_tol``, or
+    at the latest ``settle_max_s`` after ``start_s`` (the bound). The reference is then the
+    mean estimate over the next ``ref_s`` seconds. Returns True on the sample that ends the
+    reference window (the caller freezes its parameter there; monitoring starts after it).
+    """
+    if t < prm[P_START]:
+        for j in range(N_ARM):
+            state[ka + j] = 0.0
+        return False
+    ph = state[ka + A_PHASE]
+    if ph == PH_MONITOR or t >= prm[P_STOP] or math.isnan(est):
+        return False
+    if ph == PH_WAIT:
+        ph = PH_SETTLE
+        state[ka + A_TCK], state[ka + A_ESTCK] = t, est
+    if ph == PH_SETTLE:
+        if t - prm[P_START] >= prm[kp + 2]:  # the bound: armed although not settled
+            ph, state[ka + A_BOUND], state[ka + A_TREF0] = PH_REF, 1.0, t
+        elif used and t - state[ka + A_TCK] >= prm[kp]:
+            if abs(est - state[ka + A_ESTCK]) <= prm[kp + 1] * abs(est):
+                ph, state[ka + A_TREF0] = PH_REF, t
+            else:
+                state[ka + A_TCK], state[ka + A_ESTCK] = t, est
+    done = False
+    if ph == PH_REF:
+        if used:
+            state[ka + A_SUM] += est
+            state[ka + A_N] += 1.0
+        if t - state[ka + A_TREF0] >= prm[kp + 3] and state[ka + A_N] > 0.0:
+            state[ka + A_REF] = state[ka + A_SUM] / state[ka + A_N]
+            state[ka + A_TARMED] = t
+            ph, done = PH_MONITOR, True
+    state[ka + A_PHASE] = ph
+    return done
+
+
+@njit(cache=True, nogil=True)
+def is_fresh(state: np.ndarray, j: int, v: float) -> bool:
+    """Whether ``v`` is a new acquisition: it differs from the channel's previous valid value
+    (kept at ``state[j]``; NaN before the first). A held export repeats the value exactly."""
+    if math.isnan(v):
+        return False
+    fresh = bool(v != state[j])
+    state[j] = v
+    return fresh
+
+
 # =========================================================================================
 # PI: recursive least squares of c in y = h c (paper section VI.A)
 # =========================================================================================
-PI_PRM = with_cusum("PI parameters", Block("rls", ("c0", "v0", "memory_s", "r", "c_ref")))
+PI_PRM = with_cusum(
+    "PI parameters", Block("rls", ("c0", "v0", "memory_s", "r", "c_ref", *ARM_SLOTS))
+)
 P_C0, P_V0, P_MEM, P_R, P_CREF = PI_PRM.indices("c0", "v0", "memory_s", "r", "c_ref")
+P_PI_ARM = PI_PRM["settle_s"]
 N_PI_P = PI_PRM.size
 PI_X = Layout(
     "PI state",
-    Block("rls", ("c", "v", "t_last", "started", "dt", "lam_f", "t_upd")),
+    Block("rls", ("c", "v", "t_last", "started", "dt", "lam_f", "t_upd", "q_last")),
+    ARM_STATE,
     CUSUM_STATE,
 )
-X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF, X_TUPD = PI_X.indices(*PI_X.blocks[0].slots)
+X_C, X_V, X_TLAST, X_STARTED, X_DT, X_LAMF, X_TUPD, X_QLAST = PI_X.indices(*PI_X.blocks[0].slots)
+X_PI_ARM = PI_X.offset("arming")
 X_PI_CUSUM = PI_X.offset("cusum")
 N_PI_X = PI_X.size
 
@@ -127,24 +206,30 @@ def pi_init(state: np.ndarray, prm: np.ndarray) -> None:
     state[X_V] = prm[P_V0]
     state[X_TLAST] = np.nan
     state[X_DT] = np.nan
+    state[X_QLAST] = np.nan
 
 
 @njit(cache=True, nogil=True)
 def pi_step(
     state: np.ndarray, prm: np.ndarray, t: float, q: float, p1: float, p2: float, out: np.ndarray
 ) -> None:
-    """One RLS step. Inputs: test time t [s], flow q [kg/s], pressures p1, p2 [Pa]."""
+    """One RLS step. Inputs: test time t [s], flow q [kg/s], pressures p1, p2 [Pa].
+
+    The RLS updates on samples with a fresh flow (a held q repeats the same measurement);
+    the residual is ``c - c_ref`` against the test's own reference once armed (the archive's
+    ``c_ref`` before), and the CUSUM runs from the end of the reference window."""
     dt = 0.0 if math.isnan(state[X_TLAST]) else t - state[X_TLAST]
     state[X_TLAST] = t
-    armed = prm[P_START] <= t < prm[P_STOP]
+    fresh_q = is_fresh(state, X_QLAST, q)
     out[OUT_X1] = np.nan
     out[OUT_X1VAR] = q
-    if not armed:
-        cusum_warm(out, state, X_PI_CUSUM)
-    elif math.isnan(q) or math.isnan(p1) or math.isnan(p2):
-        cusum_hold(out, state, X_PI_CUSUM, MISSING)
+    status = OK
+    if math.isnan(q) or math.isnan(p1) or math.isnan(p2):
+        status = MISSING
     elif p1 <= p2:
-        cusum_hold(out, state, X_PI_CUSUM, NO_ROOT)
+        status = NO_ROOT
+    elif not fresh_q:
+        status = HELD
     else:
         y = q
         h = math.sqrt(math.sqrt(math.sqrt(max(q, 0.0)))) * math.sqrt(p1 - p2)  # q^0.125
@@ -168,11 +253,19 @@ def pi_step(
         state[X_V] = v
         state[X_STARTED] = 1.0
         out[OUT_X1] = h
-        r = c - prm[P_CREF]
-        cusum_advance(out, state, X_PI_CUSUM, prm, r, dt)
+    monitoring = state[X_PI_ARM + A_PHASE] == PH_MONITOR
+    arming_advance(state, X_PI_ARM, prm, P_PI_ARM, t, state[X_C], status == OK)
+    ref = state[X_PI_ARM + A_REF] if monitoring else prm[P_CREF]
+    armed = monitoring and prm[P_START] <= t < prm[P_STOP]
+    if not armed:
+        cusum_warm(out, state, X_PI_CUSUM)
+    elif status != OK:
+        cusum_hold(out, state, X_PI_CUSUM, status)
+    else:
+        cusum_advance(out, state, X_PI_CUSUM, prm, state[X_C] - ref, dt)
     out[OUT_EST] = state[X_C]
     out[OUT_VAR] = state[X_V]
-    out[OUT_RES] = state[X_C] - prm[P_CREF]
+    out[OUT_RES] = state[X_C] - ref
     out[OUT_NORM] = out[OUT_RES] / prm[P_SIGMA]
 
 
@@ -197,17 +290,25 @@ def pi_run(
 # =========================================================================================
 KFP_PRM = with_cusum(
     "KF-P parameters",
-    Block("kfp", ("b", "d0", "var_d0", "qd", "sigma_q", "sigma_p1", "r_p2")),
+    Block("kfp", ("b", "d0", "var_d0", "qd", "sigma_q", "sigma_p1", "r_p2", *ARM_SLOTS)),
 )
-P_B, P_D0, P_VARD0, P_QD, P_SIGQ, P_SIGP1, P_RP2 = KFP_PRM.indices(*KFP_PRM.blocks[1].slots)
+P_B, P_D0, P_VARD0, P_QD, P_SIGQ, P_SIGP1, P_RP2 = KFP_PRM.indices(*KFP_PRM.blocks[1].slots[:7])
+P_KFP_ARM = KFP_PRM["settle_s"]
 N_KFP_P = KFP_PRM.size
 # state of both filters: x = [x0, x1], P (symmetric 2x2: P00, P01, P11), held inputs u
+# last raw values of the measurement and the flow (fresh-sample detection: z_last, q_last)
 KF_X = Layout(
     "KF state",
-    Block("kf", ("x0", "x1", "p00", "p01", "p11", "t", "init", "u0", "u1", "u2")),
+    Block("kf", ("x0", "x1", "p00", "p01", "p11", "t", "init", "u0", "u1", "u2", "z_last",
+                 "q_last")),
+    ARM_STATE,
     CUSUM_STATE,
+)  # fmt: skip
+X_X0, X_X1, X_P00, X_P01, X_P11, X_T, X_INIT, X_U0, X_U1, X_U2 = KF_X.indices(
+    *KF_X.blocks[0].slots[:10]
 )
-X_X0, X_X1, X_P00, X_P01, X_P11, X_T, X_INIT, X_U0, X_U1, X_U2 = KF_X.indices(*KF_X.blocks[0].slots)
+X_ZLAST, X_QLASTKF = KF_X.indices("z_last", "q_last")
+X_KF_ARM = KF_X.offset("arming")
 X_KF_CUSUM = KF_X.offset("cusum")
 N_KF_X = KF_X.size
 
@@ -219,6 +320,17 @@ def kf_init(state: np.ndarray) -> None:
     state[X_U0] = np.nan
     state[X_U1] = np.nan
     state[X_U2] = np.nan
+    state[X_ZLAST] = np.nan
+    state[X_QLASTKF] = np.nan
+
+
+@njit(cache=True, nogil=True)
+def kf_freeze(state: np.ndarray) -> None:
+    """End of the reference window: the parameter state x1 is set to the test's reference
+    and frozen (its variance and covariance zero; the caller stops its random walk)."""
+    state[X_X1] = state[X_KF_ARM + A_REF]
+    state[X_P01] = 0.0
+    state[X_P11] = 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -315,9 +427,15 @@ def _held(state: np.ndarray, j: int, v: float) -> tuple[float, bool]:
 def kfp_step(
     state: np.ndarray, prm: np.ndarray, t: float, q: float, p1: float, p2: float, out: np.ndarray
 ) -> None:
-    """One KF-P step. Inputs q [kg/s], P1 [Pa]; measurement P2 [Pa]; test time t [s]."""
+    """One KF-P step. Inputs q [kg/s], P1 [Pa]; measurement P2 [Pa]; test time t [s].
+
+    The measurement update needs a fresh P2 and a fresh q (the hydraulic equilibrium follows
+    q within a millisecond: a held q would count one flow sample several times); otherwise
+    the step is a prediction (status HELD). ``d`` is frozen at the test's reference once the
+    reference window ends."""
     r_meas = prm[P_RP2]
-    armed = prm[P_START] <= t < prm[P_STOP]
+    frozen = state[X_KF_ARM + A_PHASE] == PH_MONITOR
+    fresh = is_fresh(state, X_ZLAST, p2) & is_fresh(state, X_QLASTKF, q)
     status = OK
     y, s = np.nan, np.nan
     if state[X_INIT] == 0.0:  # first measurement: x = [z, d0], no innovation yet
@@ -341,13 +459,15 @@ def kfp_step(
             )
             # Q = G diag(sq^2, sp1^2) G' (input noise through the step) + diag(0, qd dt)
             q00 = (g_q * prm[P_SIGQ]) ** 2 + (g_p1 * prm[P_SIGP1]) ** 2
-            _kf_propagate(state, x0_new, f00, f01, q00, prm[P_QD] * dt)
+            _kf_propagate(state, x0_new, f00, f01, q00, 0.0 if frozen else prm[P_QD] * dt)
         else:
             status = MISSING
         if math.isnan(p2):
             status = MISSING
         elif status == OK and no_root:
             status = NO_ROOT
+        elif status == OK and not fresh:
+            status = HELD
         # the report-and-update tail is written out in each filter on purpose: moving it into
         # a shared helper measured 25 % slower batch runs (benchmarks/diagnose.py)
         if status == OK:
@@ -357,7 +477,7 @@ def kfp_step(
     if status != OK:
         out[OUT_EST] = state[X_X0]
         out[OUT_VAR] = state[X_P00]
-    _kf_finish(state, prm, out, y, s, status, armed, dt)
+    _kf_finish(state, prm, out, y, s, status, frozen, t, dt, P_KFP_ARM)
 
 
 @njit(cache=True, nogil=True)
@@ -368,13 +488,20 @@ def _kf_finish(
     y: float,
     s: float,
     status: float,
-    armed: bool,
+    frozen: bool,
+    t: float,
     dt: float,
+    kp: int,
 ) -> None:
+    """Output row, arming (``kp``: the arming parameters), freeze at the end of the reference
+    window, and the CUSUM on the innovation while monitoring (``frozen`` before this sample)."""
     out[OUT_RES] = y
     out[OUT_NORM] = y / math.sqrt(s) if status == OK else np.nan
+    if arming_advance(state, X_KF_ARM, prm, kp, t, state[X_X1], status == OK):
+        kf_freeze(state)
     out[OUT_X1] = state[X_X1]
     out[OUT_X1VAR] = state[X_P11]
+    armed = frozen and prm[P_START] <= t < prm[P_STOP]
     if not armed or status == WARMUP:
         cusum_warm(out, state, X_KF_CUSUM)
     elif status != OK:
@@ -407,12 +534,13 @@ KFT_PRM = with_cusum(
     Block(
         "kft",
         ("rho_v", "h0", "var_h0", "qh", "qt", "sigma_q", "sigma_t_in", "sigma_t_wall",
-         "r_t_out", "qh_warmup"),
+         "r_t_out", "qh_warmup", *ARM_SLOTS),
     ),
 )  # fmt: skip
 P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT, P_QHW = KFT_PRM.indices(
-    *KFT_PRM.blocks[1].slots
+    *KFT_PRM.blocks[1].slots[:10]
 )
+P_KFT_ARM = KFT_PRM["settle_s"]
 N_KFT_P = KFT_PRM.size
 
 
@@ -457,9 +585,16 @@ def kft_step(
     t_out: float,
     out: np.ndarray,
 ) -> None:
-    """One KF-T step. Inputs q [kg/s], T_in, T_wall [K]; measurement T_out [K]."""
+    """One KF-T step. Inputs q [kg/s], T_in, T_wall [K]; measurement T_out [K].
+
+    The measurement update needs a fresh T_out (held inputs are a zero-order hold, as their
+    acquisition is); otherwise the step is a prediction (status HELD). H's random walk is
+    ``qh_warmup`` while settling, ``qh`` in the reference window, and H is frozen at the
+    test's reference once the window ends."""
     r_meas = prm[P_RTOUT]
-    armed = prm[P_START] <= t < prm[P_STOP]
+    phase = state[X_KF_ARM + A_PHASE]
+    frozen = phase == PH_MONITOR
+    fresh = is_fresh(state, X_ZLAST, t_out)
     status = OK
     y, s = np.nan, np.nan
     if state[X_INIT] == 0.0:  # first measurement: x = [z, H0], no innovation yet
@@ -484,13 +619,16 @@ def kft_step(
                 + (g_tw * prm[P_SIGTW]) ** 2
                 + prm[P_QT] * dt
             )
-            # H follows quickly while disarmed (start-up heating), slowly while monitoring
-            q11 = (prm[P_QH] if armed else prm[P_QHW]) * dt
+            # H follows quickly while settling (start-up heating), slowly in the reference
+            # window, not at all while monitoring
+            q11 = 0.0 if frozen else (prm[P_QH] if phase == PH_REF else prm[P_QHW]) * dt
             _kf_propagate(state, x0_new, f00, f01, q00, q11)
         else:
             status = MISSING
         if math.isnan(t_out):
             status = MISSING
+        elif status == OK and not fresh:
+            status = HELD
         if status == OK:
             out[OUT_EST] = state[X_X0]
             out[OUT_VAR] = state[X_P00]
@@ -498,7 +636,7 @@ def kft_step(
     if status != OK:
         out[OUT_EST] = state[X_X0]
         out[OUT_VAR] = state[X_P00]
-    _kf_finish(state, prm, out, y, s, status, armed, dt)
+    _kf_finish(state, prm, out, y, s, status, frozen, t, dt, P_KFT_ARM)
 
 
 @njit(cache=True, nogil=True)

@@ -29,7 +29,7 @@ from workbench.diag.settings_base import (
     NON_NEGATIVE,
     POSITIVE,
     SIGMA_P_PA,
-    CusumSettings,
+    ReferenceSettings,
     num,
 )
 
@@ -37,7 +37,7 @@ __all__ = ["KFP", "KFPSettings"]
 
 
 @dataclass(frozen=True)
-class KFPSettings(CusumSettings):
+class KFPSettings(ReferenceSettings):
     """KF-P: EKF on paper Eq. 10; residual = measured P2 - predicted P2 [Pa]."""
 
     b: float = num(B_NOM, POSITIVE)  # a^2 / V2 [Pa s^-1 (kg/s)^-1]
@@ -61,6 +61,8 @@ class KFP(KernelDiagnoser[KFPSettings]):
     prm_layout = k.KFP_PRM
     step_kernel = k.kfp_step
     run_kernel = k.kfp_run
+    reference_field = "d0"
+    reference_name = "d"
 
     @classmethod
     def default_settings(cls, section: str, rate_hz: float) -> KFPSettings:

@@ -27,7 +27,7 @@ from workbench.diag.settings_base import (
     RHO_V2_KG,
     SIGMA_T_K,
     WATER_DENSITY_KG_M3,
-    CusumSettings,
+    ReferenceSettings,
     num,
 )
 
@@ -35,7 +35,7 @@ __all__ = ["KFT", "KFTSettings"]
 
 
 @dataclass(frozen=True)
-class KFTSettings(CusumSettings):
+class KFTSettings(ReferenceSettings):
     """KF-T: EKF on paper Eq. 11; residual = measured T_out - predicted T2 [K]."""
 
     rho_v2_kg: float = num(RHO_V2_KG, POSITIVE)  # rho V2 [kg]
@@ -64,6 +64,8 @@ class KFT(KernelDiagnoser[KFTSettings]):
     prm_layout = k.KFT_PRM
     step_kernel = k.kft_step
     run_kernel = k.kft_run
+    reference_field = "h0"
+    reference_name = "H"
 
     @classmethod
     def default_settings(cls, section: str, rate_hz: float) -> KFTSettings:

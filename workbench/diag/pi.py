@@ -24,8 +24,8 @@ from workbench.diag.settings_base import (
     NOMINAL_FLOW_KG_S,
     POSITIVE,
     SIGMA_P_PA,
-    CusumSettings,
     Range,
+    ReferenceSettings,
     num,
 )
 from workbench.record import TestRecord
@@ -34,7 +34,7 @@ __all__ = ["PI", "PISettings"]
 
 
 @dataclass(frozen=True)
-class PISettings(CusumSettings):
+class PISettings(ReferenceSettings):
     """PI: RLS of c [kg^0.875 s^-0.875 Pa^-0.5]; residual c - c_ref."""
 
     c0: float = num(9.6e-4, POSITIVE)  # initial estimate
@@ -64,6 +64,9 @@ class PI(KernelDiagnoser[PISettings]):
     prm_layout = k.PI_PRM
     step_kernel = k.pi_step
     run_kernel = k.pi_run
+    reference_field = "c_ref"
+    reference_name = "c"
+    arm_offset = k.X_PI_ARM
 
     @classmethod
     def default_settings(cls, section: str, rate_hz: float) -> PISettings:

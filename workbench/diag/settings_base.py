@@ -23,6 +23,7 @@ __all__ = [
     "py_key",
     "General",
     "CusumSettings",
+    "ReferenceSettings",
     "NOMINAL_FLOW_KG_S",
     "NOMINAL_DP_PA",
     "SIGMA_P_PA",
@@ -159,3 +160,20 @@ class CusumSettings:
         return expected_false_alarms(
             self.delta, self.lambda_, self.sigma_lr, rate_hz, armed_s, MU0_MARGIN * self.mu0_se
         )
+
+
+@dataclass(frozen=True)
+class ReferenceSettings(CusumSettings):
+    """A CUSUM diagnoser that identifies its own reference in each test (PI's c, KF-P's d,
+    KF-T's H): armed when the branch has settled, then a reference window, then monitoring
+    against that reference (see ``docs/diagnosers.md``, "Arming and the test's reference")."""
+
+    # settled: the estimate changes by at most settle_tol (relative) over settle_s seconds
+    settle_s: float = num(1.0, POSITIVE)  # [s]
+    settle_tol: float = num(0.01, POSITIVE)  # relative change per settle_s
+    # the bound: reference window from start_s + settle_max_s at the latest [s] (0: at start_s)
+    settle_max_s: float = num(6.0, NON_NEGATIVE)
+    ref_s: float = num(2.0, Range(lo=0.0, inf=True))  # reference window [s]; inf: never frozen
+    # relative std of the per-test references over the archive's nominal tests (between-test
+    # check); 0: unknown (no check)
+    ref_spread: float = num(0.0, NON_NEGATIVE)
