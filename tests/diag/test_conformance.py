@@ -115,7 +115,8 @@ def test_missing_sample_neither_raises_nor_flags(name, synth, settings):
     tr = build(name, "V2", settings).run(holes)
     nan_any = np.zeros(synth.n_samples, bool)
     for c in build(name, "V2", settings).channels:
-        nan_any |= np.isnan(holes[c])
+        if c in holes:  # optional channels (KF-T's chamber.Pc) may be absent
+            nan_any |= np.isnan(holes[c])
     armed = synth.t >= float(tr.info.get("armed_at_s", settings.general.start_s))
     idx = np.flatnonzero(nan_any & armed)
     assert idx.size > 10

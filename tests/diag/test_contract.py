@@ -43,7 +43,7 @@ def test_settings_tables_are_the_registry():
 
 
 def test_status_codes_of_the_kernels_are_the_enum():
-    assert (k.OK, k.MISSING, k.NO_ROOT, k.WARMUP) == tuple(float(s) for s in Status)
+    assert (k.OK, k.MISSING, k.NO_ROOT, k.WARMUP, k.HELD) == tuple(float(s) for s in Status)
     assert (k.OK_CODE, k.MISSING_CODE, k.WARMUP_CODE) == (0, 1, 3)
 
 

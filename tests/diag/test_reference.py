@@ -104,3 +104,21 @@ def test_a_change_within_the_test_is_flagged_and_stays_flagged(nominal, make_syn
     assert not tr.flag[~late].any()
     after = rec.t >= 21.0
     assert tr.flag[after].mean() > 0.99
+
+
+def test_kft_holds_its_cusum_while_the_operating_point_moves(nominal):
+    """A chamber.Pc step of 28 -> 36 bar: KF-T's CUSUM is held (WARMUP) from the first
+    window that sees it to op_holdoff_s after the last, and runs again afterwards."""
+    s = calibrate(nominal)
+    rec = nominal[0]
+    pc = np.where(rec.t < 15.0, 28e5, 36e5)
+    with_pc = TestRecord(rec.t, np.vstack([rec.data, pc]), (*rec.channels, "chamber.Pc"), rec.meta)
+    k = s.get("KF-T", "V2")
+    tr = build("KF-T", "V2", s).run(with_pc)
+    held = (rec.t >= 15.0 + k.op_window_s) & (rec.t < 15.0 + k.op_holdoff_s)
+    assert np.all(tr.status[held] == Status.WARMUP)
+    after = rec.t >= 15.0 + k.op_holdoff_s + k.op_window_s
+    assert np.all(tr.status[after] == Status.OK)
+    # without the step the same test is monitored throughout
+    plain = build("KF-T", "V2", s).run(rec)
+    assert np.all(plain.status[held] == Status.OK)

@@ -77,9 +77,14 @@ class KernelDiagnoser(Diagnoser[C]):
     reference_name: ClassVar[str] = ""
     #: Offset of the arming block in the state vector.
     arm_offset: ClassVar[int] = k.X_KF_ARM
+    #: Channels (full names, not branch signals) read after the signals when present; NaN
+    #: when absent (KF-T's ``chamber.Pc``: the operating point).
+    optional_channels: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, section: str, settings: C, general: General | None = None) -> None:
         super().__init__(section, settings, general)
+        self.required = self.channels
+        self.channels = self.channels + self.optional_channels
         self._prm = self.parameters()
         self.prm_layout.check_filled(self._prm, f"{self.name}/{section}")
         self.threshold = float(settings.lambda_ * settings.delta)
@@ -120,13 +125,14 @@ class KernelDiagnoser(Diagnoser[C]):
 
     def run(self, record: TestRecord) -> Trace:
         """The whole test (from the current state; call :meth:`reset` first for a fresh run)."""
-        missing = [c for c in self.channels if c not in record]
+        missing = [c for c in self.required if c not in record]
         if missing:
             raise WorkbenchError(
                 None, f"{self.name}/{self.section}: the test has no channel {', '.join(missing)}"
             )
         out = np.empty((k.N_OUT, record.n_samples))
-        inputs = [record[c] for c in self.channels]
+        absent = np.full(record.n_samples, np.nan)
+        inputs = [record[c] if c in record else absent for c in self.channels]
         type(self).run_kernel(self._state, self._prm, record.t, *inputs, out)
         trace = self._trace(record.t, out)
         trace.info = {**trace.info, **self.reference_info()}

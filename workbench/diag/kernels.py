@@ -300,7 +300,7 @@ N_KFP_P = KFP_PRM.size
 KF_X = Layout(
     "KF state",
     Block("kf", ("x0", "x1", "p00", "p01", "p11", "t", "init", "u0", "u1", "u2", "z_last",
-                 "q_last")),
+                 "q_last", "pc_t0", "pc_sum", "pc_n", "pc_prev", "quiet_from")),
     ARM_STATE,
     CUSUM_STATE,
 )  # fmt: skip
@@ -308,6 +308,9 @@ X_X0, X_X1, X_P00, X_P01, X_P11, X_T, X_INIT, X_U0, X_U1, X_U2 = KF_X.indices(
     *KF_X.blocks[0].slots[:10]
 )
 X_ZLAST, X_QLASTKF = KF_X.indices("z_last", "q_last")
+X_PCT0, X_PCSUM, X_PCN, X_PCPREV, X_QUIET = KF_X.indices(
+    "pc_t0", "pc_sum", "pc_n", "pc_prev", "quiet_from"
+)
 X_KF_ARM = KF_X.offset("arming")
 X_KF_CUSUM = KF_X.offset("cusum")
 N_KF_X = KF_X.size
@@ -322,6 +325,9 @@ def kf_init(state: np.ndarray) -> None:
     state[X_U2] = np.nan
     state[X_ZLAST] = np.nan
     state[X_QLASTKF] = np.nan
+    state[X_PCT0] = np.nan
+    state[X_PCPREV] = np.nan
+    state[X_QUIET] = -np.inf
 
 
 @njit(cache=True, nogil=True)
@@ -477,7 +483,7 @@ def kfp_step(
     if status != OK:
         out[OUT_EST] = state[X_X0]
         out[OUT_VAR] = state[X_P00]
-    _kf_finish(state, prm, out, y, s, status, frozen, t, dt, P_KFP_ARM)
+    _kf_finish(state, prm, out, y, s, status, frozen, t, dt, P_KFP_ARM, False)
 
 
 @njit(cache=True, nogil=True)
@@ -492,9 +498,11 @@ def _kf_finish(
     t: float,
     dt: float,
     kp: int,
+    moving: bool,
 ) -> None:
     """Output row, arming (``kp``: the arming parameters), freeze at the end of the reference
-    window, and the CUSUM on the innovation while monitoring (``frozen`` before this sample)."""
+    window, and the CUSUM on the innovation while monitoring (``frozen`` before this sample);
+    while the operating point ``moving``, the CUSUM is held (status WARMUP)."""
     out[OUT_RES] = y
     out[OUT_NORM] = y / math.sqrt(s) if status == OK else np.nan
     if arming_advance(state, X_KF_ARM, prm, kp, t, state[X_X1], status == OK):
@@ -502,7 +510,9 @@ def _kf_finish(
     out[OUT_X1] = state[X_X1]
     out[OUT_X1VAR] = state[X_P11]
     armed = frozen and prm[P_START] <= t < prm[P_STOP]
-    if not armed or status == WARMUP:
+    if armed and moving and status != WARMUP:
+        cusum_hold(out, state, X_KF_CUSUM, WARMUP)
+    elif not armed or status == WARMUP:
         cusum_warm(out, state, X_KF_CUSUM)
     elif status != OK:
         cusum_hold(out, state, X_KF_CUSUM, status)
@@ -534,13 +544,37 @@ KFT_PRM = with_cusum(
     Block(
         "kft",
         ("rho_v", "h0", "var_h0", "qh", "qt", "sigma_q", "sigma_t_in", "sigma_t_wall",
-         "r_t_out", "qh_warmup", *ARM_SLOTS),
+         "r_t_out", "qh_warmup", *ARM_SLOTS, "op_window_s", "op_tol", "op_holdoff_s"),
     ),
 )  # fmt: skip
 P_RHOV, P_H0, P_VARH0, P_QH, P_QT, P_SIGQT, P_SIGTIN, P_SIGTW, P_RTOUT, P_QHW = KFT_PRM.indices(
     *KFT_PRM.blocks[1].slots[:10]
 )
 P_KFT_ARM = KFT_PRM["settle_s"]
+P_OPW, P_OPTOL, P_OPHOLD = KFT_PRM.indices("op_window_s", "op_tol", "op_holdoff_s")
+
+
+@njit(cache=True, nogil=True)
+def operating_point_moving(state: np.ndarray, prm: np.ndarray, t: float, pc: float) -> bool:
+    """Whether the operating point is moving at test time ``t`` [s]: the chamber pressure
+    ``pc`` [Pa] (NaN: absent, never moving), averaged over consecutive windows of
+    ``op_window_s``, changed by more than ``op_tol`` (relative) from one window to the next
+    less than ``op_holdoff_s`` ago (the wall and the water follow a throttle step with their
+    own lags for a few seconds)."""
+    if not math.isnan(pc):
+        if math.isnan(state[X_PCT0]):
+            state[X_PCT0], state[X_PCSUM], state[X_PCN] = t, 0.0, 0.0
+        state[X_PCSUM] += pc
+        state[X_PCN] += 1.0
+        if t - state[X_PCT0] >= prm[P_OPW]:
+            m = state[X_PCSUM] / state[X_PCN]
+            prev = state[X_PCPREV]
+            if not math.isnan(prev) and abs(m - prev) > prm[P_OPTOL] * abs(prev):
+                state[X_QUIET] = t + prm[P_OPHOLD]
+            state[X_PCPREV], state[X_PCT0], state[X_PCSUM], state[X_PCN] = m, t, 0.0, 0.0
+    return bool(t < state[X_QUIET])
+
+
 N_KFT_P = KFT_PRM.size
 
 
@@ -583,9 +617,11 @@ def kft_step(
     t_in: float,
     t_wall: float,
     t_out: float,
+    pc: float,
     out: np.ndarray,
 ) -> None:
-    """One KF-T step. Inputs q [kg/s], T_in, T_wall [K]; measurement T_out [K].
+    """One KF-T step. Inputs q [kg/s], T_in, T_wall [K]; measurement T_out [K]; chamber
+    pressure pc [Pa] (the operating point; NaN when the test has none).
 
     The measurement update needs a fresh T_out (held inputs are a zero-order hold, as their
     acquisition is); otherwise the step is a prediction (status HELD). H's random walk is
@@ -636,7 +672,8 @@ def kft_step(
     if status != OK:
         out[OUT_EST] = state[X_X0]
         out[OUT_VAR] = state[X_P00]
-    _kf_finish(state, prm, out, y, s, status, frozen, t, dt, P_KFT_ARM)
+    moving = operating_point_moving(state, prm, t, pc)
+    _kf_finish(state, prm, out, y, s, status, frozen, t, dt, P_KFT_ARM, moving)
 
 
 @njit(cache=True, nogil=True)
@@ -648,11 +685,12 @@ def kft_run(
     t_in: np.ndarray,
     t_wall: np.ndarray,
     t_out: np.ndarray,
+    pc: np.ndarray,
     out: np.ndarray,
 ) -> None:
     buf = np.empty(N_OUT)
     for i in range(t.size):
-        kft_step(state, prm, t[i], q[i], t_in[i], t_wall[i], t_out[i], buf)
+        kft_step(state, prm, t[i], q[i], t_in[i], t_wall[i], t_out[i], pc[i], buf)
         store_column(out, i, buf)
 
 

@@ -50,6 +50,11 @@ class KFTSettings(ReferenceSettings):
     sigma_t_in: float = num(SIGMA_T_K, NON_NEGATIVE)  # T_in noise std [K]
     sigma_t_wall: float = num(SIGMA_T_K, NON_NEGATIVE)  # T_wall noise std [K]
     sigma_t_out: float = num(SIGMA_T_K, POSITIVE)  # T_out noise std [K]
+    # operating point moving (chamber.Pc, when the test has it): the CUSUM is held while the
+    # window-to-window change of the mean Pc exceeds op_tol, and op_holdoff_s after it
+    op_window_s: float = num(0.25, POSITIVE)  # [s]
+    op_tol: float = num(0.01, POSITIVE)  # relative change of Pc per window
+    op_holdoff_s: float = num(4.0, NON_NEGATIVE)  # [s]
 
 
 class KFT(KernelDiagnoser[KFTSettings]):
@@ -66,6 +71,7 @@ class KFT(KernelDiagnoser[KFTSettings]):
     run_kernel = k.kft_run
     reference_field = "h0"
     reference_name = "H"
+    optional_channels = ("chamber.Pc",)
 
     @classmethod
     def default_settings(cls, section: str, rate_hz: float) -> KFTSettings:
@@ -109,4 +115,5 @@ class KFT(KernelDiagnoser[KFTSettings]):
         prm[k.P_QH], prm[k.P_QHW], prm[k.P_QT] = s.qh**2, s.qh_warmup**2, s.qt**2
         prm[k.P_SIGQT], prm[k.P_SIGTIN] = s.sigma_q, s.sigma_t_in
         prm[k.P_SIGTW], prm[k.P_RTOUT] = s.sigma_t_wall, s.sigma_t_out**2
+        prm[k.P_OPW], prm[k.P_OPTOL], prm[k.P_OPHOLD] = s.op_window_s, s.op_tol, s.op_holdoff_s
         return prm
