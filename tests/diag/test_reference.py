@@ -73,8 +73,11 @@ def test_filters_update_on_fresh_samples_only(nominal):
 def test_own_reference_and_between_test_check(nominal, make_synth):
     """A test whose orifice is 6 % more open than the archive's: PI's c and KF-P's d are
     identified in its own settled window (no alarm: the test does not change), and the
-    between-test check says by how much it differs from the archive."""
-    s = calibrate(nominal)
+    between-test check says by how much it differs from the archive (beyond the prediction
+    interval of four nominal tests: Student's t with 3 degrees of freedom)."""
+    more = [make_synth(n=15_000, rate_hz=500.0, seed=s, sections=("V2",)) for s in (25, 26)]
+    s = calibrate([*nominal, *more])
+    assert s.get("PI", "V2").ref_tests == 4
     rec = make_synth(n=15_000, rate_hz=500.0, seed=23, sections=("V2",))
     data = rec.data.copy()
     q = rec.channels.index("V2.Q")
@@ -83,12 +86,15 @@ def test_own_reference_and_between_test_check(nominal, make_synth):
     tr = build("PI", "V2", s).run(wide)
     assert not tr.flag.any()
     assert tr.info["reference_dev"] == pytest.approx(0.06, abs=0.005)
+    assert tr.info["between_test_limit"] == pytest.approx(10.3, abs=0.1)
+    assert tr.info["reference_z"] > tr.info["between_test_limit"]
     assert tr.info["between_test_outside"] == 1.0
     assert str(tr.info["between_test"]).startswith("c on V2 is 6.")
     assert "above the archive's nominal" in str(tr.info["between_test"])
     # the same test on its own nominal orifice: inside the archive's spread
     tr0 = build("PI", "V2", s).run(rec)
     assert abs(tr0.info["reference_dev"]) < 0.005
+    assert tr0.info["between_test_outside"] == 0.0
 
 
 def test_a_change_within_the_test_is_flagged_and_stays_flagged(nominal, make_synth):
@@ -122,3 +128,14 @@ def test_kft_holds_its_cusum_while_the_operating_point_moves(nominal):
     # without the step the same test is monitored throughout
     plain = build("KF-T", "V2", s).run(rec)
     assert np.all(plain.status[held] == Status.OK)
+
+
+def test_the_bound_arms_a_branch_that_never_settles(nominal):
+    """With a tolerance no estimate meets, the reference window opens settle_max_s after
+    start_s and the trace says the bound armed it."""
+    s = calibrate(nominal)
+    s = s.with_section("KF-P", "V2", settle_tol=1e-12, settle_max_s=2.0)
+    tr = build("KF-P", "V2", s).run(nominal[0])
+    k, start = s.get("KF-P", "V2"), s.general.start_s
+    assert tr.info["armed_by"] == "bound"
+    assert tr.info["armed_at_s"] == pytest.approx(start + k.settle_max_s + k.ref_s, abs=0.01)

@@ -244,7 +244,11 @@ def _calibrate_references(s: Settings, refs: Mapping[tuple[str, str], list[float
         v = np.asarray(values)
         mean = float(np.mean(v))
         spread = float(np.std(v, ddof=1)) / abs(mean) if v.size > 1 and mean else 0.0
-        s = s.with_section(name, sec, **{field: mean, "ref_spread": max(spread, MIN_REF_SPREAD)})
+        s = s.with_section(
+            name,
+            sec,
+            **{field: mean, "ref_spread": max(spread, MIN_REF_SPREAD), "ref_tests": v.size},
+        )
     return s
 
 

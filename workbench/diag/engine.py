@@ -8,6 +8,7 @@ which calls the same step: the numbers are identical either way.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import fields
 from typing import ClassVar, TypeVar
@@ -144,7 +145,9 @@ class KernelDiagnoser(Diagnoser[C]):
         ``armed_by`` (``settled`` or ``bound``), ``reference_dev`` (relative deviation from
         the archive's nominal value), ``reference_z`` (in units of the archive's spread of
         per-test references), ``between_test`` (one sentence) and ``between_test_outside``
-        (1.0 when the deviation exceeds 3 spreads)."""
+        (1.0 when the deviation is outside the 99.7 % prediction interval of a new nominal
+        test: ``t(n - 1) * spread * sqrt(1 + 1 / n)`` over the archive's ``n`` tests, Student's
+        t because the spread is itself estimated on few tests)."""
         if self.reference_field is None:
             return {}
         st = self._state
@@ -156,6 +159,8 @@ class KernelDiagnoser(Diagnoser[C]):
         spread = float(getattr(self.settings, "ref_spread", 0.0))
         dev = ref / nominal - 1.0 if nominal else float("nan")
         z = dev / spread if spread > 0.0 else float("nan")
+        n = float(getattr(self.settings, "ref_tests", 0.0))
+        limit = prediction_limit(n) if n >= 2 else float("nan")
         where = "above" if dev >= 0 else "below"
         sentence = (
             f"{self.reference_name} on {self.section} is {abs(dev) * 100:.1f} % {where} the "
@@ -170,7 +175,8 @@ class KernelDiagnoser(Diagnoser[C]):
             "reference_dev": dev,
             "reference_z": z,
             "between_test": sentence,
-            "between_test_outside": 1.0 if abs(z) > 3.0 else 0.0,
+            "between_test_limit": limit,
+            "between_test_outside": 1.0 if abs(z) > limit else 0.0,
         }
 
     def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
@@ -207,3 +213,12 @@ class KernelDiagnoser(Diagnoser[C]):
             extra={self.extra_names[0]: out[k.OUT_X1], self.extra_names[1]: out[k.OUT_X1VAR]},
             info=info,
         )
+
+
+def prediction_limit(n_tests: float, coverage: float = 0.9973) -> float:
+    """Half-width, in spreads, of the two-sided ``coverage`` prediction interval of one new
+    value from ``n_tests`` values whose std is the spread: ``t(n - 1) sqrt(1 + 1 / n)``."""
+    from scipy.stats import t as student_t
+
+    n = float(n_tests)
+    return float(student_t.ppf(0.5 + coverage / 2.0, n - 1.0) * math.sqrt(1.0 + 1.0 / n))

@@ -80,7 +80,7 @@ class PI(KernelDiagnoser[PISettings]):
             c0=c0,
             v0=(0.01 * c0) ** 2,
             c_ref=c0,
-            memory_s=2.0,
+            memory_s=1.0,
             sigma_y=0.005 * q,
             sigma=sc_sample,
             sigma_lr=sc_sample,

@@ -177,3 +177,4 @@ class ReferenceSettings(CusumSettings):
     # relative std of the per-test references over the archive's nominal tests (between-test
     # check); 0: unknown (no check)
     ref_spread: float = num(0.0, NON_NEGATIVE)
+    ref_tests: float = num(0.0, NON_NEGATIVE)  # number of nominal tests behind ref_spread
