@@ -29,7 +29,10 @@ def test_pi_equals_closed_form_weighted_least_squares(memory_s, make_synth):
     p = s.get("PI", "V2")
     tr = build("PI", "V2", s).run(rec)
     q, p1, p2 = rec["V2.Q"], rec["V2.P1"], rec["V2.P2"]
-    armed = np.flatnonzero(rec.t >= 1.0)
+    # the RLS runs from the first sample (it settles before the arming); the residual is
+    # against the archive's c_ref until the test's own reference is identified
+    armed = np.arange(rec.n_samples)
+    t_arm = float(tr.info["armed_at_s"])
     h_all = q**0.125 * np.sqrt(p1 - p2)
     r = p.sigma_y**2
     lam = math.exp(-1e-3 / memory_s)
@@ -42,7 +45,8 @@ def test_pi_equals_closed_form_weighted_least_squares(memory_s, make_synth):
         last = idx[-1]
         assert tr.estimate[last] == pytest.approx(c, rel=1e-10)
         assert tr.variance[last] == pytest.approx(1.0 / info, rel=1e-8)
-        assert tr.residual[last] == pytest.approx(c - p.c_ref, abs=1e-12)
+        ref = p.c_ref if rec.t[last] <= t_arm else float(tr.info["reference"])
+        assert tr.residual[last] == pytest.approx(c - ref, abs=1e-12)
 
 
 def _cusum_python(r, mu0, delta, lam, persist_s, dt):
@@ -175,7 +179,7 @@ def test_pi_forgets_over_skipped_samples(make_synth):
     p = s.get("PI", "V2")
     q, p1, p2 = holes["V2.Q"], holes["V2.P1"], holes["V2.P2"]
     lam = math.exp(-1e-3 / 0.5)
-    idx = np.flatnonzero((rec.t >= 1.0) & np.isfinite(q))
+    idx = np.flatnonzero(np.isfinite(q))  # the RLS runs from the first sample
     n = np.rint((rec.t[idx] - rec.t[idx[0]]) / 1e-3).astype(int)  # sample clock
     w = lam ** (n[-1] - n)
     h = q[idx] ** 0.125 * np.sqrt(p1[idx] - p2[idx])

@@ -2,8 +2,10 @@
 
 Steady-state orifice law (paper Eq. 6 with dP2/dt = 0): ``y = h c`` with ``y = q`` [kg/s] and
 ``h = q^0.125 sqrt(P1 - P2)``. The RLS minimises ``sum_k lambda_f^(N-k) (y_k - h_k c)^2 / r +
-lambda_f^N (c - c0)^2 / v0`` with ``lambda_f = exp(-dt / memory_s)``; the residual is
-``c - c_ref``. Armed from ``General.start_s`` (steady state); ``Status.WARMUP`` before.
+lambda_f^N (c - c0)^2 / v0`` with ``lambda_f = exp(-dt / memory_s)``, from the first sample
+with a fresh flow. The residual is ``c - c_ref`` against the test's own reference, identified
+once the branch has settled after ``General.start_s``; ``Status.WARMUP`` before (see
+``docs/diagnosers.md``, "Arming and the test's reference").
 """
 
 from __future__ import annotations
