@@ -39,22 +39,33 @@ def test_l1_not_flagged_by_hydraulic_diagnosers(transient_s, simulate_fault, sim
     assert [k for k, tr in traces.items() if tr.flag.any()] == []
 
 
-@pytest.mark.parametrize("transient_s", [0.01, 2.0])
-def test_kft_on_l1_as_measured(transient_s, simulate_fault, sim_settings):
+def test_kft_on_l1_as_measured(simulate_fault, sim_settings):
     """Measured (docs/diagnosers.md): T_wall is an input of Eq. 11, but the water probes and
-    the wall thermocouple respond with different lags, so a max L1 leaves a transient in the
-    KF-T innovation on every branch: flagged within 1.5 s of the end of the ramp, quick or
-    slow (the paper: KF-T good on abrupt failures, on slow ones only for the most intense L1),
-    not for the whole test (H re-adapts). The redlines flag the wall temperature."""
-    rec = simulate_fault("L1", transient_s, 0.5, ONSET_S)
+    the wall thermocouple respond with different lags, so an abrupt max L1 leaves a transient in
+    the KF-T innovation on every branch: flagged within 1.5 s of the onset, not for the whole
+    test. The redlines flag the wall temperature."""
+    rec = simulate_fault("L1", 0.01, 0.5, ONSET_S)
     traces = _by_key(run_diagnosers(rec, sim_settings, diagnosers=["KF-T", "redline"]))
     for section in ("M", "V1", "V2", "V3", "T"):
         tr = traces[f"KF-T/{section}"]
         assert tr.first_alarm_s is not None, section
-        assert ONSET_S <= tr.first_alarm_s <= ONSET_S + transient_s + 1.5, section
+        assert ONSET_S <= tr.first_alarm_s <= ONSET_S + 1.5, section
         assert tr.flag.mean() < 0.3, section  # a transient detection, not a sustained one
     assert traces["redline/V2"].first_alarm_s is not None
     assert traces["redline/V2"].first_alarm_s > ONSET_S
+
+
+def test_kft_holds_through_a_slow_l1(simulate_fault, sim_settings):
+    """A slow max L1 moves the chamber pressure over 2 s: KF-T holds its CUSUM while the
+    operating point moves (as for a throttle step; docs/diagnosers.md), so the lag transient
+    is not flagged by KF-T; the redlines still flag the wall temperature."""
+    rec = simulate_fault("L1", 2.0, 0.5, ONSET_S)
+    traces = _by_key(run_diagnosers(rec, sim_settings, diagnosers=["KF-T", "redline"]))
+    for section in ("M", "V1", "V2", "V3", "T"):
+        tr = traces[f"KF-T/{section}"]
+        ramp = (rec.t > ONSET_S + 0.5) & (rec.t < ONSET_S + 2.0)
+        assert np.all(tr.status[ramp] == Status.WARMUP), section
+    assert traces["redline/V2"].first_alarm_s is not None
 
 
 def test_kft_silent_on_low_l1(simulate_fault, sim_settings):

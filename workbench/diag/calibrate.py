@@ -247,7 +247,7 @@ def _calibrate_references(s: Settings, refs: Mapping[tuple[str, str], list[float
         s = s.with_section(
             name,
             sec,
-            **{field: mean, "ref_spread": max(spread, MIN_REF_SPREAD), "ref_tests": v.size},
+            **{field: mean, "ref_spread": max(spread, MIN_REF_SPREAD), "ref_tests": float(v.size)},
         )
     return s
 

@@ -256,9 +256,12 @@ def pi_step(
     monitoring = state[X_PI_ARM + A_PHASE] == PH_MONITOR
     arming_advance(state, X_PI_ARM, prm, P_PI_ARM, t, state[X_C], status == OK)
     ref = state[X_PI_ARM + A_REF] if monitoring else prm[P_CREF]
-    armed = monitoring and prm[P_START] <= t < prm[P_STOP]
+    window = prm[P_START] <= t < prm[P_STOP]
+    armed = monitoring and window
     if not armed:
         cusum_warm(out, state, X_PI_CUSUM)
+        if window and (status == MISSING or status == NO_ROOT):
+            out[OUT_STATUS] = status  # an unusable sample says so while settling too
     elif status != OK:
         cusum_hold(out, state, X_PI_CUSUM, status)
     else:
@@ -509,11 +512,14 @@ def _kf_finish(
         kf_freeze(state)
     out[OUT_X1] = state[X_X1]
     out[OUT_X1VAR] = state[X_P11]
-    armed = frozen and prm[P_START] <= t < prm[P_STOP]
+    window = prm[P_START] <= t < prm[P_STOP]
+    armed = frozen and window
     if armed and moving and status != WARMUP:
         cusum_hold(out, state, X_KF_CUSUM, WARMUP)
     elif not armed or status == WARMUP:
         cusum_warm(out, state, X_KF_CUSUM)
+        if window and (status == MISSING or status == NO_ROOT):
+            out[OUT_STATUS] = status  # an unusable sample says so while settling too
     elif status != OK:
         cusum_hold(out, state, X_KF_CUSUM, status)
     else:
