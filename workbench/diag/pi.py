@@ -2,8 +2,10 @@
 
 Steady-state orifice law (paper Eq. 6 with dP2/dt = 0): ``y = h c`` with ``y = q`` [kg/s] and
 ``h = q^0.125 sqrt(P1 - P2)``. The RLS minimises ``sum_k lambda_f^(N-k) (y_k - h_k c)^2 / r +
-lambda_f^N (c - c0)^2 / v0`` with ``lambda_f = exp(-dt / memory_s)``; the residual is
-``c - c_ref``. Armed from ``General.start_s`` (steady state); ``Status.WARMUP`` before.
+lambda_f^N (c - c0)^2 / v0`` with ``lambda_f = exp(-dt / memory_s)``, from the first sample
+with a fresh flow. The residual is ``c - c_ref`` against the test's own reference, identified
+once the branch has settled after ``General.start_s``; ``Status.WARMUP`` before (see
+``docs/diagnosers.md``, "Arming and the test's reference").
 """
 
 from __future__ import annotations
@@ -24,8 +26,8 @@ from workbench.diag.settings_base import (
     NOMINAL_FLOW_KG_S,
     POSITIVE,
     SIGMA_P_PA,
-    CusumSettings,
     Range,
+    ReferenceSettings,
     num,
 )
 from workbench.record import TestRecord
@@ -34,7 +36,7 @@ __all__ = ["PI", "PISettings"]
 
 
 @dataclass(frozen=True)
-class PISettings(CusumSettings):
+class PISettings(ReferenceSettings):
     """PI: RLS of c [kg^0.875 s^-0.875 Pa^-0.5]; residual c - c_ref."""
 
     c0: float = num(9.6e-4, POSITIVE)  # initial estimate
@@ -65,6 +67,9 @@ class PI(KernelDiagnoser[PISettings]):
     prm_layout = k.PI_PRM
     step_kernel = k.pi_step
     run_kernel = k.pi_run
+    reference_field = "c_ref"
+    reference_name = "c"
+    arm_offset = k.X_PI_ARM
 
     @classmethod
     def default_settings(cls, section: str, rate_hz: float) -> PISettings:
@@ -78,7 +83,7 @@ class PI(KernelDiagnoser[PISettings]):
             c0=c0,
             v0=(0.01 * c0) ** 2,
             c_ref=c0,
-            memory_s=2.0,
+            memory_s=1.0,
             sigma_y=0.005 * q,
             sigma=sc_sample,
             sigma_lr=sc_sample,
