@@ -106,11 +106,14 @@ def test_sensor_dropout_raises_no_flag(channel, sim_settings):
 
 
 def test_p2_sensor_bias_flagged_by_kfp_and_pi(sim_settings):
-    """A +0.5 bar bias on V2.P2 (10 sigma of the sensor, inside the redline band) is seen by
-    the model-based diagnosers and not by the redlines."""
+    """A +0.5 bar bias on V2.P2 (10 sigma of the sensor) is seen by the model-based diagnosers
+    within 1 s; the operating-point redline (P2 against P1, band of a few sigmas on a
+    campaign without test-to-test variation) sees it too, after the onset only."""
     rec = _sensor_fault_test("bias", "V2.P2", 0.5e5)
     traces = _by_key(run_diagnosers(rec, sim_settings, sections=["V2"]))
     for key in ("KF-P/V2", "PI/V2"):
         assert traces[key].first_alarm_s is not None and traces[key].first_alarm_s >= ONSET_S
         assert traces[key].first_alarm_s <= ONSET_S + 1.0
-    assert traces["redline/V2"].first_alarm_s is None
+    first = traces["redline/V2"].first_alarm_s
+    assert first is not None and first >= ONSET_S
+    assert traces["redline/V2"].extra["trip.P2"].any()

@@ -1,0 +1,130 @@
+"""Operating-point redlines: bands that follow Pc and the supply, cross-validated, and a note
+when a test leaves the calibrated range."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from workbench.channels import BRANCH_SIGNALS
+from workbench.diag.base import NominalBranch
+from workbench.diag.calibrate import noise_sigma
+from workbench.diag.redlines import Redline, RedlineSettings, calibrate_bands
+from workbench.diag.settings_base import General
+from workbench.record import TestRecord
+
+RATE = 200.0
+GENERAL = General(start_s=3.0, end_margin_s=0.0)
+
+
+def branch_test(pc_bar: float, seed: int, n_s: float = 20.0, step_to: float | None = None):
+    """A V2 branch whose nominal values depend on Pc and the supply: T_wall rises 4 K per bar
+    of Pc, P2 follows P1 (0.66), the supply differs per test (+-1 bar) and drifts."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(n_s * RATE)) / RATE - 2.0
+    pc = np.full(t.size, pc_bar * 1e5)
+    if step_to is not None:
+        pc[t >= n_s / 2] = step_to * 1e5
+    # the water side answers a Pc change through a thermal lag (0.8 s)
+    a = (1.0 / RATE) / (0.8 + 1.0 / RATE)
+    heat = lfilter([a], [1.0, a - 1.0], pc - 30e5, zi=[(pc[0] - 30e5) * (1.0 - a)])[0] / 1e5
+    supply = 45e5 + rng.uniform(-1e5, 1e5) - 0.5e5 * (t - t[0]) / n_s
+    p1 = supply + rng.normal(0, 5e3, t.size)
+    p2 = 0.66 * supply + 1e4 * rng.uniform(-1, 1) + rng.normal(0, 5e3, t.size)
+    q = 1.2 + 2e-7 * (supply - 45e5) + rng.normal(0, 0.006, t.size)
+    t_in = 288.0 + rng.uniform(-3, 3) + rng.normal(0, 0.3, t.size)
+    t_out = t_in + 10.0 + 0.5 * heat + rng.normal(0, 0.3, t.size)
+    t_wall = t_in + 200.0 + 4.0 * heat + rng.uniform(-1, 1) + rng.normal(0, 0.3, t.size)
+    mr = np.full(t.size, 4.5)
+    rows = {"P1": p1, "P2": p2, "Q": q, "T_in": t_in, "T_out": t_out, "T_wall": t_wall}
+    chans = [f"V2.{s}" for s in rows] + ["chamber.Pc", "chamber.MR"]
+    return TestRecord(t, np.vstack([*rows.values(), pc, mr]), chans)
+
+
+def nominal(records: list[TestRecord]) -> NominalBranch:
+    wins = [r.slice_time(GENERAL.start_s, np.inf) for r in records]
+    data = {s: np.concatenate([w[f"V2.{s}"] for w in wins]) for s in BRANCH_SIGNALS}
+    return NominalBranch(
+        section="V2",
+        data=data,
+        sigma={s: noise_sigma(v) for s, v in data.items()},
+        reference={},
+        windows=wins,
+        test_ids=tuple(f"N{i}" for i in range(len(wins))),
+    )
+
+
+@pytest.fixture(scope="module")
+def calibrated() -> tuple[RedlineSettings, list[str]]:
+    tests = [branch_test(pc, seed) for seed, pc in enumerate((25.0, 28.0, 31.0, 34.0, 36.0))]
+    return calibrate_bands(RedlineSettings(), nominal(tests))
+
+
+def run(settings: RedlineSettings, rec: TestRecord):
+    return Redline("V2", settings, GENERAL.for_record(float(rec.t[-1]))).run(rec)
+
+
+def test_model_follows_pc_and_supply(calibrated):
+    s, notes = calibrated
+    # five tests: Pc kept everywhere; MR is constant over them, hence left out (and said)
+    assert not any("Pc left out" in n for n in notes)
+    assert "redline/V2 T_wall: MR left out: constant over the nominal tests" in notes
+    assert s.t_wall_per_pc == pytest.approx(4.0e-5, rel=0.05)  # 4 K per bar
+    assert s.p2_per_p1 == pytest.approx(0.66, abs=0.08)
+    assert 25e5 <= s.pc_lo < s.pc_hi <= 36e5
+    # the band covers the test-to-test spread (1 K on T_wall) but not a 10 K step
+    assert 1.0 < s.t_wall_band < 10.0
+
+
+def test_other_operating_point_inside_the_range_does_not_trip(calibrated):
+    s, _ = calibrated
+    for seed, pc in ((10, 26.5), (11, 33.0), (12, 35.5)):
+        tr = run(s, branch_test(pc, seed))
+        assert not tr.flag.any(), pc
+        assert tr.info["operating_point"] == "inside the calibrated range"
+    # a fixed band on T_wall (the nominal min/max + 2 K) trips at 35.5 bar where the model does not
+    fixed = RedlineSettings(t_wall_min=480.0, t_wall_max=484.0 + 2.0, min_time_s=0.5)
+    assert run(fixed, branch_test(35.5, 12)).flag.any()
+
+
+def test_throttle_step_inside_the_range_does_not_trip(calibrated):
+    s, _ = calibrated
+    assert not run(s, branch_test(27.0, 20, step_to=35.0)).flag.any()
+
+
+def test_outside_the_range_is_said(calibrated):
+    s, _ = calibrated
+    tr = run(s, branch_test(45.0, 30))
+    note = str(tr.info["operating_point"])
+    assert note.startswith("outside the calibrated range: Pc 45 bar > 36")
+    assert "extrapolated" in note
+
+
+def test_a_wall_overheat_trips_after_onset(calibrated):
+    s, _ = calibrated
+    rec = branch_test(30.0, 40)
+    data = rec.data.copy()
+    data[rec.channels.index("V2.T_wall"), rec.t >= 10.0] += 15.0
+    tr = run(s, TestRecord(rec.t, data, rec.channels))
+    assert tr.first_alarm_s is not None
+    assert 10.0 + s.min_time_s - 0.01 <= tr.first_alarm_s <= 10.0 + s.min_time_s + 0.05
+    assert tr.extra["trip.T_wall"].any() and not tr.extra["trip.P2"].any()
+
+
+def test_few_tests_fall_back_to_fewer_regressors_and_say_so():
+    tests = [branch_test(pc, seed) for seed, pc in enumerate((26.0, 30.0, 34.0))]
+    s, notes = calibrate_bands(RedlineSettings(), nominal(tests))
+    assert s.t_wall_per_pc == 0.0 and s.t_wall_per_t_in != 0.0
+    assert any("T_wall: Pc left out: 3 nominal test(s)" in n for n in notes)
+
+
+def test_update_matches_run_with_lag(calibrated):
+    s, _ = calibrated
+    rec = branch_test(27.0, 50, n_s=8.0, step_to=34.0)
+    d = Redline("V2", s, GENERAL)
+    tr = d.run(rec)
+    d.reset()
+    flags = [d.update(float(t), {c: float(rec[c][i]) for c in rec.channels}).flag
+             for i, t in enumerate(rec.t)]  # fmt: skip
+    assert np.array_equal(np.array(flags), tr.flag)
