@@ -24,6 +24,7 @@ from workbench.diag import (
 )
 from workbench.diag.base import SAMPLE_FIELDS
 from workbench.diag.registry import REGISTRY
+from workbench.diag.settings import rounded
 from workbench.record import TestRecord
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "new_diagnoser.md"
@@ -53,7 +54,7 @@ def test_template_goes_through_calibration_and_settings(template, make_synth, tm
     assert s.get("DT", "V2").heating_ref == pytest.approx(48.67, abs=0.05)
     assert 2.0 <= s.get("DT", "V2").lambda_ < 50.0  # designed with the other residuals
     back = load_settings(save_settings(s, tmp_path / "s.toml"))
-    assert back == s
+    assert back == rounded(s)
     traces = run_diagnosers(make_synth(seed=32), s)
     dt = [tr for tr in traces if tr.diagnoser == "DT"]
     assert len(dt) == 5 and not any(tr.flag.any() for tr in dt)

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from workbench.diag import default_settings, load_settings, save_settings, settings_hash
+from workbench.diag.settings import rounded
 from workbench.errors import WorkbenchError
 
 
@@ -16,7 +17,7 @@ def test_round_trip_and_hash(tmp_path, make_synth):
     s = calibrate([make_synth(n=8000, seed=1)])
     path = save_settings(s, tmp_path / "settings.toml")
     back = load_settings(path)
-    assert back == s
+    assert back == rounded(s)  # the file stores DIGITS significant digits
     assert settings_hash(back) == settings_hash(s)
     assert len(settings_hash(s)) == 12
     changed = s.with_section("KF-P", "V2", qd_rel=2e-5)

@@ -15,19 +15,31 @@ autocorrelation included), ``mu0_se`` (uncertainty of mu0 on a new test), ``delt
 ``lambda``, ``persist_s``. Loading is strict: an unknown key, section or diagnoser, or a
 value of the wrong type, is a :class:`~workbench.errors.WorkbenchError` naming the file and
 the key; a key left out takes its default.
+
+The file written (:func:`settings_text`, :func:`save_settings`) is TOML through ``tomlkit``:
+optional header comment lines (campaign, tests, date, version, what each diagnoser can
+detect), a comment per table (the settings class's summary) and every value rounded to
+``DIGITS`` significant digits (:func:`rounded`): far below any measurement's resolution, so a
+run with the file's settings matches one with the unrounded settings (see
+``tests/diag/test_settings_file.py``). Reading the file back and writing it again gives the
+same text; comments added by hand survive an edit through ``tomlkit``. :func:`settings_hash`
+is a digest of the rounded values only: comments do not change it, and the settings in memory
+and the file written from them have the same hash.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tomllib
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-import tomli_w
+import tomlkit
+from tomlkit.items import Table
 
 from workbench.channels import SECTIONS
 from workbench.diag.cusum import design_lambda
@@ -67,6 +79,8 @@ __all__ = [
     "settings_from_dict",
     "settings_hash",
     "settings_text",
+    "rounded",
+    "DIGITS",
     "MU0_MARGIN",
     "NOMINAL_FLOW_KG_S",
     "NOMINAL_VOLUME2_M3",
@@ -319,22 +333,81 @@ def load_settings(path: str | Path) -> Settings:
     return settings_from_dict(doc, path)
 
 
-def settings_text(settings: Settings) -> str:
-    """TOML text of ``settings`` (round-trips exactly through :func:`load_settings`)."""
-    return tomli_w.dumps(settings.to_dict())
+#: Significant digits of every value written to a settings file.
+DIGITS = 7
 
 
-def save_settings(settings: Settings, path: str | Path) -> Path:
-    """Write ``settings`` as TOML, atomically."""
+def _round(value: float) -> float:
+    v = float(value)
+    return float(f"{v:.{DIGITS}g}") if math.isfinite(v) else v
+
+
+def _rounded_block(block: Any) -> Any:
+    return replace(block, **{f.name: _round(getattr(block, f.name)) for f in fields(block)})
+
+
+def rounded(settings: Settings) -> Settings:
+    """``settings`` with every value rounded to ``DIGITS`` significant digits, as a settings
+    file stores it (idempotent: rounding rounded settings changes nothing)."""
+    tables = {
+        name: {sec: _rounded_block(b) for sec, b in settings.table(name).items()}
+        for name in settings.diagnosers
+    }
+    return Settings(general=_rounded_block(settings.general), tables=tables)
+
+
+def _summary(cls: type) -> str:
+    doc = (cls.__doc__ or "").strip().split("\n\n")[0]
+    return " ".join(doc.split())
+
+
+def settings_text(settings: Settings, header: Iterable[str] = ()) -> str:
+    """TOML text of ``settings``: the ``header`` lines as comments, a comment per table, values
+    rounded (:func:`rounded`); :func:`load_settings` reads it back as ``rounded(settings)``."""
+    header = tuple(header)
+    doc = tomlkit.document()
+    for line in header:
+        doc.add(tomlkit.comment(line))
+    if header:
+        doc.add(tomlkit.nl())
+    r = rounded(settings)
+    general = tomlkit.table()
+    general.comment(_summary(General))
+    for key, value in _as_dict(r.general).items():
+        general.add(key, value)
+    doc.add("general", general)
+    for name in r.diagnosers:
+        cls = REGISTRY[name].settings_type
+        doc.add(tomlkit.nl())
+        doc.add(tomlkit.comment(f"{name}: {_summary(cls)}"))
+        sup = tomlkit.table(is_super_table=True)
+        for sec, block in r.table(name).items():
+            t: Table = tomlkit.table()
+            t.comment(f"{name} on branch {sec}")
+            for key, value in _as_dict(block).items():
+                t.add(key, value)
+            sup.add(sec, t)
+        doc.add(name, sup)
+    return tomlkit.dumps(doc)
+
+
+def save_settings(settings: Settings, path: str | Path, header: Iterable[str] = ()) -> Path:
+    """Write ``settings`` as a commented TOML file (:func:`settings_text`), atomically."""
     path = Path(path)
+    text = settings_text(settings, tuple(header))
     with atomic_output(path) as tmp:
-        tmp.write_text(settings_text(settings), encoding="utf-8")
+        tmp.write_text(text, encoding="utf-8")
     return path
 
 
 def settings_hash(settings: Settings) -> str:
-    """Stable 12-hex-digit digest of every value (for provenance in outputs)."""
+    """Stable 12-hex-digit digest of every value as a settings file stores it (rounded to
+    ``DIGITS``; comments and formatting play no part), for provenance in outputs."""
     text = json.dumps(
-        settings.to_dict(), sort_keys=True, allow_nan=True, default=float, separators=(",", ":")
+        rounded(settings).to_dict(),
+        sort_keys=True,
+        allow_nan=True,
+        default=float,
+        separators=(",", ":"),
     )
     return hashlib.sha256(text.encode()).hexdigest()[:12]
