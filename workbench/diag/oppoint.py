@@ -56,6 +56,9 @@ BETWEEN = ("Pc", "MR")
 OP_CHANNELS = {"Pc": "chamber.Pc", "MR": "chamber.MR"}
 #: Length of the blocks the fit and the band are computed on [s] (about a trip's persistence).
 BLOCK_S = 0.1
+#: A regressor whose block means span less than this share of its reference value is constant
+#: (up to noise) over the nominal tests and left out: its slope could not be identified.
+MIN_SPAN = 0.005
 #: Resolution and bound of the start-up transient's end after arming [s].
 SETTLE_STEP_S = 0.5
 SETTLE_MAX_S = 10.0
@@ -148,15 +151,15 @@ def fit_signal(
     y: Sequence[np.ndarray],
     x: Sequence[Mapping[str, np.ndarray]],
     x_ref: Mapping[str, float],
-    band_factor: float = 1.5,
+    band_factor: float = 2.5,
     t: Sequence[np.ndarray] | None = None,
+    floor: float = 0.0,
 ) -> SignalModel:
     """Fit the model of ``signal`` on per-test block means ``y[i]`` (signal) and ``x[i][k]``
     (regressors), centred on ``x_ref``; the band is ``band_factor`` times the largest
     leave-one-out block residual (in-sample when there is one test) after the start-up
-    transient. ``t[i]`` are the blocks' times since arming [s]; the transient ends
-    (``settle_s``) at the first multiple of ``SETTLE_STEP_S`` (at most ``SETTLE_MAX_S``) after
-    which the residuals of the next ``SETTLE_STEP_S`` stay within those of the rest."""
+    transient (:func:`settle_time`; ``t[i]`` are the blocks' times since arming [s]), and at
+    least ``floor``."""
     n_tests = len(y)
     notes: list[str] = []
     wanted = list(REGRESSORS[signal])
@@ -166,7 +169,7 @@ def fit_signal(
         vals = np.concatenate([xi[k] for xi in x]) if x else np.zeros(0)
         vals = vals[np.isfinite(vals)]
         spread = float(np.ptp(vals)) if vals.size else 0.0
-        if spread <= 1e-6 * max(abs(float(x_ref.get(k, 0.0))), 1e-12):
+        if spread <= MIN_SPAN * abs(float(x_ref.get(k, 0.0))) or spread == 0.0:
             notes.append(f"{k} left out: constant over the nominal tests")
             continue
         if k in BETWEEN:
@@ -206,20 +209,34 @@ def fit_signal(
         times.append(tt)
     if n_tests < 2:
         notes.append("one nominal test: band from its own spread (not cross-validated)")
-    settle = 0.0
+    settle, worst = 0.0, 0.0
     if res:
         r_all, t_all = np.concatenate(res), np.concatenate(times)
         ok = np.isfinite(r_all)
         r_all, t_all = r_all[ok], t_all[ok]
-        while settle < SETTLE_MAX_S:
-            head = r_all[(t_all >= settle) & (t_all < settle + SETTLE_STEP_S)]
-            tail = r_all[t_all >= settle + SETTLE_STEP_S]
-            if head.size == 0 or tail.size == 0 or head.max() <= tail.max():
-                break
-            settle += SETTLE_STEP_S
+        settle = settle_time(r_all, t_all, band_factor, floor)
         after = r_all[t_all >= settle]
         worst = float(after.max()) if after.size else 0.0
-    else:
-        worst = 0.0
     coef = {k: float(b) for k, b in zip(keep, sol[1:], strict=True)}
-    return SignalModel(signal, float(sol[0]), coef, band_factor * worst, tuple(notes), settle)
+    band = max(band_factor * worst, floor)
+    return SignalModel(signal, float(sol[0]), coef, band, tuple(notes), settle)
+
+
+def settle_time(r: np.ndarray, t: np.ndarray, band_factor: float, floor: float) -> float:
+    """End of the start-up transient [s after arming]: the first multiple of ``SETTLE_STEP_S``
+    (at most ``SETTLE_MAX_S``) after which every out-of-sample residual ``r`` (at times ``t``)
+    stays within half the band the settled part gives (``band_factor`` times the largest
+    residual from ``SETTLE_MAX_S`` on, at least ``floor``)."""
+    tail = r[t >= SETTLE_MAX_S]
+    if tail.size == 0:
+        tail = r
+    if tail.size == 0:
+        return 0.0
+    half = 0.5 * max(band_factor * float(tail.max()), floor)
+    settle = 0.0
+    while settle < SETTLE_MAX_S:
+        rest = r[t >= settle]
+        if rest.size == 0 or float(rest.max()) <= half:
+            break
+        settle += SETTLE_STEP_S
+    return settle

@@ -247,7 +247,8 @@ class Redline(Diagnoser[RedlineSettings]):
             f.name: float(getattr(self.settings, f.name)) for f in fields(self.settings)
         }
         info["armed_s"] = armed_seconds(record.t, self.general)
-        info["operating_point"] = self.range_note(record.t, x)
+        raw = x if s.lag_s == 0.0 else op.regressor_series(record, self.section, self._ref, 0.0)
+        info["operating_point"] = self.range_note(record.t, raw)
         return Trace(
             diagnoser=self.name,
             section=self.section,
@@ -267,10 +268,10 @@ class Redline(Diagnoser[RedlineSettings]):
         )
 
     def range_note(self, t: np.ndarray, x: Mapping[str, np.ndarray]) -> str:
-        """One line: whether the armed operating point stays in the calibrated range (its 1st
-        and 99th percentiles against ``<x>_lo``/``<x>_hi``, 2 % of the span tolerated)."""
-        g = self.general
-        armed = (t >= g.start_s) & (t < g.stop_s)
+        """One line: whether the armed operating point ``x`` (as measured, not lagged) stays in
+        the calibrated range (its 1st and 99th percentiles against ``<x>_lo``/``<x>_hi``, 2 %
+        of the span tolerated)."""
+        armed = (t >= self._prm[1]) & (t < self._prm[2])
         out = []
         for key, name in OP_RANGE.items():
             lo, hi = getattr(self.settings, f"{key}_lo"), getattr(self.settings, f"{key}_hi")
@@ -344,14 +345,13 @@ def calibrate_bands(
     for sig in BRANCH_SIGNALS:
         if not any(np.isfinite(b).any() for b in y_blocks[sig]):
             continue
-        m = op.fit_signal(sig, y_blocks[sig], x_blocks, ref, factor, t_blocks)
+        # at least NOISE_FLOOR sensor sigmas: the trip compares single samples
+        floor = NOISE_FLOOR * float(nominal.sigma.get(sig, 0.0))
+        m = op.fit_signal(sig, y_blocks[sig], x_blocks, ref, factor, t_blocks, floor)
         settle = max(settle, m.settle_s)
         key = sig.lower()
         changes[f"{key}_ref"] = m.ref
-        # at least NOISE_FLOOR sensor sigmas: the trip compares single samples
-        floor = NOISE_FLOOR * float(nominal.sigma.get(sig, 0.0))
-        band = max(m.band, floor)
-        changes[f"{key}_band"] = band if band > 0.0 else math.inf
+        changes[f"{key}_band"] = m.band if m.band > 0.0 else math.inf
         for r in op.REGRESSORS[sig]:
             changes[f"{key}_per_{r.lower()}"] = m.coef.get(r, 0.0)
         notes += [f"redline/{sec} {sig}: {n}" for n in m.notes]
