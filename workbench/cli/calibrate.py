@@ -1,11 +1,18 @@
-"""``workbench calibrate CAMPAIGN -o settings.toml``: diagnoser settings from nominal tests."""
+"""``workbench calibrate CAMPAIGN -o settings.toml``: diagnoser settings from nominal tests, and
+what they can detect."""
 
 from __future__ import annotations
 
+import datetime as dt
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from workbench.diag.settings import Settings
+    from workbench.record import TestRecord
 
 
 def calibrate(
@@ -16,10 +23,24 @@ def calibrate(
         float | None,
         typer.Option(help="Expected false alarms per firing, all residuals together."),
     ] = None,
+    cross_validate: Annotated[
+        bool,
+        typer.Option(
+            "--cross-validate/--no-cross-validate",
+            help="Count false alarms leave-one-out over the nominal tests (one calibration "
+            "per test).",
+        ),
+    ] = True,
 ) -> None:
-    """Identify c0, noise sigmas, mu0, delta, lambda and redline bands on the nominal tests."""
-    from workbench.diag.calibrate import calibrate_campaign, calibration_report
-    from workbench.diag.registry import REGISTRY
+    """Identify c0, noise sigmas, mu0, delta, lambda and the operating-point redlines on the
+    nominal tests, and say what each diagnoser can detect (lambda, delta, false alarms per
+    firing in sample and leave-one-out, smallest L3 leak and L2 obstruction detected within
+    1 s and 10 s). Example: workbench calibrate campaign/ -o settings.toml"""
+    import workbench
+    from workbench.campaign import open_campaign
+    from workbench.diag.calibrate import calibrate as calibrate_records
+    from workbench.diag.calibrate import calibrate_campaign
+    from workbench.diag.capability import capability, capability_lines, redline_notes
     from workbench.diag.settings import default_settings, save_settings, settings_hash
     from workbench.io.atomic import refuse_overwrite
 
@@ -32,24 +53,40 @@ def calibrate(
     if target is not None:
         base = base.with_general(target_false_alarms=target)
     settings, ids = calibrate_campaign(campaign, base=base)
-    save_settings(settings, out)
-    typer.echo(f"calibrated on {len(ids)} nominal test(s): {', '.join(ids)}")
-    typer.echo(f"wrote {out} (settings {settings_hash(settings)})")
-    from workbench.campaign import open_campaign
-
     c = open_campaign(campaign)
-    report = calibration_report([c.load(i) for i in ids], settings)
+    records = [c.load(i) for i in ids]
+
+    def calibrate_on(recs: Sequence[TestRecord]) -> Settings:
+        return calibrate_records(recs, base=base, reference=c.info.reference)
+
+    caps = capability(settings, records, calibrate_on if cross_validate else None)
     g = settings.general
-    typer.echo(
+    design = (
         f"design: at most {g.target_false_alarms:g} expected false alarm(s) per "
         f"{g.firing_s:g} s firing over all residuals at {g.rate_hz:g} Hz"
     )
-    typer.echo(f"{'residual':<12} {'lambda':>9} {'expected/test':>14} {'observed/test':>14}")
-    for row in report:
-        name, sec = row["key"].split("/")
-        if not REGISTRY[name].has_cusum:
-            continue
-        lam = settings.get(name, sec).lambda_
-        typer.echo(
-            f"{row['key']:<12} {lam:>9.3g} {row['expected']:>14.3g} {row['observed']:>14.3g}"
-        )
+    notes = redline_notes(settings, len(ids))
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    header = [
+        f"Diagnoser settings written by workbench calibrate {workbench.__version__} on {stamp}",
+        f"campaign: {c.info.name} ({campaign})",
+        f"nominal tests used: {', '.join(ids)}",
+        design,
+        "what each diagnoser can detect (FA: alarm events per nominal firing, in sample and "
+        "leave-one-out; smallest failure detected, from the bench model; docs/diagnosers.md):",
+        *(f"capability: {line}" for line in capability_lines(caps) if "warning: " not in line),
+        *(line for line in capability_lines(caps) if line.startswith("warning: ")),
+        *(f"note: {n}" for n in notes),
+        "values in SI units, rounded to 7 significant digits",
+    ]
+    save_settings(settings, out, header=header)
+    typer.echo(f"calibrated on {len(ids)} nominal test(s): {', '.join(ids)}")
+    typer.echo(f"wrote {out} (settings {settings_hash(settings)})")
+    typer.echo(design)
+    typer.echo(
+        "what each diagnoser can detect (FA: alarm events per nominal firing, LOO: left out)"
+    )
+    for line in capability_lines(caps):
+        typer.echo(line)
+    for n in notes:
+        typer.echo(f"note: {n}")

@@ -226,7 +226,9 @@ def calibration_report(records: Iterable[TestRecord], settings: Settings) -> lis
                 "flagged_share": row["flagged_share"] / n,
             }
         )
-    return out
+    from workbench.diag.capability import add_design
+
+    return add_design(out, settings)  # lambda, delta and the lambda-bound warning per residual
 
 
 def calibrate_on_nominal(campaign: Campaign, **options: Any) -> tuple[Settings, list[str]]:
