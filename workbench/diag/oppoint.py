@@ -56,8 +56,8 @@ BETWEEN = ("Pc", "MR")
 OP_CHANNELS = {"Pc": "chamber.Pc", "MR": "chamber.MR"}
 #: Length of the blocks the fit and the band are computed on [s] (about a trip's persistence).
 BLOCK_S = 0.1
-#: A regressor whose block means span less than this share of its reference value is constant
-#: (up to noise) over the nominal tests and left out: its slope could not be identified.
+#: A regressor that spans less than this share of its reference value (:func:`_spread`) is
+#: constant (up to noise) over the nominal tests and left out: its slope cannot be identified.
 MIN_SPAN = 0.005
 #: Resolution and bound of the start-up transient's end after arming [s].
 SETTLE_STEP_S = 0.5
@@ -139,6 +139,20 @@ class SignalModel:
     settle_s: float = 0.0  # after the arming time, the start-up transient's end [s]
 
 
+def _spread(name: str, parts: Sequence[np.ndarray]) -> float:
+    """How much a regressor varies over the nominal tests: for one that varies between tests
+    (Pc, MR) the range of the per-test medians (a start-up transient is not a variation);
+    otherwise the 5-95 % range of its block means."""
+    parts = [p[np.isfinite(p)] for p in parts]
+    parts = [p for p in parts if p.size]
+    if not parts:
+        return 0.0
+    if name in BETWEEN:
+        return float(np.ptp([np.median(p) for p in parts]))
+    v = np.concatenate(parts)
+    return float(np.percentile(v, 95.0) - np.percentile(v, 5.0))
+
+
 def _lstsq(y: np.ndarray, cols: Sequence[np.ndarray]) -> np.ndarray:
     a = np.column_stack([np.ones_like(y), *cols])
     scale = np.maximum(np.abs(a).max(axis=0), 1e-300)
@@ -166,9 +180,7 @@ def fit_signal(
     keep: list[str] = []
     n_between = 0
     for k in wanted:
-        vals = np.concatenate([xi[k] for xi in x]) if x else np.zeros(0)
-        vals = vals[np.isfinite(vals)]
-        spread = float(np.ptp(vals)) if vals.size else 0.0
+        spread = _spread(k, [xi[k] for xi in x])
         if spread <= MIN_SPAN * abs(float(x_ref.get(k, 0.0))) or spread == 0.0:
             notes.append(f"{k} left out: constant over the nominal tests")
             continue
