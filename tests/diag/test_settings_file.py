@@ -82,3 +82,14 @@ def test_rounded_file_diagnoses_as_the_unrounded_settings(calibrated, make_synth
             np.testing.assert_allclose(
                 tb.s1 / tb.threshold, ta.s1 / ta.threshold, rtol=1e-3, atol=1e-3
             )
+
+
+def test_capability_lines_reach_the_recording_properties(calibrated, tmp_path):
+    from workbench.diag.settings import header_lines
+    from workbench.replay.properties import capability_lines
+
+    header = [*HEADER, "capability: KF-P/V2  lambda 16", "warning: PI/V1 is effectively disabled"]
+    text = save_settings(calibrated, tmp_path / "s.toml", header=header).read_text()
+    assert header_lines(text) == header
+    assert capability_lines(text) == ("KF-P/V2  lambda 16", "PI/V1 is effectively disabled")
+    assert capability_lines(settings_text(calibrated)) == ("", "")

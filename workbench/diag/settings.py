@@ -80,6 +80,7 @@ __all__ = [
     "settings_hash",
     "settings_text",
     "rounded",
+    "header_lines",
     "DIGITS",
     "MU0_MARGIN",
     "NOMINAL_FLOW_KG_S",
@@ -389,6 +390,16 @@ def settings_text(settings: Settings, header: Iterable[str] = ()) -> str:
             sup.add(sec, t)
         doc.add(name, sup)
     return tomlkit.dumps(doc)
+
+
+def header_lines(text: str) -> list[str]:
+    """The header of a settings file's text: its leading comment lines, without ``# ``."""
+    out = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        out.append(line[1:].removeprefix(" "))
+    return out
 
 
 def save_settings(settings: Settings, path: str | Path, header: Iterable[str] = ()) -> Path:

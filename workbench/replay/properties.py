@@ -25,6 +25,7 @@ __all__ = [
     "log_campaign",
     "log_test",
     "log_settings",
+    "capability_lines",
     "log_provenance",
 ]
 
@@ -116,11 +117,29 @@ def log_test(rec: rr.RecordingStream, record: TestRecord, file: str = "") -> Non
     rec.send_property(f"test_{layout.part(m.test_id or 'test')}", rr.AnyValues(**_clean(values)))
 
 
+def capability_lines(text: str) -> tuple[str, str]:
+    """What a settings file's header says its diagnosers can detect (the ``# capability:``
+    lines ``workbench calibrate`` writes) and its warnings (``# warning:``), each as one text
+    with a line per diagnoser and branch (``""`` when the file has none)."""
+    from workbench.diag.settings import header_lines
+
+    caps, warns = [], []
+    for body in header_lines(text):
+        if body.startswith("capability: "):
+            caps.append(body.removeprefix("capability: "))
+        elif body.startswith("warning: "):
+            warns.append(body.removeprefix("warning: "))
+    return "\n".join(caps), "\n".join(warns)
+
+
 def log_settings(rec: rr.RecordingStream, label: str, source: str, digest: str, text: str) -> None:
-    """Property ``settings_<label>`` and the full settings TOML as a static document."""
-    rec.send_property(
-        f"settings_{layout.part(label)}", rr.AnyValues(**_clean({"source": source, "hash": digest}))
-    )
+    """Property ``settings_<label>`` (source, hash and, from a calibrated file's header, what
+    its diagnosers can detect and the warnings) and the full settings TOML as a static
+    document."""
+    caps, warns = capability_lines(text)
+    values = {"source": source, "hash": digest, "capability": caps or None}
+    values["warnings"] = warns or None
+    rec.send_property(f"settings_{layout.part(label)}", rr.AnyValues(**_clean(values)))
     rec.log(
         f"/settings/{layout.part(label)}",
         rr.TextDocument(

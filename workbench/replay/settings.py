@@ -23,16 +23,18 @@ __all__ = ["resolve", "diagnose", "settings_text"]
 LABELS = ("A", "B")
 
 
-def settings_text(settings: Any) -> str:
-    """The settings as TOML text (for the recording's settings document)."""
+def settings_text(settings: Any, header: Sequence[str] = ()) -> str:
+    """The settings as TOML text (for the recording's settings document), with a settings
+    file's header (what its diagnosers can detect) when it came from one."""
     from workbench.diag.settings import settings_text as toml_text
 
-    return str(toml_text(settings))
+    return str(toml_text(settings, header))
 
 
 def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[SettingsRun]:
     """One :class:`SettingsRun` per file, or one calibrated (or default) run."""
     from workbench import diag
+    from workbench.diag.settings import header_lines
     from workbench.replay.run import SettingsRun
 
     runs = []
@@ -45,7 +47,7 @@ def resolve(settings_files: Sequence[str | Path], source: ReplaySource) -> list[
                     Path(path).name,
                     settings,
                     diag.settings_hash(settings),
-                    settings_text(settings),
+                    settings_text(settings, header_lines(Path(path).read_text())),
                 )
             )
         return runs
