@@ -62,6 +62,8 @@ MIN_SPAN = 0.005
 #: Resolution and bound of the start-up transient's end after arming [s].
 SETTLE_STEP_S = 0.5
 SETTLE_MAX_S = 10.0
+#: Added to a start-up transient found on the nominal tests [s].
+SETTLE_MARGIN_S = 1.0
 
 
 def lowpass(
@@ -238,7 +240,8 @@ def settle_time(r: np.ndarray, t: np.ndarray, band_factor: float, floor: float) 
     """End of the start-up transient [s after arming]: the first multiple of ``SETTLE_STEP_S``
     (at most ``SETTLE_MAX_S``) after which every out-of-sample residual ``r`` (at times ``t``)
     stays within half the band the settled part gives (``band_factor`` times the largest
-    residual from ``SETTLE_MAX_S`` on, at least ``floor``)."""
+    residual from ``SETTLE_MAX_S`` on, at least ``floor``), plus ``SETTLE_MARGIN_S`` when
+    there was a transient."""
     tail = r[t >= SETTLE_MAX_S]
     if tail.size == 0:
         tail = r
@@ -251,4 +254,5 @@ def settle_time(r: np.ndarray, t: np.ndarray, band_factor: float, floor: float) 
         if rest.size == 0 or float(rest.max()) <= half:
             break
         settle += SETTLE_STEP_S
-    return settle
+    # a new firing's start-up differs from the nominal ones': a margin once there was one
+    return min(settle + SETTLE_MARGIN_S, SETTLE_MAX_S) if settle > 0.0 else 0.0
