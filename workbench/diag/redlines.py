@@ -300,11 +300,14 @@ def calibrate_bands(
     """Operating-point bands of every channel fitted on the nominal tests' armed windows
     (:func:`workbench.diag.oppoint.fit_signal`), the calibrated range of the operating point,
     and the notes on what was left out. Options (``nominal.options``): ``redline_band_factor``
-    (1.5), ``redline_min_time_s`` (0.5 s), ``redline_lag_s`` (lag of Pc and MR, 0 s). The
-    channels arm ``settle_s`` after the others: the longest start-up transient of a model's
+    (2.5; temperatures ``redline_band_factor_k``, 3.5: their model error after a throttle
+    step, through the wall's lag and conductance spread, exceeds what a few tests show),
+    ``redline_min_time_s`` (0.5 s), ``redline_lag_s`` (lag of Pc and MR, 1 s). The channels
+    arm ``settle_s`` after the others: the longest start-up transient of a model's
     residual (see :func:`~workbench.diag.oppoint.fit_signal`)."""
     opts = nominal.options
     factor = float(opts.get("redline_band_factor", 2.5))
+    factor_k = float(opts.get("redline_band_factor_k", 3.5))
     lag = float(opts.get("redline_lag_s", 1.0))
     sec = nominal.section
     wins = [w for w in nominal.windows if w.n_samples > 20]
@@ -347,7 +350,8 @@ def calibrate_bands(
             continue
         # at least NOISE_FLOOR sensor sigmas: the trip compares single samples
         floor = NOISE_FLOOR * float(nominal.sigma.get(sig, 0.0))
-        m = op.fit_signal(sig, y_blocks[sig], x_blocks, ref, factor, t_blocks, floor)
+        f = factor_k if sig in TEMPERATURES else factor
+        m = op.fit_signal(sig, y_blocks[sig], x_blocks, ref, f, t_blocks, floor)
         settle = max(settle, m.settle_s)
         key = sig.lower()
         changes[f"{key}_ref"] = m.ref
