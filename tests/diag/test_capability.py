@@ -99,3 +99,26 @@ def test_redline_notes_say_what_was_left_out(sim_settings):
     # two nominal tests at one operating point: Pc and MR cannot be identified
     notes = redline_notes(sim_settings, 2)
     assert any(n.startswith("redline/V2: Pc left out") for n in notes)
+
+
+def test_calibrate_command_prints_and_writes_the_capability(tmp_path):
+    from typer.testing import CliRunner
+
+    from workbench.cli.main import app
+    from workbench.diag import load_settings
+    from workbench.diag.settings import header_lines
+    from workbench.sim import SimSpec, simulate_campaign
+
+    folder = tmp_path / "camp"
+    specs = [SimSpec(test_id=f"N{i}", duration_s=12.0, rate_hz=500.0, seed=i) for i in (1, 2)]
+    simulate_campaign(folder, "small", specs)
+    out = tmp_path / "s.toml"
+    r = CliRunner().invoke(app, ["calibrate", str(folder), "-o", str(out), "--no-cross-validate"])
+    assert r.exit_code == 0, r.output
+    assert any(line.startswith("KF-P/V2") and "L3 >= " in line for line in r.output.splitlines())
+    assert "note: redline/V2: Pc left out" in r.output
+    header = header_lines(out.read_text())
+    assert header[1] == f"campaign: small ({folder})"
+    assert header[2] == "nominal tests used: N1, N2"
+    assert any(h.startswith("capability: KF-P/V2") and "(LOO n/a)" in h for h in header)
+    assert load_settings(out).get("KF-P", "V2").lambda_ > 0.0
