@@ -287,7 +287,7 @@ class Redline(Diagnoser[RedlineSettings]):
                 out.append(f"{_fmt(name, float(a))} < {_fmt(name, lo).split(' ', 1)[1]}")
             if b > hi + tol:
                 out.append(f"{_fmt(name, float(b))} > {_fmt(name, hi).split(' ', 1)[1]}")
-        if not any(math.isfinite(s.band(sig)) for sig in self.signals for s in [self.settings]):
+        if not any(math.isfinite(self.settings.band(sig)) for sig in self.signals):
             return "no operating-point band (uncalibrated)"
         if out:
             return "outside the calibrated range: " + ", ".join(out) + " (bands extrapolated)"
