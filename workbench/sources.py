@@ -136,17 +136,20 @@ def calibrated_label(ids: Sequence[str]) -> str:
     return f"calibrated on {len(ids)} nominal test{plural}: {', '.join(ids)}"
 
 
-def _run(label: str, source: str, settings: Any) -> SettingsRun:
+def _run(label: str, source: str, settings: Any, header: Sequence[str] = ()) -> SettingsRun:
     from workbench.diag.settings import settings_hash, settings_text
 
-    return SettingsRun(label, source, settings, settings_hash(settings), settings_text(settings))
+    text = settings_text(settings, header)
+    return SettingsRun(label, source, settings, settings_hash(settings), text)
 
 
 def settings_from_file(label: str, path: str | Path) -> SettingsRun:
-    """The settings of a TOML file (read strictly)."""
-    from workbench.diag.settings import load_settings
+    """The settings of a TOML file (read strictly), with its header comment (what
+    ``calibrate`` found its diagnosers can detect) kept in the run's text."""
+    from workbench.diag.settings import header_lines, load_settings
 
-    return _run(label, file_label(path), load_settings(Path(path)))
+    settings = load_settings(Path(path))
+    return _run(label, file_label(path), settings, header_lines(Path(path).read_text()))
 
 
 def settings_of_source(label: str, campaign: Campaign | None) -> SettingsRun:
