@@ -9,9 +9,12 @@
    ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
    branches matter);
 4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
-   ``sigma_lr`` after the learning seconds; ``delta = delta_sigma * sigma_lr`` and
-   ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
-   by every relation residual (union bound), with mu0 off by 3 of its standard errors.
+   ``sigma_lr`` after the learning seconds, and its ``wander``: the largest ``|mean of r -
+   mu0|`` over ``wander_window_s`` (a realistic bench's slow changes: supply and inlet drifts,
+   the walls still warming, lags); ``delta = max(delta_sigma sigma_lr, wander_factor wander)``
+   and ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
+   by every relation residual (union bound), with mu0 off by ``max(3 standard errors,
+   wander)``.
 """
 
 from __future__ import annotations
@@ -28,7 +31,13 @@ from workbench.diag.sensor.settings import RelationSettings, SensorGeneral, Sens
 from workbench.diag.settings import NOMINAL_FLOW_KG_S, Settings
 from workbench.record import TestRecord
 
-__all__ = ["calibrate_sensors", "default_sensor_settings", "channel_noise", "longest_hold_s"]
+__all__ = [
+    "calibrate_sensors",
+    "default_sensor_settings",
+    "channel_noise",
+    "largest_window_mean",
+    "longest_hold_s",
+]
 
 _SUPPLY_PA = 60e5  # a-priori supply pressure [Pa] (SPEC's nominal table)
 _NOISE_KEYS = {"P1": ("KF-P", "sigma_p1"), "P2": ("KF-P", "sigma_p2"), "Q": ("KF-P", "sigma_q"),
@@ -55,6 +64,19 @@ def longest_hold_s(t: np.ndarray, x: np.ndarray) -> float:
     idx = np.flatnonzero(fresh)
     ends = np.concatenate((idx[1:] - 1, [x.size - 1]))
     return float(np.max(t[ends] - t[idx]))
+
+
+def largest_window_mean(x: np.ndarray, width: int) -> float:
+    """Largest ``|mean|`` of ``x`` over ``width`` consecutive samples (NaN samples left out of
+    each window; 0 when fewer than ``width`` valid samples)."""
+    ok = np.isfinite(x)
+    if ok.sum() < width:
+        return 0.0
+    c = np.concatenate(([0.0], np.cumsum(np.where(ok, x, 0.0))))
+    n = np.concatenate(([0], np.cumsum(ok)))
+    s, k = c[width:] - c[:-width], n[width:] - n[:-width]
+    full = k >= width // 2
+    return float(np.max(np.abs(s[full] / k[full]))) if full.any() else 0.0
 
 
 def _relation_names() -> tuple[str, ...]:
@@ -100,9 +122,10 @@ def design(sensor: SensorSettings, settings: Settings) -> SensorSettings:
     goal = sg.target_false_alarms / n
     rel = {}
     for key, r in sensor.relations.items():
-        delta = sg.delta_sigma * r.sigma_lr
+        delta = max(sg.delta_sigma * r.sigma_lr, sg.wander_factor * r.wander)
         se = r.sigma_lr / math.sqrt(max(sg.learn_s * g.rate_hz, 1.0))
-        lam = design_lambda(delta, r.sigma_lr, g.rate_hz, g.firing_s, goal, offset=3.0 * se)
+        offset = max(3.0 * se, r.wander)
+        lam = design_lambda(delta, r.sigma_lr, g.rate_hz, g.firing_s, goal, offset=offset)
         rel[key] = replace(r, delta=delta, lambda_=lam)
     return replace(sensor, relations=rel)
 
@@ -150,17 +173,20 @@ def calibrate_sensors(
     out = replace(base, hold_s=hold, relations=rel, source="calibrated")
     # residual noise on the nominal tests, after each test's own learning seconds
     residuals: dict[str, list[np.ndarray]] = {}
+    wander: dict[str, float] = {}
     for r in recs:
         stop = g.for_record(float(r.t[-1])).stop_s
         keep = (r.t >= g.start_s + out.general.learn_s) & (r.t < stop)
         for tr in run_sensor_checks(r, settings, out, checks=_relation_names()):
             res = (tr.residual - tr.extra["mu0"])[keep]
+            width = max(int(round(out.general.wander_window_s * g.rate_hz)), 1)
+            wander[tr.key] = max(wander.get(tr.key, 0.0), largest_window_mean(res, width))
             residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
     for key, parts in residuals.items():
         res = np.concatenate(parts)
         if res.size > 10:
             sigma = float(np.std(res))
-            rel[key] = replace(rel[key], sigma=sigma,
+            rel[key] = replace(rel[key], sigma=sigma, wander=wander.get(key, 0.0),
                                sigma_lr=max(long_run_sigma(res, max_lag=200), sigma))  # fmt: skip
     return design(replace(out, relations=rel), settings)
 

@@ -41,6 +41,10 @@ class SensorGeneral:
     target_false_alarms: float = 0.05  # per firing, all relation CUSUMs of the bench together
     drain_pa: float = 1.0e5  # drain pressure of the outlet law [Pa]
     q_min_kg_s: float = 0.05  # below this flow the thermal balance is not evaluated [kg/s]
+    wander_window_s: float = 2.0  # the nominal residual's wander: largest mean over this [s]
+    wander_factor: float = 2.0  # relation delta at least this many times the nominal wander
+    throttle_step_pa: float = 1.0e5  # a chamber-pressure change this large re-settles [Pa]
+    settle_s: float = 3.0  # after a throttle step, relations wait this long, then re-learn [s]
 
 
 @dataclass(frozen=True)
@@ -50,6 +54,7 @@ class RelationSettings:
     constant: float = 1.0  # c (orifice), g (outlet), A = rho V2 H (energy), k (supply)
     sigma: float = 1.0  # residual std on nominal data [residual unit]
     sigma_lr: float = 1.0  # residual long-run std (autocorrelation included)
+    wander: float = 0.0  # largest |mean of r - mu0| over wander_window_s on nominal tests
     delta: float = 0.25
     lambda_: float = 20.0
 
