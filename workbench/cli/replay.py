@@ -58,7 +58,7 @@ def replay(
     from workbench.checks import integer
     from workbench.replay import viewer
     from workbench.replay.run import replay as run_replay
-    from workbench.replay.summary import summary_table
+    from workbench.replay.summary import summary_table, verdict_lines
 
     integer(web_port, "--web-port", 1, 65535)
     integer(grpc_port, "--grpc-port", 1, 65535)
@@ -91,6 +91,8 @@ def replay(
     )
     out = Console()
     out.print(summary_table(result))
+    for line in verdict_lines(result):
+        out.print(line, markup=False, highlight=False)
     size_mb = result.size_bytes / 1e6
     out.print(f"wrote {result.output} ({size_mb:.1f} MB) in {result.seconds:.2f} s")
     if spawn:

@@ -106,6 +106,7 @@ class TestView:
     ranges: dict[str, Range] = field(default_factory=dict)  # channel -> y range [display unit]
     missing: tuple[str, ...] = ()  # channels with missing samples
     faulty: bool = False  # a fault in force, or an alarm raised: listed first in the overview
+    extra_lanes: tuple[str, ...] = ()  # further test lanes of the overview (e.g. verdicts)
 
 
 #: y range of the CUSUM views, in units of the threshold: the threshold line (at 1) and the
@@ -447,6 +448,7 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
         for t in group:
             lanes.append(layout.truth_summary_path(t.test_id))
             lanes += [layout.alarms_path(t.test_id, label) for label in labels]
+            lanes += list(t.extra_lanes)
         if lanes:
             parts.append(
                 rrb.StateTimelineView(name=name, origin="/", contents=lanes, time_view=axis)

@@ -24,9 +24,10 @@ from workbench.errors import WorkbenchError
 from workbench.io.atomic import atomic_output, refuse_overwrite
 from workbench.record import TestRecord
 from workbench.replay import blueprint as bp
-from workbench.replay import layout, logger, properties
+from workbench.replay import layout, logger, properties, sensor_lanes
 from workbench.replay.display import UnitMode, Units
 from workbench.replay.ranges import operating_range, steady_window
+from workbench.replay.sensor_lanes import SensorPass
 
 __all__ = [
     "APPLICATION_ID",
@@ -86,6 +87,8 @@ class TestSummary:
     test_id: str
     truth: str
     traces: dict[str, list[TraceSummary]] = field(default_factory=dict)
+    #: per label, the isolation verdict lines (as ``diagnose`` prints them)
+    verdicts: dict[str, list[str]] = field(default_factory=dict)
 
     def alarm_count(self, label: str) -> int:
         return sum(t.alarms for t in self.traces.get(label, []))
@@ -300,9 +303,12 @@ def write_replay(
     progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
     active: str | None = None,
     units: UnitMode = "display",
+    sensor: SensorPass | None = None,
 ) -> ReplayResult:
     """Log every test of ``source`` with every settings run into ``output`` (atomically), in
-    display units (bar, °C, kg/s, c in % of its reference) or ``units="si"``."""
+    display units (bar, °C, kg/s, c in % of its reference) or ``units="si"``. ``sensor`` runs
+    the sensor checks and the isolation of each test (lanes of
+    :mod:`workbench.replay.sensor_lanes`); None leaves them out."""
     import rerun as rr
 
     shown = Units(units)
@@ -341,6 +347,8 @@ def write_replay(
                     entities += logger.log_missing(rec, record, section)
                 summary = TestSummary(record.meta.test_id, _truth_text(record))
                 by_label: dict[str, Sequence[Trace]] = {}
+                extra_test: list[str] = []
+                extra_branch: dict[str, list[str]] = {}
                 for r in runs:
                     traces: list[Trace] = []
                     for section in _sections_of(record):
@@ -368,6 +376,25 @@ def write_replay(
                             )
                         traces += mine
                     by_label[r.label] = traces
+                    if sensor is not None:
+                        checks, verdict = sensor(record, r.settings, traces)
+                        logged, test_lane, branch_lanes = sensor_lanes.log_sensor_lanes(
+                            rec,
+                            record,
+                            checks,
+                            verdict,
+                            _sections_of(record),
+                            r.label,
+                            tag[r.label] and f"{r.label} {r.name}",
+                        )
+                        entities += logged
+                        if test_lane:
+                            extra_test.append(test_lane)
+                        for sec, lanes in branch_lanes.items():
+                            # the test's verdict in every tab: a fault elsewhere shows too
+                            more = [test_lane, *lanes] if test_lane else list(lanes)
+                            extra_branch.setdefault(sec, []).extend(more)
+                        summary.verdicts[r.label] = verdict.lines()
                     entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
                     entities.append(
                         logger.log_alarm_lane(
@@ -379,7 +406,11 @@ def write_replay(
                         )
                     )
                     summary.traces[r.label] = _summaries(traces)
-                views.append(_test_view(record, by_label, shown))
+                views.append(
+                    sensor_lanes.with_lanes(
+                        _test_view(record, by_label, shown), extra_test, extra_branch
+                    )
+                )
                 summaries.append(summary)
                 del by_label, record
             rec.send_blueprint(
@@ -438,4 +469,5 @@ def replay(
         progress=progress,
         active=active,
         units=units,
+        sensor=sensor_lanes.sensor_runner(source.campaign),
     )

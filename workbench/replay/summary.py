@@ -6,7 +6,7 @@ from rich.table import Table
 
 from workbench.replay.run import ReplayResult
 
-__all__ = ["summary_rows", "summary_table", "run_names"]
+__all__ = ["summary_rows", "summary_table", "run_names", "verdict_lines"]
 
 
 def summary_rows(result: ReplayResult) -> list[list[str]]:
@@ -49,3 +49,18 @@ def summary_table(result: ReplayResult) -> Table:
     for row in summary_rows(result):
         table.add_row(*row)
     return table
+
+
+def verdict_lines(result: ReplayResult) -> list[str]:
+    """Per test with a verdict or a gap, its isolation as ``diagnose`` prints it: ``"T11:"``
+    then ``"  verdict   25.260 -   68.500 s  V1.P2 stuck"`` (prefixed by the run's label when
+    two runs are compared)."""
+    out = []
+    for test in result.tests:
+        lines = []
+        for label in result.labels:
+            tag = f"{label} " if len(result.labels) > 1 else ""
+            lines += [f"  {tag}verdict {line}" for line in test.verdicts.get(label, [])]
+        if lines:
+            out += [f"{test.test_id}:", *lines]
+    return out
