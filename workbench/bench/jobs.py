@@ -28,12 +28,27 @@ from workbench.bench.metrics import (
     pre_onset_alarms,
     sanity_check,
 )
-from workbench.bench.report import ANY_SECTION, DIAGNOSERS, scored_section
+from workbench.bench.report import (
+    ANY_SECTION,
+    DIAGNOSERS,
+    NOMINAL_CLASS,
+    VERDICT_ROWS,
+    scored_section,
+)
 from workbench.bench.scenarios import BenchConfig, Job
 from workbench.diag.registry import BASELINE, REGISTRY, cusum_names
 from workbench.record import TestRecord
 
-__all__ = ["JobInput", "JobOutput", "simulate_job", "simulate_nominal", "score_traces", "run_job"]
+__all__ = [
+    "JobInput",
+    "JobOutput",
+    "VERDICT",
+    "simulate_job",
+    "simulate_nominal",
+    "score_traces",
+    "verdict_row",
+    "run_job",
+]
 
 #: Lead times are measured against this diagnoser's delay (the redlines).
 REDLINE = BASELINE
@@ -54,6 +69,8 @@ class JobInput:
     threshold_scales: tuple[float, ...] = ()
     tradeoff_setting: str = "calibrated"
     record: TestRecord | None = None  # already simulated (a calibration run scored out of sample)
+    #: sensor-check settings per setting name (absent: the a-priori ones of that setting)
+    sensor: Mapping[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -164,6 +181,49 @@ def score_traces(
     return rows
 
 
+#: Pseudo-diagnoser of the isolation rows: one per test and setting (see :func:`verdict_row`).
+VERDICT = VERDICT_ROWS
+
+
+def verdict_row(
+    record: TestRecord, traces: Sequence[Any], job: Job, setting: str, settings: Any,
+    sensor: Any = None,
+) -> dict[str, Any]:  # fmt: skip
+    """The isolation row of one test under one setting: the sensor checks and the isolation of
+    every flag (:func:`workbench.diag.sensor.sensor_pass`), scored as ``check`` scores them
+    (:func:`workbench.bench.check.score_run`: a detection only on the faulted branch or
+    channel). ``true_class`` and ``verdict`` are the isolation matrix's row and column (the
+    verdict held longest after the onset); ``flagged`` = detected, ``isolated`` = the verdict
+    names the class and place; on a nominal run ``fa_firing`` counts the sensor checks' alarm
+    events (dropouts excepted) in the steady state."""
+    from workbench.bench.check import score_run
+    from workbench.diag.isolation import true_class, verdict_class
+    from workbench.diag.sensor import SENSOR_CHECKS, default_sensor_settings, sensor_pass
+
+    sensor = default_sensor_settings(settings) if sensor is None else sensor
+    checks, verdict = sensor_pass(record, settings, sensor, traces)
+    t = record.t
+    fault = job.fault
+    steady = _steady_window(job.config)
+    row: dict[str, Any] = {**_cell_fields(job), "diagnoser": VERDICT, "setting": setting,
+                           "gd": math.nan, "fd": math.nan, "lead_s": math.nan,
+                           "redline_delay_s": math.nan, "fa_events": math.nan,
+                           "fa_pre_onset": math.nan, "gd_whole": math.nan,
+                           "first_alarm_s": math.nan}  # fmt: skip
+    if fault is None:
+        events = sum(alarm_events(np.asarray(tr.flag, dtype=bool), t, steady) for tr in checks
+                     if tr.diagnoser in SENSOR_CHECKS and tr.diagnoser != "dropout")  # fmt: skip
+        return {**row, "section": ANY_SECTION, "delay_s": math.nan, "fa_firing": events,
+                "flagged": False, "true_class": NOMINAL_CLASS,
+                "verdict": verdict_class(verdict, steady[0]), "isolated": math.nan}  # fmt: skip
+    out = score_run([*traces, *checks], verdict, (fault,), False).faults[0]
+    place = fault.channel if fault.is_sensor_fault else fault.section
+    return {**row, "section": place, "delay_s": out.delay_s, "fa_firing": math.nan,
+            "flagged": out.detected, "true_class": true_class(fault),
+            "verdict": verdict_class(verdict, fault.onset_s, fault),
+            "isolated": bool(out.isolated)}  # fmt: skip
+
+
 def flags_at_scale(trace: Any, scale: float) -> np.ndarray:
     """The flags the trace's CUSUM would give with its threshold ``lambda * delta`` multiplied
     by ``scale`` (paper Eq. 12 decision on the recorded sums S1, S2, which do not depend on
@@ -236,7 +296,9 @@ def run_job(inp: JobInput) -> JobOutput:
     record = inp.record if inp.record is not None else simulate_job(job)
     windows = job.config.windows
     truth = record.meta.faults
-    sanity_check(truth, record.t, windows if truth else Windows(windows.nominal),
+    # a sensor fault is no component failure: its cell is checked as a nominal one
+    component = any(not f.is_sensor_fault for f in truth)
+    sanity_check(truth, record.t, windows if component else Windows(windows.nominal),
                  source=job.test_id, steady_from_s=job.config.steady_from_s)  # fmt: skip
     if job.fault is not None and abs(truth[0].onset_s - job.fault.onset_s) > 1e-6:
         raise AssertionError(f"{job.test_id}: simulator moved the onset to {truth[0].onset_s}")
@@ -246,6 +308,8 @@ def run_job(inp: JobInput) -> JobOutput:
         traces, failed = _diagnose(record, settings)
         errors += [f"{job.config.profile} {job.test_id} ({name}) {e}" for e in failed]
         rows += score_traces(traces, record.t, job, windows, name)
+        sensor = (inp.sensor or {}).get(name)
+        rows.append(verdict_row(record, traces, job, name, settings, sensor))
         if name != inp.tradeoff_setting or not inp.threshold_scales:
             continue
         # Re-deciding on the recorded sums is exact when it reproduces the kernel's own flags;

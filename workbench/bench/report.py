@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from workbench.bench.paper import TABLE1_COLUMNS, TABLE1_L3
-from workbench.bench.scenarios import FAILURES, NOMINAL
+from workbench.bench.scenarios import FAILURES, NOMINAL, SENSOR
 from workbench.diag.registry import cusum_names, default_names
 from workbench.io.atomic import atomic_output
 
@@ -27,6 +27,8 @@ __all__ = [
     "DIAGNOSERS",
     "CUSUM_DIAGNOSERS",
     "ANY_SECTION",
+    "VERDICT_ROWS",
+    "NOMINAL_CLASS",
     "scored_section",
     "results_frame",
     "write_csv",
@@ -42,6 +44,7 @@ RESULT_COLUMNS: tuple[str, ...] = (
     "gd", "fd", "delay_s", "lead_s",
     "setting", "redline_delay_s", "fa_events", "fa_firing", "flagged", "first_alarm_s",
     "profile", "fa_pre_onset", "gd_whole",
+    "true_class", "verdict", "isolated",
 )  # fmt: skip
 #: Columns of ``tradeoff.csv`` (one row per threshold of the sweep).
 TRADEOFF_COLUMNS: tuple[str, ...] = (
@@ -54,6 +57,10 @@ DIAGNOSERS: tuple[str, ...] = default_names()
 CUSUM_DIAGNOSERS: tuple[str, ...] = cusum_names(DIAGNOSERS)
 #: Pseudo-section: OR of a diagnoser's flags over the five branches.
 ANY_SECTION = "any"
+#: ``diagnoser`` of the isolation rows (one per test and setting: its verdict, its class).
+VERDICT_ROWS = "verdict"
+#: ``true_class`` of a nominal run's isolation row.
+NOMINAL_CLASS = "nominal"
 _INTENSITY_ORDER = ("max", "mid", "low")
 _TRANSIENT_ORDER = ("quick", "slow")
 
@@ -235,6 +242,64 @@ def _isolation_table(df: pd.DataFrame, sections: Sequence[str]) -> list[str]:
     return _md_table(header, rows)
 
 
+def _sensor_cell_table(v: pd.DataFrame) -> list[str]:
+    """Per sensor-fault cell: runs detected on the faulted channel, median delay, runs whose
+    verdict names the class and channel."""
+    sub = v[v.failure == SENSOR]
+    if sub.empty:
+        return []
+    header = ["cell", "channel", "detected", "median delay [s]", "isolated (of detected)"]
+    rows = []
+    for (fault, quantity), d in sub.groupby(["transient", "intensity"], sort=False):
+        det = d[d.flagged.astype(bool)]
+        iso = int(det.isolated.astype(bool).sum())
+        rows.append([f"{SENSOR}/{fault}/{quantity}", str(d.section.iloc[0]),
+                     f"{len(det)}/{len(d)}", _fmt(float(det.delay_s.median()), 3),
+                     f"{iso}/{len(det)}"])  # fmt: skip
+    return _md_table(header, rows)
+
+
+def _isolation_matrix(v: pd.DataFrame) -> list[str]:
+    """Runs per true class (rows) and verdict held longest after the onset (columns)."""
+    if v.empty:
+        return []
+    counts = v.groupby(["true_class", "verdict"]).size()
+    rows_order = list(dict.fromkeys(v.true_class))
+    cols = sorted(set(v.verdict), key=lambda c: (c == "none", c))
+    rows = [[r, *(str(int(counts.get((r, c), 0)) or "") for c in cols)] for r in rows_order]
+    return _md_table(["true \\ verdict", *cols], rows)
+
+
+def _verdict_sections(df: pd.DataFrame) -> list[str]:
+    """The isolation rows' tables: sensor-fault cells, sensor-check false alarms, the matrix."""
+    v = df[df.diagnoser == VERDICT_ROWS]
+    if v.empty:
+        return []
+    out: list[str] = []
+    cells = _sensor_cell_table(v)
+    if cells:
+        out += ["### Sensor faults: detection and isolation", "",
+                "Detected: a flag on the faulted channel's branch (or a verdict naming it) "
+                "after the onset; isolated: the verdict held longest after the onset names the "
+                "class and the channel (bias and drift are one class).", ""]  # fmt: skip
+        out += cells + [""]
+    nominal = v[v.true_class == NOMINAL_CLASS]
+    if not nominal.empty:
+        fa = nominal.fa_firing.astype(float)
+        out += [f"Sensor checks together on the nominal runs: {fa.mean():.3f} alarm events per "
+                f"firing ({int((fa > 0).sum())}/{len(fa)} firings with one).", ""]  # fmt: skip
+    faulty = v[v.true_class != NOMINAL_CLASS]
+    detected = faulty[faulty.flagged.astype(bool)]
+    if not faulty.empty:
+        ok = int(detected.isolated.astype(bool).sum())
+        share = 100.0 * ok / len(detected) if len(detected) else math.nan
+        out += ["### Isolation matrix: true class x verdict (runs)", "",
+                f"Correct isolation in {ok} of {len(detected)} detected runs "
+                f"({_fmt(share)} %).", ""]  # fmt: skip
+    out += _isolation_matrix(v) + [""]
+    return out
+
+
 def summary_markdown(
     results: pd.DataFrame, tradeoff: pd.DataFrame | None, info: Mapping[str, Any]
 ) -> str:
@@ -289,6 +354,7 @@ def summary_markdown(
             "",
         ]
         out += _isolation_table(df, sections) + [""]
+        out += _verdict_sections(df)
     if tradeoff is not None and len(profiles) > 1 and "profile" in tradeoff:
         tradeoff = tradeoff[tradeoff.profile == profiles[0]]  # the first profile's sweep
     if tradeoff is not None and not tradeoff.empty:

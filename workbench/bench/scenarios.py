@@ -28,6 +28,10 @@ __all__ = [
     "Job",
     "full_matrix",
     "parse_cells",
+    "sensor_matrix",
+    "SENSOR",
+    "SENSOR_FAULTS",
+    "SENSOR_QUANTITIES",
     "make_jobs",
     "calibration_jobs",
 ]
@@ -40,6 +44,21 @@ TRANSIENTS: dict[str, float] = {"quick": 0.01, "slow": 2.0}
 INTENSITIES: dict[str, float] = {"low": 0.1, "mid": 0.3, "max": 0.5}
 #: Name of the failure-free cell.
 NOMINAL = "nominal"
+#: Failure name of the sensor-fault cells: ``sensor/<fault>/<quantity>`` (``sensor/stuck/flow``).
+SENSOR = "sensor"
+#: Sensor fault -> its size as a function of the channel's noise sigma and nominal value [SI]
+#: (bias: 3 sigma; drift per second: 0.01 bar/s, 0.02 K/s, 0.1 %/s of the nominal flow;
+#: stuck: held from the onset; dropout: share of the samples lost).
+SENSOR_FAULTS: tuple[str, ...] = ("bias", "drift", "stuck", "dropout")
+#: Measured quantity -> the V2 channel faulted, its noise sigma in the ideal profile and its
+#: drift per second [SI].
+SENSOR_QUANTITIES: dict[str, tuple[str, float, float]] = {
+    "pressure": ("V2.P2", 0.05e5, 0.01e5),
+    "flow": ("V2.Q", 0.005 * 1.2, 0.001 * 1.2),
+    "temperature": ("V2.T_out", 0.3, 0.02),
+}
+#: Share of the samples a dropout cell loses.
+DROPOUT_SHARE = 0.3
 #: First seed of the calibration runs (scored seeds are 0..N-1, N < this).
 CALIBRATION_SEED0 = 100_000
 #: The benchmark's operating point (the simulator's reference point).
@@ -69,10 +88,20 @@ class Cell:
     def is_nominal(self) -> bool:
         return self.failure == NOMINAL
 
+    @property
+    def is_sensor(self) -> bool:
+        return self.failure == SENSOR
+
     def fault(self, onset_s: float) -> Fault | None:
         """The ground-truth fault of this cell starting at ``onset_s`` (test time), or None."""
         if self.is_nominal:
             return None
+        if self.is_sensor:
+            channel, sigma, drift = SENSOR_QUANTITIES[self.intensity]
+            size = {"bias": 3.0 * sigma, "drift": drift, "stuck": 0.0,
+                    "dropout": DROPOUT_SHARE}[self.transient]  # fmt: skip
+            return Fault(self.transient, channel.split(".")[0], onset_s, 0.01, size,
+                         channel=channel)  # fmt: skip
         return Fault(
             kind=self.failure,
             section=FAILURES[self.failure],
@@ -88,10 +117,16 @@ def full_matrix(*, with_nominal: bool = True) -> tuple[Cell, ...]:
     return tuple(cells) + ((Cell(NOMINAL),) if with_nominal else ())
 
 
+def sensor_matrix() -> tuple[Cell, ...]:
+    """Sensor faults x quantities (12 cells): ``sensor/bias/pressure`` ... on branch V2."""
+    return tuple(Cell(SENSOR, f, q) for f in SENSOR_FAULTS for q in SENSOR_QUANTITIES)
+
+
 def parse_cells(specs: Iterable[str]) -> tuple[Cell, ...]:
     """Cells from ``L3/quick/max``-style names; a part may be ``*`` (all), e.g. ``L3/*/max``.
 
-    ``nominal`` names the failure-free cell. Unknown names raise :class:`WorkbenchError`.
+    ``nominal`` names the failure-free cell; ``sensor/FAULT/QUANTITY`` a sensor-fault cell
+    (``sensor/stuck/*``, ``sensor/*/*``). Unknown names raise :class:`WorkbenchError`.
     """
     out: list[Cell] = []
     for spec in specs:
@@ -109,6 +144,9 @@ def parse_cells(specs: Iterable[str]) -> tuple[Cell, ...]:
                 )
             choices: tuple[Mapping[str, object], ...] = (FAILURES, TRANSIENTS, INTENSITIES)
             names = ("failure", "transient", "intensity")
+            if parts[0] == SENSOR:
+                choices = ({SENSOR: SENSOR}, dict.fromkeys(SENSOR_FAULTS), SENSOR_QUANTITIES)
+                names = ("failure", "sensor fault", "quantity")
             picked: list[list[str]] = []
             for part, known, what in zip(parts, choices, names, strict=True):
                 if part == "*":

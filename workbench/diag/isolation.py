@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +46,8 @@ __all__ = [
     "VerdictSpan",
     "TestVerdict",
     "isolate",
+    "true_class",
+    "verdict_class",
 ]
 
 #: Analytical-redundancy residuals of a branch, in table order.
@@ -417,3 +420,25 @@ def isolate(traces: Sequence[Trace]) -> TestVerdict:
         else:
             out.spans.append(VerdictSpan(float(t[i0]), t1, verdicts))
     return out
+
+
+def true_class(fault: Any) -> str:
+    """A fault as a row of the isolation matrix: ``L1``, ``L3 V2``, ``stuck V2.Q``,
+    ``dropout V2.Q``, ``bias/drift V2.P2`` (bias and drift are one class of the verdict)."""
+    if fault.kind == "L1":
+        return "L1"
+    if fault.kind in ("bias", "drift"):
+        return f"bias/drift {fault.channel}"
+    return f"{fault.kind} {fault.channel if fault.is_sensor_fault else fault.section}"
+
+
+def verdict_class(verdict: TestVerdict, start_s: float, fault: Any = None) -> str:
+    """The verdict held longest from ``start_s`` as a column of the isolation matrix (same
+    names as :func:`true_class`; ``none`` when nothing is flagged). A dropout is no verdict but
+    the gaps of its channel: ``dropout <channel>`` when ``fault`` is a dropout with gaps."""
+    if fault is not None and fault.kind == "dropout" and verdict.gaps.get(fault.channel):
+        return f"dropout {fault.channel}"
+    v = verdict.main(start_s, np.inf)
+    if v is None:
+        return "none"
+    return "L1" if v.kind == "L1" else f"{v.kind} {v.where}"
