@@ -84,3 +84,22 @@ def test_t11_replay_shows_the_stuck_sensor_and_the_dropout(tmp_path: Path) -> No
     # nothing on the branches without a fault
     assert sensor_lanes.sensor_path("T11", "A", "V3") not in data
     assert sensor_lanes.branch_verdict_path("T11", "A", "M") not in data
+
+
+def test_the_sensor_lanes_of_docs_replay_md_are_the_paths_written() -> None:
+    import re
+
+    text = (ROOT / "docs" / "replay.md").read_text(encoding="utf-8")
+    (block,) = [b for b in re.findall(r"```text\n(.*?)```", text, flags=re.S)
+                if b.startswith("/<test>/<label>/verdict")]  # fmt: skip
+    documented = {line.split()[0] for line in block.splitlines() if line.startswith("/")}
+    produced = {
+        sensor_lanes.verdict_path("TESTID", "LABEL"),
+        sensor_lanes.branch_verdict_path("TESTID", "LABEL", "SECTION"),
+        sensor_lanes.sensor_path("TESTID", "LABEL", "SECTION"),
+        sensor_lanes.gaps_path("TESTID", "LABEL", "SECTION"),
+    }
+    shown = {"TESTID": "<test>", "LABEL": "<label>", "SECTION": "<section>"}
+    for token, name in shown.items():
+        produced = {p.replace(token, name) for p in produced}
+    assert documented == produced
