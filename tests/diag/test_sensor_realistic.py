@@ -106,3 +106,27 @@ def test_the_wander_widens_delta_and_the_design_still_meets_the_target() -> None
                                s.general.firing_s, wander)  # fmt: skip
     assert fa <= sensor.general.target_false_alarms / n * (1 + 1e-6)
     assert math.isfinite(w.lambda_)
+
+
+def test_batch_means_average_a_ripple_that_a_short_lag_window_keeps() -> None:
+    from workbench.diag.cusum import long_run_sigma
+    from workbench.diag.sensor.calibrate import block_means
+
+    rate = 1000.0
+    t = np.arange(0.0, 60.0, 1.0 / rate)
+    rng = np.random.default_rng(2)
+    white = 0.3 * rng.standard_normal(t.size)
+    x = white + 1.0 * np.sin(2 * np.pi * 2.3 * t)  # the supply ripple through a static law
+    width = int(rate)  # 1 s blocks
+    means = block_means(x, width)
+    assert means.size == 60
+    batch = float(np.std(means) * np.sqrt(width))
+    # the ripple mostly averages out over a block (what the CUSUM sums); a Bartlett window of
+    # half a period keeps its whole power
+    bartlett = long_run_sigma(x, max_lag=200)
+    assert batch < bartlett / 2.0
+    # on white noise alone both are its sigma
+    assert float(np.std(block_means(white, width))) * np.sqrt(width) == pytest.approx(0.3, rel=0.3)
+    y = x.copy()
+    y[:600] = np.nan  # a block with fewer than half its samples valid is dropped
+    assert block_means(y, width).size == 59

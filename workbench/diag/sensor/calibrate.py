@@ -9,7 +9,8 @@
    ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
    branches matter);
 4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
-   ``sigma_lr`` after the learning seconds, and its ``wander``: the largest ``|mean of r -
+   ``sigma_lr`` (batch means over blocks of half ``wander_window_s``, at least ``sigma / 2``)
+   after the learning seconds, and its ``wander``: the largest ``|mean of r -
    mu0|`` over ``wander_window_s`` (a realistic bench's slow changes: supply and inlet drifts,
    the walls still warming, lags); ``delta = max(delta_sigma sigma_lr, wander_factor wander)``
    and ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
@@ -77,6 +78,20 @@ def largest_window_mean(x: np.ndarray, width: int) -> float:
     s, k = c[width:] - c[:-width], n[width:] - n[:-width]
     full = k >= width // 2
     return float(np.max(np.abs(s[full] / k[full]))) if full.any() else 0.0
+
+
+def block_means(x: np.ndarray, width: int) -> np.ndarray:
+    """Means of ``x`` over consecutive blocks of ``width`` samples (NaN samples left out; a
+    block with fewer than half its samples valid, and the incomplete last block, dropped)."""
+    n = x.size // width
+    if n == 0:
+        return np.zeros(0)
+    b = x[: n * width].reshape(n, width)
+    ok = np.isfinite(b)
+    k = ok.sum(axis=1)
+    s = np.where(ok, b, 0.0).sum(axis=1)
+    keep = k >= width // 2
+    return s[keep] / k[keep]
 
 
 def _relation_names() -> tuple[str, ...]:
@@ -174,20 +189,28 @@ def calibrate_sensors(
     # residual noise on the nominal tests, after each test's own learning seconds
     residuals: dict[str, list[np.ndarray]] = {}
     wander: dict[str, float] = {}
+    blocks: dict[str, list[np.ndarray]] = {}
+    width = max(int(round(out.general.wander_window_s * g.rate_hz / 2.0)), 1)
     for r in recs:
         stop = g.for_record(float(r.t[-1])).stop_s
         keep = (r.t >= g.start_s + out.general.learn_s) & (r.t < stop)
         for tr in run_sensor_checks(r, settings, out, checks=_relation_names()):
             res = (tr.residual - tr.extra["mu0"])[keep]
-            width = max(int(round(out.general.wander_window_s * g.rate_hz)), 1)
-            wander[tr.key] = max(wander.get(tr.key, 0.0), largest_window_mean(res, width))
+            wander[tr.key] = max(wander.get(tr.key, 0.0), largest_window_mean(res, 2 * width))
             residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
+            blocks.setdefault(tr.key, []).append(block_means(res, width))
     for key, parts in residuals.items():
         res = np.concatenate(parts)
         if res.size > 10:
             sigma = float(np.std(res))
+            means = np.concatenate(blocks[key])
+            # batch means over blocks of half the wander window: a periodic part (the supply
+            # ripple through the steady-state law) mostly averages out, as it does in the
+            # CUSUM; a short Bartlett window keeps its whole power
+            lr = (float(np.std(means) * math.sqrt(width)) if means.size >= 10
+                  else long_run_sigma(res, max_lag=200))  # fmt: skip
             rel[key] = replace(rel[key], sigma=sigma, wander=wander.get(key, 0.0),
-                               sigma_lr=max(long_run_sigma(res, max_lag=200), sigma))  # fmt: skip
+                               sigma_lr=max(lr, 0.5 * sigma))  # fmt: skip
     return design(replace(out, relations=rel), settings)
 
 
