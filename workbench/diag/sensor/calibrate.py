@@ -91,7 +91,7 @@ def block_means(x: np.ndarray, width: int) -> np.ndarray:
     k = ok.sum(axis=1)
     s = np.where(ok, b, 0.0).sum(axis=1)
     keep = k >= width // 2
-    return s[keep] / k[keep]
+    return np.asarray(s[keep] / k[keep], dtype=np.float64)
 
 
 def _relation_names() -> tuple[str, ...]:
