@@ -1,4 +1,4 @@
-"""Sensor faults and isolation on the simulator (ideal profile).
+"""Sensor faults and isolation on the simulator (profile ideal, realistic or realistic-held).
 
 Calibrates the diagnosers and the sensor checks on ``--calibration`` simulated nominal tests,
 then runs, on further seeds:
@@ -7,7 +7,12 @@ then runs, on further seeds:
   (quick), drift (0.01 bar/s on a pressure, 0.02 K/s on a temperature, 0.1 %/s of the nominal
   flow), stuck, and a dropout losing ``--dropout`` of the samples, on each of P1, P2, Q, T_in,
   T_out, T_wall; and the component failures L2, L3 (mid, quick; L3 low, slow) and L1 (mid, quick);
-- ``--nominal`` nominal tests out of sample (seeds not used by the calibration).
+- ``--nominal`` nominal tests out of sample (seeds not used by the calibration); with
+  ``--throttle T`` every other one has a throttle step at T s.
+
+Off the ideal profile every test draws its operating point from its seed; ``realistic-held``
+calibrates the diagnosers on the same nominal tests without the hold (their calibration refuses
+held channels) and the sensor checks on the held ones.
 
 Prints per cell the detections (on the faulted branch or channel, or named by the verdict,
 :func:`workbench.bench.check.score_run`), the delays against the issue's goals (stuck 1 s,
@@ -16,7 +21,7 @@ are one verdict class), the alarms elsewhere, the component flags raised in drop
 the isolation matrix (true class x verdict held longest after the onset) and the false-alarm
 events per nominal firing of the sensor checks together.
 
-Usage: ``python benchmarks/sensor_faults.py [--seeds 2] [--duration 30] [--rate 1000]``
+Usage: ``python benchmarks/sensor_faults.py [--seeds 2] [--profile ideal] [--only none]``
 """
 
 from __future__ import annotations
@@ -33,10 +38,18 @@ import numpy as np
 from workbench.bench.check import score_run
 from workbench.bench.metrics import alarm_events
 from workbench.diag import calibrate, run_diagnosers
-from workbench.diag.isolation import COMPONENT_DIAGNOSERS
+from workbench.diag.isolation import COMPONENT_DIAGNOSERS, true_class, verdict_class
 from workbench.diag.sensor import SENSOR_CHECKS, calibrate_sensors, sensor_pass
 from workbench.record import Fault, TestRecord
 from workbench.sim import SimSpec, simulate
+from workbench.sim.profile import (
+    IDEAL,
+    PROFILES,
+    REALISTIC,
+    REALISTIC_HELD,
+    ThrottleStep,
+    draw_operating_point,
+)
 
 SIGNALS = ("P1", "P2", "Q", "T_in", "T_out", "T_wall")
 #: sensor noise 1 sigma of the simulator's ideal profile [SI]
@@ -81,33 +94,41 @@ def cells(section: str, onset_s: float, dropout: float) -> list[tuple[str, Fault
     return out
 
 
+#: simulation profile of every run (``--profile``)
+PROFILE = [IDEAL]
+
+
 def simulated(test_id: str, seed: int, faults: Sequence[Fault], duration_s: float,
-              rate_hz: float) -> TestRecord:  # fmt: skip
+              rate_hz: float, throttle_s: float | None = None) -> TestRecord:  # fmt: skip
+    """One simulated test; off the ideal profile the operating point is drawn from the seed
+    and ``throttle_s`` adds a throttle step (to Pc + 6 bar, or - 6 bar above 30 bar)."""
+    extra: dict[str, Any] = {"profile": PROFILE[0]}
+    if PROFILE[0] != IDEAL:
+        point = draw_operating_point(seed)
+        extra["operating_point"] = point
+        if throttle_s is not None:
+            pc = point.pc_bar + (6.0 if point.pc_bar < 30.0 else -6.0)
+            extra["throttle"] = ThrottleStep(throttle_s, type(point)(pc, point.mr), 1.0)
     spec = SimSpec(test_id=test_id, duration_s=duration_s, rate_hz=rate_hz, seed=seed,
-                   faults=tuple(faults))  # fmt: skip
+                   faults=tuple(faults), **extra)  # fmt: skip
     return simulate(spec).record
 
 
 def calibrated(n: int, duration_s: float, rate_hz: float) -> tuple[Any, Any]:
     """Diagnoser and sensor-check settings calibrated on ``n`` nominal tests."""
     recs = [simulated(f"C{i}", 9000 + i, (), duration_s, rate_hz) for i in range(n)]
+    if PROFILE[0] == REALISTIC_HELD:
+        # the diagnosers' calibration refuses held channels (zero noise estimate): calibrate
+        # them on the same tests acquired without the hold; the sensor checks on the held ones
+        PROFILE[0] = REALISTIC
+        try:
+            free = [simulated(f"C{i}", 9000 + i, (), duration_s, rate_hz) for i in range(n)]
+        finally:
+            PROFILE[0] = REALISTIC_HELD
+        settings = calibrate(free)
+        return settings, calibrate_sensors(recs, settings)
     settings = calibrate(recs)
     return settings, calibrate_sensors(recs, settings)
-
-
-def verdict_class(v: Any) -> str:
-    """A verdict as a matrix column: class and place (bias and drift are one class)."""
-    if v is None:
-        return "none"
-    return "L1" if v.kind == "L1" else f"{v.kind} {v.where}"
-
-
-def true_class(f: Fault) -> str:
-    if f.kind == "L1":
-        return "L1"
-    if f.kind in ("bias", "drift"):
-        return f"bias/drift {f.channel}"
-    return f"{f.kind} {f.channel if f.is_sensor_fault else f.section}"
 
 
 def run_one(record: TestRecord, settings: Any, sensor: Any) -> tuple[list, Any]:
@@ -116,12 +137,16 @@ def run_one(record: TestRecord, settings: Any, sensor: Any) -> tuple[list, Any]:
     return [*traces, *checks], verdict
 
 
-def sensor_false_alarms(traces: Sequence[Any], start_s: float) -> int:
-    """Alarm events of the sensor checks together (dropout lanes excepted)."""
+def sensor_false_alarms(traces: Sequence[Any], start_s: float, where: Counter | None = None) -> int:
+    """Alarm events of the sensor checks together (dropout lanes excepted); ``where`` counts
+    them per trace key."""
     n = 0
     for tr in traces:
         if tr.diagnoser in SENSOR_CHECKS and tr.diagnoser != "dropout":
-            n += alarm_events(tr.flag, tr.t, (start_s, math.inf))
+            k = alarm_events(tr.flag, tr.t, (start_s, math.inf))
+            n += k
+            if where is not None and k:
+                where[tr.key] += k
     return n
 
 
@@ -136,10 +161,18 @@ def main() -> None:
     ap.add_argument("--nominal", type=int, default=4, help="nominal tests out of sample")
     ap.add_argument("--dropout", type=float, default=0.3, help="share of samples lost")
     ap.add_argument("--only", default="", help="run only cells whose name contains this")
+    ap.add_argument("--profile", default=IDEAL, choices=PROFILES, help="simulation profile")
+    ap.add_argument(
+        "--throttle",
+        type=float,
+        default=None,
+        help="every other nominal test has a throttle step at this test time [s]",
+    )
     a = ap.parse_args()
+    PROFILE[0] = a.profile
     t0 = time.perf_counter()
     settings, sensor = calibrated(a.calibration, a.duration, a.rate)
-    print(f"ideal profile, {a.rate:g} Hz, {a.duration:g} s tests, onset {a.onset:g} s, "
+    print(f"{a.profile} profile, {a.rate:g} Hz, {a.duration:g} s tests, onset {a.onset:g} s, "
           f"{a.seeds} seed(s) per cell, calibrated on {a.calibration} nominal tests")  # fmt: skip
     print()
     print("| cell | detected | delay median / max [s] | goal [s] | isolated | alarms elsewhere |")
@@ -160,9 +193,7 @@ def main() -> None:
                 delays.append(fo.delay_s)
             isolated += fo.isolated
             elsewhere += len(out.false)
-            main_v = verdict.main(fault.onset_s, math.inf)
-            column = (f"dropout {fault.channel}" if fault.kind == "dropout" and fo.isolated
-                      else verdict_class(main_v))  # fmt: skip
+            column = verdict_class(verdict, fault.onset_s, fault)
             matrix.setdefault(true_class(fault), Counter())[column] += 1
             if fault.kind == "dropout":
                 comp_in_dropout += sum(bool(tr.flag.any()) for tr in traces
@@ -188,17 +219,21 @@ def main() -> None:
     n_ok = sum(v for k, v in iso_total.items() if k.startswith("ok "))
     if n_det:
         print(f"correct isolation: {n_ok}/{n_det} detected runs ({100 * n_ok / n_det:.1f} %)")
-    fa, comp_fa = [], []
+    fa, comp_fa, where = [], [], Counter()
     for i in range(a.nominal):
-        rec = simulated(f"N{i}", 5000 + i, (), a.duration, a.rate)
+        step = a.throttle if i % 2 else None
+        rec = simulated(f"N{i}", 5000 + i, (), a.duration, a.rate, step)
         traces, _ = run_one(rec, settings, sensor)
-        fa.append(sensor_false_alarms(traces, settings.general.start_s))
+        fa.append(sensor_false_alarms(traces, settings.general.start_s, where))
         comp_fa.append(sum(alarm_events(tr.flag, tr.t, (settings.general.start_s, math.inf))
                            for tr in traces if tr.diagnoser in COMPONENT_DIAGNOSERS))  # fmt: skip
     if fa:
         print(f"sensor-check false-alarm events per nominal firing (out of sample, {a.nominal} "
               f"firings of {a.duration:g} s): {np.mean(fa):.3f} (per firing: {fa}); "
               f"component diagnosers: {np.mean(comp_fa):.3f}")  # fmt: skip
+        if where:
+            print("sensor-check false alarms by check: "
+                  + ", ".join(f"{k} {v}" for k, v in where.most_common()))  # fmt: skip
     print(f"wall time {time.perf_counter() - t0:.0f} s")
 
 
