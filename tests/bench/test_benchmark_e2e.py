@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from workbench.bench.report import RESULT_COLUMNS, TRADEOFF_COLUMNS
+from workbench.bench.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, VERDICT_ROWS
 from workbench.bench.run import run_benchmark
 from workbench.bench.scenarios import BenchConfig, parse_cells
 from workbench.cli.main import app
@@ -43,10 +43,12 @@ def test_files_written(cli_out: Path) -> None:
 def test_results_columns_and_rows(cli_out: Path) -> None:
     df = pd.read_csv(cli_out / "results.csv", keep_default_na=False, na_values=[""])
     assert tuple(df.columns) == RESULT_COLUMNS
-    # 3 tests x 2 settings x 4 diagnosers x (5 branches + any)
-    assert len(df) == 3 * 2 * 4 * 6
+    # 3 tests x 2 settings x 4 diagnosers x (5 branches + any), and one isolation row per
+    # test and setting
+    assert len(df[df.diagnoser != VERDICT_ROWS]) == 3 * 2 * 4 * 6
+    assert len(df[df.diagnoser == VERDICT_ROWS]) == 3 * 2
     assert set(df.setting) == {"paper", "calibrated"}
-    assert set(df.diagnoser) == {"PI", "KF-P", "KF-T", "redline"}
+    assert set(df.diagnoser) == {"PI", "KF-P", "KF-T", "redline", VERDICT_ROWS}
     assert set(df.failure) == {"L3", "L1", "nominal"}
     assert df.gd.between(0, 100).all() or df.gd.isna().any()
     nominal = df[df.failure == "nominal"]
