@@ -9,7 +9,7 @@
    ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
    branches matter);
 4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
-   ``sigma_lr`` (batch means over blocks of half ``wander_window_s``, at least ``sigma / 2``)
+   ``sigma_lr`` (batch means over blocks of half ``wander_window_s``, at least ``sigma``)
    after the learning seconds, and its ``wander``: the largest ``|mean of r -
    mu0|`` over ``wander_window_s`` (a realistic bench's slow changes: supply and inlet drifts,
    the walls still warming, lags); ``delta = max(delta_sigma sigma_lr, wander_factor wander)``
@@ -210,7 +210,7 @@ def calibrate_sensors(
             lr = (float(np.std(means) * math.sqrt(width)) if means.size >= 10
                   else long_run_sigma(res, max_lag=200))  # fmt: skip
             rel[key] = replace(rel[key], sigma=sigma, wander=wander.get(key, 0.0),
-                               sigma_lr=max(lr, 0.5 * sigma))  # fmt: skip
+                               sigma_lr=max(lr, sigma))  # fmt: skip
     return design(replace(out, relations=rel), settings)
 
 
