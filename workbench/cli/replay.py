@@ -59,7 +59,7 @@ def replay(
     from workbench.replay import viewer
     from workbench.replay.properties import UNCALIBRATED
     from workbench.replay.run import replay as run_replay
-    from workbench.replay.summary import summary_table
+    from workbench.replay.summary import summary_table, verdict_lines
 
     integer(web_port, "--web-port", 1, 65535)
     integer(grpc_port, "--grpc-port", 1, 65535)
@@ -79,6 +79,8 @@ def replay(
         )
     out = Console()
     out.print(summary_table(result))
+    for line in verdict_lines(result):
+        out.print(line, markup=False, highlight=False)
     if UNCALIBRATED in result.names:
         out.print(
             "note: no nominal test to calibrate on: the diagnosers ran on the default, "
