@@ -22,8 +22,8 @@ import pandas as pd
 def _parts_of_one_job(seeds: int) -> dict[str, float]:
     """Seconds per job spent simulating, diagnosing (one setting) and scoring, serially."""
     from workbench import diag
-    from workbench.bench.jobs import score_traces, simulate_job
-    from workbench.bench.scenarios import BenchConfig, Cell, Job
+    from workbench.evaluate.jobs import score_traces, simulate_job
+    from workbench.evaluate.scenarios import BenchConfig, Cell, Job
 
     cfg = BenchConfig()
     settings = diag.default_settings()
@@ -52,7 +52,7 @@ def main() -> None:
                     help="only the 2-worker run (no speed-up figure)")  # fmt: skip
     args = ap.parse_args()
 
-    from workbench.bench.run import run_benchmark
+    from workbench.evaluate.run import run_benchmark
 
     print(f"cores available: {len(os.sched_getaffinity(0))}; load average "
           f"{os.getloadavg()[0]:.1f} (shared machine: figures are noisy)")  # fmt: skip

@@ -15,7 +15,7 @@ calibrates the diagnosers on the same nominal tests without the hold (their cali
 held channels) and the sensor checks on the held ones.
 
 Prints per cell the detections (on the faulted branch or channel, or named by the verdict,
-:func:`workbench.bench.check.score_run`), the delays against the issue's goals (stuck 1 s,
+:func:`workbench.evaluate.check.score_run`), the delays against the issue's goals (stuck 1 s,
 drift 10 s, bias 2 s), the share correctly isolated (class and branch/channel; bias and drift
 are one verdict class), the alarms elsewhere, the component flags raised in dropout runs, then
 the isolation matrix (true class x verdict held longest after the onset) and the false-alarm
@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 
-from workbench.bench.check import score_run
-from workbench.bench.metrics import alarm_events
 from workbench.diag import calibrate, run_diagnosers
 from workbench.diag.isolation import COMPONENT_DIAGNOSERS, true_class, verdict_class
 from workbench.diag.sensor import SENSOR_CHECKS, calibrate_sensors, sensor_pass
+from workbench.evaluate.check import score_run
+from workbench.evaluate.metrics import alarm_events
 from workbench.record import Fault, TestRecord
 from workbench.sim import SimSpec, simulate
 from workbench.sim.profile import (

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.bench.metrics import alarm_events as alarm_events_in
+from workbench.evaluate.metrics import alarm_events as alarm_events_in
 from workbench.io.summary import describe_fault
 from workbench.record import Fault
 from workbench.replay.logger import fault_label

@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from workbench.bench.cluster import reporting, run_jobs
 from workbench.cli import progress
 from workbench.cli.main import app
+from workbench.evaluate.cluster import reporting, run_jobs
 
 
 def _square(x: int) -> int:

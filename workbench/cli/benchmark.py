@@ -67,11 +67,11 @@ def benchmark(
     """The diagnostic benchmark of the paper's Table 1. Simulates L1-L3 x quick/slow x
     low/mid/max (+ nominal) x seeds, runs every diagnoser, and writes results.csv,
     tradeoff.csv, summary.md and PNG plots into the --output folder."""
-    from workbench.bench.run import run_benchmark, write_benchmark
-    from workbench.bench.scenarios import BenchConfig, parse_cells
     from workbench.checks import in_range, integer
     from workbench.cli import progress
     from workbench.errors import WorkbenchError
+    from workbench.evaluate.run import run_benchmark, write_benchmark
+    from workbench.evaluate.scenarios import BenchConfig, parse_cells
     from workbench.io.atomic import refuse_overwrite_in
     from workbench.sim.profile import check_profile
 

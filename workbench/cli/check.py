@@ -38,9 +38,9 @@ def check(
     re-run under NEW and CURRENT; exit 0 when NEW raises no false alarm (none on a nominal
     test, none before an onset or away from the fault) and detects and isolates every
     annotated fault, 1 otherwise."""
-    from workbench.bench.check import check as run_check
-    from workbench.bench.check import format_report, write_check_rrd
     from workbench.errors import WorkbenchError
+    from workbench.evaluate.check import check as run_check
+    from workbench.evaluate.check import format_report, write_check_rrd
     from workbench.io.atomic import refuse_overwrite
 
     check_workers(workers)

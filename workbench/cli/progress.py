@@ -9,7 +9,7 @@ A command wraps its work in :func:`work`, which yields a :class:`Reporter`::
 
 Library code never imports this module (nor rich): it is handed plain callbacks,
 ``progress(done, total)`` (:meth:`Reporter.jobs`), or reaches one through
-:func:`workbench.bench.cluster.reporting`, which :func:`work` sets up for the block.
+:func:`workbench.evaluate.cluster.reporting`, which :func:`work` sets up for the block.
 
 Nothing is drawn with ``--quiet`` or when standard error is not a terminal (a pipe, a log file,
 CI, the test runner), so redirected output stays exactly the command's results.
@@ -83,7 +83,7 @@ class Reporter:
         self._bar.update(self._tasks[label], completed=done, total=total, count=f"{done}/{total}")
 
     def jobs(self, done: int, total: int) -> None:
-        """Callback for :func:`workbench.bench.cluster.run_jobs`: ``done`` of ``total`` jobs."""
+        """Callback for :func:`workbench.evaluate.cluster.run_jobs`: ``done`` of ``total`` jobs."""
         self.count("jobs finished", done, total)
 
     def steps(self, label: str) -> Any:
@@ -105,7 +105,7 @@ class Reporter:
 def work(label: str) -> Iterator[Reporter]:
     """A progress display for the block, starting with the phase ``label``; Dask jobs run
     inside it report to its ``jobs`` bar."""
-    from workbench.bench.cluster import reporting
+    from workbench.evaluate.cluster import reporting
 
     if not enabled():
         with reporting(None):

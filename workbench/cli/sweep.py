@@ -39,9 +39,9 @@ def sweep(
     """Trade detection against false alarms over a CUSUM grid. Every test of CAMPAIGN runs at
     each (lambda, delta); annotated faults detected are tabulated against alarm events per
     nominal firing."""
-    from workbench.bench.sweep import parse_grid, run_sweep
     from workbench.checks import in_range
     from workbench.cli import progress
+    from workbench.evaluate.sweep import parse_grid, run_sweep
     from workbench.io.atomic import refuse_overwrite_in
 
     refuse_overwrite_in(out, SWEEP_OUTPUTS, force)

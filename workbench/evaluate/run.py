@@ -25,10 +25,11 @@ from typing import Any
 
 import pandas as pd
 
-from workbench.bench.cluster import default_workers, job_runner
-from workbench.bench.jobs import JobInput, run_job, simulate_nominal
-from workbench.bench.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, results_frame, write_report
-from workbench.bench.scenarios import (
+from workbench.errors import WorkbenchError
+from workbench.evaluate.cluster import default_workers, job_runner
+from workbench.evaluate.jobs import JobInput, run_job, simulate_nominal
+from workbench.evaluate.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, results_frame, write_report
+from workbench.evaluate.scenarios import (
     MR_RANGE,
     NOMINAL_POINT,
     PC_RANGE_BAR,
@@ -39,7 +40,6 @@ from workbench.bench.scenarios import (
     full_matrix,
     make_jobs,
 )
-from workbench.errors import WorkbenchError
 
 __all__ = ["DEFAULT_SCALES", "BenchmarkResult", "run_benchmark", "paper_setting"]
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from workbench.bench.jobs import flags_at_scale, score_traces
-from workbench.bench.scenarios import BenchConfig, Cell, Job
 from workbench.diag.base import Trace
+from workbench.evaluate.jobs import flags_at_scale, score_traces
+from workbench.evaluate.scenarios import BenchConfig, Cell, Job
 
 CFG = BenchConfig(duration_s=12.0, rate_hz=100.0, window_s=3.0)  # onset 7 s, windows 3 s
 T = np.arange(-2.0, 12.0, 0.01)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from workbench.bench.check import check
 from workbench.cli.main import app
 from workbench.diag.base import Trace
+from workbench.evaluate.check import check
 
 runner = CliRunner()
 
@@ -117,8 +117,8 @@ def _trace(key: str, t: np.ndarray, on_s: float, **extra: np.ndarray) -> Trace:
 
 
 def test_scoring_credits_only_the_faulted_place() -> None:
-    from workbench.bench.check import TestCheck, _verdict, on_place, score_run
     from workbench.diag.isolation import isolate
+    from workbench.evaluate.check import TestCheck, _verdict, on_place, score_run
     from workbench.record import Fault
 
     t = np.arange(0.0, 40.0, 0.01)

@@ -1,8 +1,8 @@
 """One benchmark job: simulate one test, run every diagnoser under every setting, score it.
 
-A job is pure: its rows depend only on the :class:`~workbench.bench.scenarios.Job` and the
+A job is pure: its rows depend only on the :class:`~workbench.evaluate.scenarios.Job` and the
 settings, so a Dask run gives the same rows as a serial one. Rows follow
-:data:`~workbench.bench.report.RESULT_COLUMNS` (and ``TRADEOFF_COLUMNS`` for the threshold
+:data:`~workbench.evaluate.report.RESULT_COLUMNS` (and ``TRADEOFF_COLUMNS`` for the threshold
 sweep); see ``docs/benchmark.md`` for every definition.
 """
 
@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from workbench.bench.metrics import (
+from workbench.diag.registry import BASELINE, REGISTRY, cusum_names
+from workbench.evaluate.metrics import (
     Windows,
     alarm_events,
     any_flag,
@@ -28,15 +29,14 @@ from workbench.bench.metrics import (
     pre_onset_alarms,
     sanity_check,
 )
-from workbench.bench.report import (
+from workbench.evaluate.report import (
     ANY_SECTION,
     DIAGNOSERS,
     NOMINAL_CLASS,
     VERDICT_ROWS,
     scored_section,
 )
-from workbench.bench.scenarios import BenchConfig, Job
-from workbench.diag.registry import BASELINE, REGISTRY, cusum_names
+from workbench.evaluate.scenarios import BenchConfig, Job
 from workbench.record import TestRecord
 
 __all__ = [
@@ -191,14 +191,14 @@ def verdict_row(
 ) -> dict[str, Any]:  # fmt: skip
     """The isolation row of one test under one setting: the sensor checks and the isolation of
     every flag (:func:`workbench.diag.sensor.sensor_pass`), scored as ``check`` scores them
-    (:func:`workbench.bench.check.score_run`: a detection only on the faulted branch or
+    (:func:`workbench.evaluate.check.score_run`: a detection only on the faulted branch or
     channel). ``true_class`` and ``verdict`` are the isolation matrix's row and column (the
     verdict held longest after the onset); ``flagged`` = detected, ``isolated`` = the verdict
     names the class and place; on a nominal run ``fa_firing`` counts the sensor checks' alarm
     events (dropouts excepted) in the steady state."""
-    from workbench.bench.check import score_run
     from workbench.diag.isolation import true_class, verdict_class
     from workbench.diag.sensor import SENSOR_CHECKS, default_sensor_settings, sensor_pass
+    from workbench.evaluate.check import score_run
 
     sensor = default_sensor_settings(settings) if sensor is None else sensor
     checks, verdict = sensor_pass(record, settings, sensor, traces)

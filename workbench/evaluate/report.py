@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from workbench.bench.paper import TABLE1_COLUMNS, TABLE1_L3
-from workbench.bench.scenarios import FAILURES, NOMINAL, SENSOR
 from workbench.diag.registry import cusum_names, default_names
+from workbench.evaluate.paper import TABLE1_COLUMNS, TABLE1_L3
+from workbench.evaluate.scenarios import FAILURES, NOMINAL, SENSOR
 from workbench.io.atomic import atomic_output
 
 __all__ = [

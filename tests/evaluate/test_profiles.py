@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pandas as pd
 
-from workbench.bench.jobs import simulate_job
-from workbench.bench.metrics import pre_onset_alarms
-from workbench.bench.report import RESULT_COLUMNS, results_frame, summary_markdown
-from workbench.bench.run import run_benchmark
-from workbench.bench.scenarios import BenchConfig, Cell, Job, parse_cells
+from workbench.evaluate.jobs import simulate_job
+from workbench.evaluate.metrics import pre_onset_alarms
+from workbench.evaluate.report import RESULT_COLUMNS, results_frame, summary_markdown
+from workbench.evaluate.run import run_benchmark
+from workbench.evaluate.scenarios import BenchConfig, Cell, Job, parse_cells
 from workbench.record import Fault
 
 

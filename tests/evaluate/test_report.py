@@ -7,7 +7,7 @@ import math
 
 import pandas as pd
 
-from workbench.bench.report import (
+from workbench.evaluate.report import (
     RESULT_COLUMNS,
     TRADEOFF_COLUMNS,
     results_frame,

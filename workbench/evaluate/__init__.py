@@ -12,8 +12,8 @@ Modules: ``metrics`` (pure functions), ``scenarios`` (the matrix), ``jobs`` (one
 ``cluster`` (serial / LocalCluster / ``--scheduler``), ``report``, ``run``, ``check``, ``sweep``.
 """
 
-from workbench.bench.check import CheckReport, check
-from workbench.bench.metrics import (
+from workbench.evaluate.check import CheckReport, check
+from workbench.evaluate.metrics import (
     Windows,
     alarm_events,
     detection_delay,
@@ -24,9 +24,9 @@ from workbench.bench.metrics import (
     paper_windows,
     sanity_check,
 )
-from workbench.bench.run import BenchmarkResult, run_benchmark, write_benchmark
-from workbench.bench.scenarios import BenchConfig, Cell, full_matrix, parse_cells
-from workbench.bench.sweep import run_sweep
+from workbench.evaluate.run import BenchmarkResult, run_benchmark, write_benchmark
+from workbench.evaluate.scenarios import BenchConfig, Cell, full_matrix, parse_cells
+from workbench.evaluate.sweep import run_sweep
 
 __all__ = [
     "BenchConfig",

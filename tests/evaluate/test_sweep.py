@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from workbench.bench.sweep import SWEEP_COLUMNS, parse_grid
 from workbench.cli.main import app
 from workbench.errors import WorkbenchError
+from workbench.evaluate.sweep import SWEEP_COLUMNS, parse_grid
 
 
 def test_parse_grid() -> None:

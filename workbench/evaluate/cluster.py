@@ -308,7 +308,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
             dashboard_address="127.0.0.1:0",
             silence_logs=50,  # logging.CRITICAL: failures are reported by run_jobs, one line
             scheduler_kwargs={"allowed_failures": WORKER_DEATHS - 1},
-            preload=["workbench.bench._worker_signals"],  # also for restarted workers
+            preload=["workbench.evaluate._worker_signals"],  # also for restarted workers
         )
     finally:
         signal.signal(signal.SIGINT, previous)

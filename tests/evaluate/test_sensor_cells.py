@@ -6,9 +6,11 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from workbench.bench.jobs import VERDICT, JobInput, run_job
-from workbench.bench.report import RESULT_COLUMNS, results_frame, summary_markdown
-from workbench.bench.scenarios import (
+from workbench.diag import calibrate
+from workbench.errors import WorkbenchError
+from workbench.evaluate.jobs import VERDICT, JobInput, run_job
+from workbench.evaluate.report import RESULT_COLUMNS, results_frame, summary_markdown
+from workbench.evaluate.scenarios import (
     BenchConfig,
     Cell,
     Job,
@@ -16,8 +18,6 @@ from workbench.bench.scenarios import (
     parse_cells,
     sensor_matrix,
 )
-from workbench.diag import calibrate
-from workbench.errors import WorkbenchError
 
 CFG = BenchConfig(duration_s=20.0, rate_hz=200.0, window_s=5.0)  # onset 9 s
 
@@ -37,7 +37,7 @@ def test_sensor_cells_parse_and_name_their_fault() -> None:
 
 
 def test_a_stuck_flowmeter_job_is_detected_and_isolated_and_the_matrix_shows_it() -> None:
-    from workbench.bench.jobs import simulate_nominal
+    from workbench.evaluate.jobs import simulate_nominal
 
     settings = calibrate([simulate_nominal(j) for j in calibration_jobs(2, CFG)])
     rows = []

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from workbench.bench.scenarios import (
+from workbench.errors import WorkbenchError
+from workbench.evaluate.scenarios import (
     CALIBRATION_SEED0,
     BenchConfig,
     Cell,
@@ -13,7 +14,6 @@ from workbench.bench.scenarios import (
     make_jobs,
     parse_cells,
 )
-from workbench.errors import WorkbenchError
 
 
 def test_full_matrix_is_the_papers() -> None:
@@ -82,7 +82,7 @@ def test_seeds_and_calibration_seeds_are_disjoint() -> None:
 
 
 def test_operating_points_fixed_or_spread() -> None:
-    from workbench.bench.scenarios import MR_RANGE, NOMINAL_POINT, PC_RANGE_BAR
+    from workbench.evaluate.scenarios import MR_RANGE, NOMINAL_POINT, PC_RANGE_BAR
 
     fixed = make_jobs(full_matrix(), 3, BenchConfig())
     assert {j.operating_point for j in fixed} == {NOMINAL_POINT}

@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.bench.cluster import (
+from workbench.errors import WorkbenchError
+from workbench.evaluate.cluster import (
     WORKER_DEATHS,
     check_scheduler_address,
     default_workers,
     local_cluster,
     run_jobs,
 )
-from workbench.errors import WorkbenchError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -62,7 +62,7 @@ def cluster_address() -> Iterator[str]:
 def test_default_workers_is_the_core_count() -> None:
     """One worker per core the process may run on: a child pinned to one core gets 1, an
     unpinned one the size of its affinity set (not ``os.cpu_count()`` of the machine)."""
-    code = "from workbench.bench.cluster import default_workers; print(default_workers())"
+    code = "from workbench.evaluate.cluster import default_workers; print(default_workers())"
     cores = sorted(os.sched_getaffinity(0))
 
     def workers(pin: set[int] | None) -> int:

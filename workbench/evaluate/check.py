@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from workbench.bench.cluster import run_jobs
-from workbench.bench.metrics import alarm_events, detection_delay
 from workbench.campaign import Campaign, open_campaign
 from workbench.channels import BRANCH_SIGNALS
 from workbench.diag.base import Trace
 from workbench.diag.isolation import THERMAL_DIAGNOSERS
 from workbench.errors import WorkbenchError
+from workbench.evaluate.cluster import run_jobs
+from workbench.evaluate.metrics import alarm_events, detection_delay
 from workbench.record import Fault
 from workbench.sources import SettingsRun
 from workbench.vocabulary import fault_text

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from workbench.bench.metrics import (
+from workbench.errors import WorkbenchError
+from workbench.evaluate.metrics import (
     Windows,
     alarm_events,
     detection_delay,
@@ -18,7 +19,6 @@ from workbench.bench.metrics import (
     paper_windows,
     sanity_check,
 )
-from workbench.errors import WorkbenchError
 from workbench.record import Fault
 
 RATE_HZ = 100.0

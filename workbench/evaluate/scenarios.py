@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.bench.metrics import WINDOW_S, Windows, paper_windows
 from workbench.errors import WorkbenchError
+from workbench.evaluate.metrics import WINDOW_S, Windows, paper_windows
 from workbench.record import Fault, OperatingPoint
 from workbench.vocabulary import INTENSITIES, TRANSIENTS
 

@@ -22,11 +22,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from workbench.bench.check import NOT_JUDGED
-from workbench.bench.cluster import run_jobs
-from workbench.bench.metrics import alarm_events, any_flag, detection_delay
 from workbench.campaign import Campaign, open_campaign
 from workbench.errors import WorkbenchError
+from workbench.evaluate.check import NOT_JUDGED
+from workbench.evaluate.cluster import run_jobs
+from workbench.evaluate.metrics import alarm_events, any_flag, detection_delay
 from workbench.io.atomic import atomic_output
 from workbench.sources import SettingsRun
 

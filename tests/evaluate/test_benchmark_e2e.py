@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from workbench.bench.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, VERDICT_ROWS
-from workbench.bench.run import run_benchmark
-from workbench.bench.scenarios import BenchConfig, parse_cells
 from workbench.cli.main import app
+from workbench.evaluate.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, VERDICT_ROWS
+from workbench.evaluate.run import run_benchmark
+from workbench.evaluate.scenarios import BenchConfig, parse_cells
 
 SHORT = BenchConfig(duration_s=12.0, window_s=3.0)  # onset 7 s; windows [4, 7) and [7, 10)
 CELLS = ("L3/quick/max", "L1/quick/max", "nominal")
