@@ -24,6 +24,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from workbench.channels import branch_channel
 from workbench.record import TestRecord
@@ -71,13 +72,32 @@ def lowpass(
 ) -> tuple[np.ndarray, float, float]:
     """First-order lag ``y += a (x - y)``, ``a = dt / (tau_s + dt)``, from state ``(y0, t0)``
     (``t0`` NaN: the first finite sample starts ``y``); a NaN input holds ``y``. Returns the
-    filtered series and the final state. ``tau_s = 0``: ``x`` with NaN holding."""
+    filtered series and the final state. ``tau_s = 0``: ``x`` with NaN holding. The loop is
+    compiled (:func:`_lowpass_loop`); :func:`lowpass_step` is the same step for streaming."""
     out = np.empty(x.size, np.float64)
-    y, tp = y0, t0
+    y, tp = _lowpass_loop(
+        np.ascontiguousarray(x, np.float64), np.ascontiguousarray(t, np.float64),
+        float(tau_s), float(y0), float(t0), out,
+    )  # fmt: skip
+    return out, float(y), float(tp)
+
+
+@njit(cache=True)
+def _lowpass_loop(
+    x: np.ndarray, t: np.ndarray, tau_s: float, y: float, tp: float, out: np.ndarray
+) -> tuple[float, float]:
+    """:func:`lowpass_step` over every sample, writing ``out``; returns the final state."""
     for i in range(x.size):
-        y, tp = lowpass_step(y, tp, float(x[i]), float(t[i]), tau_s)
+        xi = x[i]
+        if not math.isnan(xi):
+            if tau_s <= 0.0 or math.isnan(tp):
+                y = xi
+            else:
+                dt = t[i] - tp
+                y = y + dt / (tau_s + dt) * (xi - y)
+            tp = t[i]
         out[i] = y
-    return out, y, tp
+    return y, tp
 
 
 def lowpass_step(y: float, t_prev: float, x: float, t: float, tau_s: float) -> tuple[float, float]:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Container, Mapping
 from dataclasses import dataclass, fields, replace
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -153,6 +153,44 @@ def _z(s: RedlineSettings, signal: str, v: np.ndarray, x: Mapping[str, np.ndarra
     return np.where(np.isnan(v), np.nan, z)
 
 
+class _Line(NamedTuple):
+    """One signal's redline on the streaming path: absolute limits, band half-width, nominal
+    value at the reference and ``(regressor, slope, reference)`` terms, read once from the
+    settings (the same terms, in the same order, as :meth:`RedlineSettings.predict`)."""
+
+    lo: float
+    hi: float
+    band: float
+    y0: float
+    terms: tuple[tuple[str, float, float], ...]
+
+
+def _line(s: RedlineSettings, signal: str) -> _Line:
+    ref = s.reference()
+    terms = tuple(
+        (r, s.slope(signal, r), ref[r]) for r in op.REGRESSORS[signal] if s.slope(signal, r) != 0.0
+    )
+    lo, hi = s.limits(signal)
+    return _Line(lo, hi, s.band(signal), float(getattr(s, f"{signal.lower()}_ref")), terms)
+
+
+def _z_one(line: _Line, v: float, x: Mapping[str, float]) -> float:
+    """:func:`_z` of one sample (the streaming path; same arithmetic on Python floats)."""
+    if math.isnan(v):
+        return math.nan
+    if v < line.lo:
+        return -math.inf
+    if v > line.hi:
+        return math.inf
+    if math.isinf(line.band) or line.band == 0.0:
+        return 0.0
+    y = line.y0
+    for r, b, r0 in line.terms:
+        y = y + b * (x[r] - r0)
+    z = (v - y) / line.band
+    return z if math.isfinite(z) else 0.0
+
+
 def _fmt(name: str, value: float) -> str:
     scale, unit = _DISPLAY[name]
     return f"{name} {value * scale:.4g}{(' ' + unit) if unit else ''}"
@@ -179,6 +217,7 @@ class Redline(Diagnoser[RedlineSettings]):
         self._trip_names = tuple(f"trip.{s}" for s in self.signals)
         self._ref = settings.reference()
         self._lag = [0.0, 0.0, math.nan, math.nan]  # filtered Pc, MR; their last times
+        self._lines = tuple(_line(settings, sig) for sig in self.signals)
         self.reset()
 
     @classmethod
@@ -211,14 +250,14 @@ class Redline(Diagnoser[RedlineSettings]):
                 self._lag[j], self._lag[2 + j], float(sample.get(ch, nan)), float(t_s), tau
             )
         x = {
-            "Pc": np.array(self._lag[0] if op.OP_CHANNELS["Pc"] in sample else self._ref["Pc"]),
-            "MR": np.array(self._lag[1] if op.OP_CHANNELS["MR"] in sample else self._ref["MR"]),
-            "P1": np.array(sample.get(branch_channel(self.section, "P1"), nan)),
-            "T_in": np.array(sample.get(branch_channel(self.section, "T_in"), nan)),
+            "Pc": self._lag[0] if op.OP_CHANNELS["Pc"] in sample else self._ref["Pc"],
+            "MR": self._lag[1] if op.OP_CHANNELS["MR"] in sample else self._ref["MR"],
+            "P1": float(sample.get(branch_channel(self.section, "P1"), nan)),
+            "T_in": float(sample.get(branch_channel(self.section, "T_in"), nan)),
         }
         values = self._values
-        for j, (sig, c) in enumerate(zip(self.signals, self.channels, strict=True)):
-            values[j] = float(_z(self.settings, sig, np.array(sample.get(c, nan)), x))
+        for j, (line, c) in enumerate(zip(self._lines, self.channels, strict=True)):
+            values[j] = _z_one(line, float(sample.get(c, nan)), x)
         status = k.redline_step(
             self._state, self._prm, self._lo, self._hi, float(t_s), values, self._trips
         )
