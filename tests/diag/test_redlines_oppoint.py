@@ -128,3 +128,35 @@ def test_update_matches_run_with_lag(calibrated):
     flags = [d.update(float(t), {c: float(rec[c][i]) for c in rec.channels}).flag
              for i, t in enumerate(rec.t)]  # fmt: skip
     assert np.array_equal(np.array(flags), tr.flag)
+
+
+def test_an_mr_rise_while_armed_is_not_a_new_operating_point():
+    """L1 (GH2 valve obstruction) raises the mixture ratio while the redlines are armed. With
+    nominal tests at different mixture ratios the bands follow MR, so a model on the measured
+    MR would explain the L1 heating away; MR is held at its settled value once armed, so the
+    heated walls trip, on several sections, and not before the onset."""
+    from workbench.diag import calibrate, run_diagnosers
+    from workbench.record import Fault, OperatingPoint
+    from workbench.sim import SimSpec, simulate
+
+    def sim(i: int, pc: float, mr: float, faults: tuple[Fault, ...] = ()) -> TestRecord:
+        spec = SimSpec(
+            test_id=f"N{i}", duration_s=30.0, rate_hz=100.0, seed=300 + i,
+            operating_point=OperatingPoint(pc, mr), faults=faults,
+        )  # fmt: skip
+        return simulate(spec).record
+
+    nominal = [
+        sim(i, pc, mr)
+        for i, (pc, mr) in enumerate([(30, 4.5), (25, 4.0), (35, 5.0), (30, 5.5), (28, 4.2)])
+    ]
+    settings = calibrate(nominal)
+    assert any(settings.get("redline", s).slope("T_wall", "MR") > 0.0 for s in ("V1", "V2"))
+    onset_s = 17.0  # file time
+    record = sim(9, 30, 4.5, (Fault("L1", "GH2", onset_s, 0.01, 0.3),))
+    tripped = []
+    for tr in run_diagnosers(record, settings):
+        if tr.diagnoser == "redline":
+            assert not tr.flag[tr.t < onset_s].any(), tr.key
+            tripped += [tr.section] if tr.flag.any() else []
+    assert len(tripped) >= 3, tripped

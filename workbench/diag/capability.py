@@ -206,7 +206,7 @@ def _responses(
     """The failure responses: ``kind -> key -> dr`` after the onset (CUSUM: residual; redline:
     normalised deviation per channel, rows), and the onset [s]."""
     from workbench.diag import oppoint as op
-    from workbench.diag.redlines import _z
+    from workbench.diag.redlines import MR_HOLD_LAGS, _z
     from workbench.record import OperatingPoint
     from workbench.sim import SimSpec, simulate
 
@@ -252,7 +252,10 @@ def _responses(
                 out[tr.key] = r[after]
             elif tr.diagnoser == "redline":
                 s = settings.get("redline", tr.section)
-                x = op.regressor_series(rec, tr.section, s.reference(), s.lag_s)
+                x = op.regressor_series(
+                    rec, tr.section, s.reference(), s.lag_s,
+                    hold_mr_from_s=g.start_s + s.settle_s + MR_HOLD_LAGS * s.lag_s,
+                )  # fmt: skip
                 rows = []
                 for sig in BRANCH_SIGNALS:
                     ch = f"{tr.section}.{sig}"

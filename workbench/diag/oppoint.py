@@ -116,17 +116,27 @@ def regressor_series(
     ref: Mapping[str, float],
     lag_s: float,
     state: list[float] | None = None,
+    hold_mr_from_s: float = math.inf,
 ) -> dict[str, np.ndarray]:
     """Each regressor's samples on ``record`` (SI): Pc and MR low-passed by ``lag_s`` (an
     absent channel reads as its reference value ``ref``), P1 and T_in as measured. ``state``
-    (``[y_Pc, y_MR, t_Pc, t_MR]``, updated in place) is the filters' state to continue from."""
+    (``[y_Pc, y_MR, t_Pc, t_MR]``, updated in place) is the filters' state to continue from.
+
+    From ``hold_mr_from_s`` on (the redlines' arming time) MR is held at its last value: the
+    mixture ratio is part of the firing's planned operating point, set before arming, and a
+    mixture-ratio change while armed is a failure (L1), not a new operating point. The
+    chamber pressure keeps following (throttle steps are planned within a firing)."""
     st = state if state is not None else [math.nan] * 4
     out: dict[str, np.ndarray] = {}
     for j, (name, ch) in enumerate(OP_CHANNELS.items()):
         r0 = float(ref.get(name, math.nan))
         if ch in record:
             x = np.asarray(record[ch], np.float64)
-            out[name], st[j], st[2 + j] = lowpass(x, record.t, lag_s, st[j], st[2 + j])
+            k = record.n_samples
+            if name == "MR" and math.isfinite(hold_mr_from_s):
+                k = int(np.searchsorted(record.t, hold_mr_from_s))
+            y, st[j], st[2 + j] = lowpass(x[:k], record.t[:k], lag_s, st[j], st[2 + j])
+            out[name] = np.concatenate((y, np.full(record.n_samples - k, st[j])))
         else:
             out[name] = np.full(record.n_samples, r0)
     for name in ("P1", "T_in"):

@@ -174,6 +174,10 @@ def _line(s: RedlineSettings, signal: str) -> _Line:
     return _Line(lo, hi, s.band(signal), float(getattr(s, f"{signal.lower()}_ref")), terms)
 
 
+#: MR is held this many lags ``lag_s`` after the redlines arm (see ``regressor_series``).
+MR_HOLD_LAGS = 3.0
+
+
 def _z_one(line: _Line, v: float, x: Mapping[str, float]) -> float:
     """:func:`_z` of one sample (the streaming path; same arithmetic on Python floats)."""
     if math.isnan(v):
@@ -218,6 +222,8 @@ class Redline(Diagnoser[RedlineSettings]):
         self._ref = settings.reference()
         self._lag = [0.0, 0.0, math.nan, math.nan]  # filtered Pc, MR; their last times
         self._lines = tuple(_line(settings, sig) for sig in self.signals)
+        # MR is held from arming plus three lags (its low-pass has settled to 95 %) on
+        self._mr_hold_s = float(self._prm[1]) + MR_HOLD_LAGS * settings.lag_s
         self.reset()
 
     @classmethod
@@ -245,7 +251,9 @@ class Redline(Diagnoser[RedlineSettings]):
     def update(self, t_s: float, sample: Mapping[str, float]) -> Step:
         nan = float("nan")
         tau = self.settings.lag_s
-        for j, ch in enumerate(op.OP_CHANNELS.values()):
+        for j, (name, ch) in enumerate(op.OP_CHANNELS.items()):
+            if name == "MR" and t_s >= self._mr_hold_s:
+                continue  # held once settled after arming (regressor_series)
             self._lag[j], self._lag[2 + j] = op.lowpass_step(
                 self._lag[j], self._lag[2 + j], float(sample.get(ch, nan)), float(t_s), tau
             )
@@ -269,7 +277,9 @@ class Redline(Diagnoser[RedlineSettings]):
         n = record.n_samples
         s = self.settings
         # the lagged operating point continues from the state an update() loop would leave
-        x = op.regressor_series(record, self.section, self._ref, s.lag_s, self._lag)
+        x = op.regressor_series(
+            record, self.section, self._ref, s.lag_s, self._lag, hold_mr_from_s=self._mr_hold_s
+        )
         z = np.full((len(self.signals), n), np.nan)
         rows = np.full(len(self.signals), -1, np.int64)
         for j, (sig, c) in enumerate(zip(self.signals, self.channels, strict=True)):
