@@ -9,7 +9,7 @@ L3) or, for L1 (a combustion-side failure with no branch of its own) and the nom
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -120,45 +120,50 @@ def _table1(df: pd.DataFrame, failure: str, with_paper: bool) -> list[str]:
     return _md_table(header, rows)
 
 
-def _delay_table(df: pd.DataFrame, failure: str) -> list[str]:
-    """Median detection delay [s] and detected share (delay within the failure window)."""
+def _cell_table(
+    df: pd.DataFrame,
+    failure: str,
+    diagnosers: Sequence[str],
+    cell: Callable[[pd.DataFrame], str],
+) -> list[str]:
+    """One row per diagnoser, one column per Table 1 cell (intensity x transient): ``cell`` of
+    the scored runs of that diagnoser and cell (``-`` where there are none)."""
     sub = _scored(df, failure)
     header = ["diagnoser", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS]]
     rows = []
-    for diag in DIAGNOSERS:
+    for diag in diagnosers:
         cells = []
         for i, tr in TABLE1_COLUMNS:
             d = sub[(sub.diagnoser == diag) & (sub.intensity == i) & (sub.transient == tr)]
-            if d.empty:
-                cells.append("-")
-                continue
-            hit = d.flagged.astype(bool)
-            med = float(np.nanmedian(d.delay_s[hit])) if hit.any() else math.nan
-            cells.append(f"{_fmt(med, 2)} ({int(hit.sum())}/{len(d)})")
+            cells.append("-" if d.empty else cell(d))
         rows.append([diag, *cells])
     return _md_table(header, rows)
+
+
+def _delay_cell(d: pd.DataFrame) -> str:
+    """Median detection delay [s] of the detecting runs and the detected share."""
+    hit = d.flagged.astype(bool)
+    med = float(np.nanmedian(d.delay_s[hit])) if hit.any() else math.nan
+    return f"{_fmt(med, 2)} ({int(hit.sum())}/{len(d)})"
+
+
+def _lead_cell(d: pd.DataFrame) -> str:
+    """Median lead time over the redlines [s] where both detect; the redline's own misses."""
+    hit = d.flagged.astype(bool)
+    only = int((hit & d.redline_delay_s.isna()).sum())
+    lead = d.lead_s.dropna()
+    text = _fmt(float(lead.median()), 2) if len(lead) else "-"
+    return text + (f" (+{only} redline missed)" if only else "")
+
+
+def _delay_table(df: pd.DataFrame, failure: str) -> list[str]:
+    """Median detection delay [s] and detected share (delay within the failure window)."""
+    return _cell_table(df, failure, DIAGNOSERS, _delay_cell)
 
 
 def _lead_table(df: pd.DataFrame, failure: str) -> list[str]:
     """Median lead time over the redlines [s] where both detect; the redline's own misses."""
-    sub = _scored(df, failure)
-    header = ["diagnoser", *[f"{i} {tr}" for i, tr in TABLE1_COLUMNS]]
-    rows = []
-    for diag in CUSUM_DIAGNOSERS:
-        cells = []
-        for i, tr in TABLE1_COLUMNS:
-            d = sub[(sub.diagnoser == diag) & (sub.intensity == i) & (sub.transient == tr)]
-            if d.empty:
-                cells.append("-")
-                continue
-            hit = d.flagged.astype(bool)
-            rl_miss = d.redline_delay_s.isna()
-            lead = d.lead_s.dropna()
-            text = _fmt(float(lead.median()), 2) if len(lead) else "-"
-            only = int((hit & rl_miss).sum())
-            cells.append(text + (f" (+{only} redline missed)" if only else ""))
-        rows.append([diag, *cells])
-    return _md_table(header, rows)
+    return _cell_table(df, failure, CUSUM_DIAGNOSERS, _lead_cell)
 
 
 def _false_alarm_table(df: pd.DataFrame) -> list[str]:
