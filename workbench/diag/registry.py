@@ -1,10 +1,17 @@
-"""The diagnoser registry: name -> class. Settings tables, calibration, the runner, the
-benchmark's report and jobs are all derived from it; adding a diagnoser is its module and one
-line here (see ``docs/new_diagnoser.md``)."""
+"""The registries of the diagnoser contract: name -> class.
+
+:data:`REGISTRY` lists the diagnosers of a branch with a per-branch settings table; the
+settings tables, calibration, the runner, the benchmark's report and jobs are all derived from
+it; adding a diagnoser is its module and one line here (see ``docs/new_diagnoser.md``).
+:data:`SENSOR_REGISTRY` lists the sensor checks (``workbench.diag.sensor``): diagnosers of the
+same contract whose settings are one :class:`~workbench.diag.sensor.settings.SensorSettings`
+per campaign, derived from the diagnoser settings; it is the sensor package's
+``SENSOR_CHECKS`` (the same object), where a new check is one line. :func:`contract_classes`
+is every class of the contract, both registries together."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 from workbench.diag.base import Diagnoser
@@ -13,8 +20,17 @@ from workbench.diag.kfp import KFP
 from workbench.diag.kft import KFT
 from workbench.diag.pi import PI
 from workbench.diag.redlines import Redline
+from workbench.diag.sensor.registry import SENSOR_CHECKS
 
-__all__ = ["REGISTRY", "BASELINE", "register", "cusum_names", "default_names"]
+__all__ = [
+    "REGISTRY",
+    "SENSOR_REGISTRY",
+    "BASELINE",
+    "register",
+    "contract_classes",
+    "cusum_names",
+    "default_names",
+]
 
 #: Every diagnoser, in display and run order.
 REGISTRY: dict[str, type[Diagnoser[Any]]] = {
@@ -24,13 +40,17 @@ REGISTRY: dict[str, type[Diagnoser[Any]]] = {
     Redline.name: Redline,
     DP.name: DP,  # opt-in
 }
+#: Every sensor check, in run order (channel checks, then the relations): the sensor
+#: package's ``SENSOR_CHECKS``, read-only here.
+SENSOR_REGISTRY: Mapping[str, type[Diagnoser[Any]]] = SENSOR_CHECKS
 #: The bench practice the model-based diagnosers' lead times are measured against.
 BASELINE: str = Redline.name
 
 
 def register(cls: type[Diagnoser[Any]]) -> type[Diagnoser[Any]]:
-    """Add a diagnoser class (also usable as a decorator); its name must be new."""
-    if cls.name in REGISTRY and REGISTRY[cls.name] is not cls:
+    """Add a diagnoser class (also usable as a decorator); its name must be new (a sensor
+    check's name included)."""
+    if cls.name in SENSOR_REGISTRY or (cls.name in REGISTRY and REGISTRY[cls.name] is not cls):
         raise ValueError(f"diagnoser {cls.name!r} is already registered")
     REGISTRY[cls.name] = cls
     return cls
@@ -45,3 +65,9 @@ def cusum_names(names: Iterable[str] | None = None) -> tuple[str, ...]:
 def default_names() -> tuple[str, ...]:
     """The diagnosers of the default set (run unless settings name others), in order."""
     return tuple(n for n, cls in REGISTRY.items() if cls.default_on)
+
+
+def contract_classes() -> dict[str, type[Diagnoser[Any]]]:
+    """Every class of the contract by name: the diagnosers, then the sensor checks (no name
+    is in both)."""
+    return {**REGISTRY, **SENSOR_REGISTRY}

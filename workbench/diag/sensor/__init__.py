@@ -2,37 +2,43 @@
 redundancy between channels (orifice law, outlet law, supply pressure across branches, water
 energy balance, inlet temperature across branches).
 
+Every check is a diagnoser of the contract (:class:`~workbench.diag.base.Diagnoser`); their
+registry is ``SENSOR_CHECKS`` (:data:`workbench.diag.registry.SENSOR_REGISTRY`).
+
 Public API::
 
     sensor = calibrate_sensors(nominal_records, settings)   # or default_sensor_settings
     traces = run_sensor_checks(record, settings, sensor)    # list[Trace]
     SENSOR_CHECKS                                           # name -> class
+
+The check modules sit below the diagnoser registry (which lists them), the calibration and
+the functions here above the diagnoser settings: this package's names are therefore imported
+when first used (:func:`__getattr__`), so that importing a check module does not import the
+settings.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-from workbench.diag.base import Trace
-from workbench.diag.sensor.base import SensorCheck
-from workbench.diag.sensor.calibrate import calibrate_sensors, default_sensor_settings
-from workbench.diag.sensor.dropout import gaps
-from workbench.diag.sensor.registry import (
-    CHANNEL_CHECKS,
-    RELATION_CHECKS,
-    SENSOR_CHECKS,
-    build_sensor_check,
-    run_checks,
-)
-from workbench.diag.sensor.settings import SensorGeneral, SensorSettings
-from workbench.diag.settings import Settings
-from workbench.record import TestRecord
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from workbench.campaign import Campaign
+    from workbench.diag.base import Trace
     from workbench.diag.isolation import TestVerdict
+    from workbench.diag.sensor.base import SensorCheck
+    from workbench.diag.sensor.calibrate import calibrate_sensors, default_sensor_settings
+    from workbench.diag.sensor.dropout import gaps
+    from workbench.diag.sensor.registry import (
+        CHANNEL_CHECKS,
+        RELATION_CHECKS,
+        SENSOR_CHECKS,
+        build_sensor_check,
+    )
+    from workbench.diag.sensor.settings import SensorGeneral, SensorSettings
+    from workbench.diag.settings import Settings
+    from workbench.record import TestRecord
 
 __all__ = [
     "SENSOR_CHECKS",
@@ -48,7 +54,34 @@ __all__ = [
     "run_sensor_checks",
     "sensor_pass",
     "sensor_settings_for",
+    "sensor_settings_of",
 ]
+
+#: Public name -> the module defining it (imported on first use).
+_LAZY: dict[str, str] = {
+    "SENSOR_CHECKS": "registry",
+    "CHANNEL_CHECKS": "registry",
+    "RELATION_CHECKS": "registry",
+    "build_sensor_check": "registry",
+    "SensorCheck": "base",
+    "SensorGeneral": "settings",
+    "SensorSettings": "settings",
+    "calibrate_sensors": "calibrate",
+    "default_sensor_settings": "calibrate",
+    "gaps": "dropout",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """The public names of the check modules, imported on first use (any other name, a
+    submodule included, is not resolved here)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from workbench.diag.sensor import base, calibrate, dropout, registry, settings
+
+    modules = {"base": base, "calibrate": calibrate, "dropout": dropout, "registry": registry,
+               "settings": settings}  # fmt: skip
+    return getattr(modules[_LAZY[name]], name)
 
 
 def run_sensor_checks(
@@ -60,6 +93,9 @@ def run_sensor_checks(
     """Every requested sensor check (default: all) on every branch whose channels the record
     carries, as traces keyed ``"<check>/<section>"``; the a-priori sensor settings when
     ``sensor`` is not given."""
+    from workbench.diag.sensor.calibrate import default_sensor_settings
+    from workbench.diag.sensor.registry import run_checks
+
     sensor = default_sensor_settings(settings) if sensor is None else sensor
     return run_checks(record, settings, sensor, checks)
 
@@ -68,6 +104,7 @@ def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
     """Sensor-check settings for a test file or campaign folder: calibrated on the campaign's
     nominal tests when there are any, else the a-priori defaults."""
     from workbench.campaign import find_campaign_of, open_campaign
+    from workbench.diag.sensor.calibrate import default_sensor_settings
 
     path = Path(path)
     if path.is_dir():
@@ -82,6 +119,8 @@ def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
 
 def sensor_settings_of(campaign: Campaign, settings: Settings) -> SensorSettings:
     """Sensor-check settings calibrated on ``campaign``'s nominal tests (defaults if none)."""
+    from workbench.diag.sensor.calibrate import calibrate_sensors, default_sensor_settings
+
     ids = [e.id for e in campaign.entries if e.nominal is True]
     if not ids:
         return default_sensor_settings(settings)

@@ -1,11 +1,14 @@
-"""Shared machinery of the sensor checks: output layout, the streaming/batch wrapper, and the
-learn-then-CUSUM tail of the analytical-redundancy residuals.
+"""Shared machinery of the sensor checks: their place on the diagnoser contract, output layout,
+the streaming/batch wrapper, and the learn-then-CUSUM tail of the analytical-redundancy
+residuals.
 
-A check runs on one branch (``section``) and reads ``channels`` (its own branch's, or every
-branch's for the cross-branch relations). Like the diagnosers (:mod:`workbench.diag.engine`),
-each check has one compiled ``step`` (one sample in, the state updated in place, one output
-column written) and one compiled ``run`` loop calling the same step, so :meth:`update` and
-:meth:`run` give identical numbers.
+Every check is a :class:`~workbench.diag.base.Diagnoser` (settings type
+:class:`~workbench.diag.sensor.settings.SensorSettings`; the registry is
+:data:`workbench.diag.registry.SENSOR_REGISTRY`). A check runs on one branch (``section``) and
+reads ``channels`` (its own branch's, or every branch's for the cross-branch relations). Like
+the diagnosers (:mod:`workbench.diag.engine`), each check has one compiled ``step`` (one
+sample in, the state updated in place, one output column written) and one compiled ``run``
+loop calling the same step, so :meth:`update` and :meth:`run` give identical numbers.
 
 Output rows (``OUT_*``): residual, normalised residual, S1, S2, flag, status, mu0; the channel
 checks add one flag row per channel (``OUT_CH0 + j``).
@@ -13,18 +16,41 @@ checks add one flag row per channel (``OUT_CH0 + j``).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import Any, ClassVar
+from collections.abc import Callable, Container, Mapping
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from numba import njit
 
-from workbench.diag.base import Status, Step, Trace
+from workbench.channels import SECTIONS, branch_channel
+from workbench.diag.base import Diagnoser, Status, Step, Trace
 from workbench.diag.cusum import cusum_update
-from workbench.diag.settings import General
+from workbench.diag.kfp import KFP
+from workbench.diag.kft import KFT
+from workbench.diag.sensor.settings import SensorSettings
+from workbench.diag.settings_base import General
 from workbench.record import TestRecord
 
-__all__ = ["SensorCheck", "relation_tail", "N_OUT", "OUT_CH0"]
+__all__ = ["SensorCheck", "relation_tail", "a_priori_noise", "N_OUT", "OUT_CH0"]
+
+#: Where the a-priori noise 1 sigma of each branch signal is read: the diagnoser blocks'
+#: defaults (``workbench.diag.sensor.calibrate.channel_noise`` reads the same keys off
+#: calibrated settings).
+_NOISE_FIELDS: dict[str, tuple[type[Diagnoser[Any]], str]] = {
+    "P1": (KFP, "sigma_p1"), "P2": (KFP, "sigma_p2"), "Q": (KFP, "sigma_q"),
+    "T_in": (KFT, "sigma_t_in"), "T_out": (KFT, "sigma_t_out"), "T_wall": (KFT, "sigma_t_wall"),
+}  # fmt: skip
+
+
+def a_priori_noise(rate_hz: float) -> dict[str, float]:
+    """Channel -> a-priori noise 1 sigma [SI] of every branch channel: the KF-P and KF-T
+    default blocks' sensor sigmas (the bench's nominal table)."""
+    out = {}
+    for sec in SECTIONS:
+        for sig, (cls, key) in _NOISE_FIELDS.items():
+            out[branch_channel(sec, sig)] = float(getattr(cls.default_settings(sec, rate_hz), key))
+    return out
+
 
 OUT_RES, OUT_NORM, OUT_S1, OUT_S2, OUT_FLAG, OUT_STATUS, OUT_MU0 = range(7)
 N_OUT = 7
@@ -95,13 +121,24 @@ def relation_init(state: np.ndarray) -> None:
     state[X_T] = np.nan
 
 
-class SensorCheck:
-    """Base of every sensor check. Subclasses set the class attributes and build
-    ``self.channels``, ``self._prm`` and the state size in :meth:`_setup`."""
+class SensorCheck(Diagnoser[SensorSettings]):
+    """Base of every sensor check: a diagnoser of the contract. Subclasses set the class
+    attributes and build ``self.channels``, ``self._prm`` and the state size in
+    :meth:`_setup`.
+
+    ``signals`` are the branch signals a check is about, one flag row each (the channel
+    checks: every branch signal); the relations have none and read the ``channels`` their
+    ``inputs()`` give (other branches' channels too, for the cross-branch ones). A check
+    declaring ``involves`` (the analytical-redundancy residuals,
+    :class:`~workbench.diag.sensor.relation.RelationCheck`) flags from a CUSUM
+    (``has_cusum``); the channel checks do not.
+    """
 
     name: ClassVar[str]
     #: branch signals the check is about (the per-channel flag rows, in this order)
     signals: ClassVar[tuple[str, ...]] = ()
+    settings_type: ClassVar[type[Any]] = SensorSettings
+    has_cusum: ClassVar[bool] = False
     estimate_name: ClassVar[str] = ""
     estimate_unit: ClassVar[str] = ""
     step_kernel: ClassVar[Callable[..., None]]
@@ -110,16 +147,44 @@ class SensorCheck:
     channels: tuple[str, ...] = ()
     _prm: np.ndarray
 
-    def __init__(self, section: str, settings: Any, general: General | None = None) -> None:
-        self.section = section
-        self.settings = settings
-        self.general = general if general is not None else General()
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "has_cusum" not in vars(cls):
+            cls.has_cusum = hasattr(cls, "involves")
+
+    def __init__(
+        self, section: str, settings: SensorSettings, general: General | None = None
+    ) -> None:
+        super().__init__(section, settings, general)
         self.threshold = 0.0
         self._setup()
         self._state = np.zeros(self.n_state)
         self._x = np.zeros(len(self.channels))
         self._out = np.zeros(self.n_out)
         self.reset()
+
+    # --- the contract's class hooks -------------------------------------------------------
+    @classmethod
+    def default_settings(cls, section: str, rate_hz: float) -> SensorSettings:
+        """A-priori settings: the bench's nominal channel noise (the KF-P and KF-T default
+        sigmas), no hold seen, no relation block. The relation blocks (constants, residual
+        sigmas and a CUSUM designed over every relation together) need the branch's
+        diagnoser settings: ``default_sensor_settings(settings)`` or ``calibrate_sensors``
+        of :mod:`workbench.diag.sensor.calibrate` give them; a relation without its block
+        computes its residual but never flags (``RelationSettings()``)."""
+        return SensorSettings(noise=a_priori_noise(rate_hz), source="defaults")
+
+    @classmethod
+    def lacking(cls, section: str, present: Container[str]) -> tuple[str, ...]:
+        """The channels it reads on (and, cross-branch, around) ``section`` that are not
+        ``present`` when it cannot run; ``()`` when it can (a channel check runs on any
+        channel of its branch, a cross-branch relation on its own channels and two other
+        branches')."""
+        check = cls(section, cls.default_settings(section, 1000.0))
+        # ``available`` asks only ``channel in record``
+        if check.available(cast(TestRecord, present)):
+            return ()
+        return tuple(c for c in check.channels if c not in present)
 
     @property
     def n_out(self) -> int:
@@ -142,9 +207,11 @@ class SensorCheck:
             self._x[j] = float(sample.get(c, np.nan))
         type(self).step_kernel(self._state, self._prm, float(t_s), self._x, self._out)
         o = self._out
+        extra = {f"flag.{s}": float(o[OUT_CH0 + j] > 0.5) for j, s in enumerate(self.signals)}
+        extra["mu0"] = float(o[OUT_MU0])
         return Step(np.nan, np.nan, float(o[OUT_RES]), float(o[OUT_NORM]), float(o[OUT_S1]),
                     float(o[OUT_S2]), self.threshold, bool(o[OUT_FLAG] > 0.5),
-                    _STATUS[int(o[OUT_STATUS])])  # fmt: skip
+                    _STATUS[int(o[OUT_STATUS])], extra)  # fmt: skip
 
     def available(self, record: TestRecord) -> bool:
         """True when ``record`` has the channels this check needs."""

@@ -1,9 +1,12 @@
 """The sensor checks by name, and running them on a record (imported by the calibration, so it
-holds no default settings of its own)."""
+holds no default settings of its own). :data:`SENSOR_CHECKS` is the contract's registry of
+the sensor checks (:data:`workbench.diag.registry.SENSOR_REGISTRY` is the same object); a new
+check is its module and one line in ``CHANNEL_CHECKS`` or ``RELATION_CHECKS``."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 from workbench.channels import SECTIONS
 from workbench.diag.base import Trace
@@ -19,8 +22,10 @@ from workbench.diag.sensor.settings import SensorSettings
 from workbench.diag.sensor.spike import SpikeCheck
 from workbench.diag.sensor.stuck import StuckCheck
 from workbench.diag.sensor.supply import SupplyCheck
-from workbench.diag.settings import Settings
 from workbench.record import TestRecord
+
+if TYPE_CHECKING:  # the diagnoser settings sit above the registry of the checks
+    from workbench.diag.settings import Settings
 
 __all__ = [
     "CHANNEL_CHECKS",

@@ -49,14 +49,16 @@ class SensorGeneral:
 
 @dataclass(frozen=True)
 class RelationSettings:
-    """One analytical-redundancy residual on one branch: its model constant and CUSUM."""
+    """One analytical-redundancy residual on one branch: its model constant and CUSUM. The
+    default block (a relation whose constants were never identified nor taken from the
+    nominal table) has an infinite ``lambda``: the residual is computed, never flagged."""
 
     constant: float = 1.0  # c (orifice), g (outlet), A = rho V2 H (energy), k (supply)
     sigma: float = 1.0  # residual std on nominal data [residual unit]
     sigma_lr: float = 1.0  # residual long-run std (autocorrelation included)
     wander: float = 0.0  # largest |mean of r - mu0| over wander_window_s on nominal tests
     delta: float = 0.25
-    lambda_: float = 20.0
+    lambda_: float = math.inf
 
 
 @dataclass(frozen=True)

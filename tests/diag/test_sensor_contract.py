@@ -1,0 +1,148 @@
+"""The sensor checks as diagnosers of the contract: their class hooks, their registry, and
+numbers unchanged by the move onto the contract (figures computed before it)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from workbench.channels import SECTIONS
+from workbench.diag import calibrate, default_settings
+from workbench.diag.base import Diagnoser
+from workbench.diag.registry import REGISTRY, SENSOR_REGISTRY, contract_classes, register
+from workbench.diag.sensor import (
+    RELATION_CHECKS,
+    SENSOR_CHECKS,
+    SensorSettings,
+    calibrate_sensors,
+    run_sensor_checks,
+)
+from workbench.diag.sensor.calibrate import channel_noise
+from workbench.diag.sensor.settings import RelationSettings
+from workbench.record import TestRecord
+
+RATE = 200.0
+
+#: ``(key, threshold, first alarm [s], flagged samples, sum of the residual)`` of the checks on
+#: V1-V3 of the record of :func:`_faulty` with settings calibrated on :func:`_nominal`, as
+#: computed by the sensor checks before they were put on the diagnoser contract.
+BEFORE: list[tuple[str, float, float | None, int, float]] = [
+    ("stuck/V1", 0.0, 11.255, 1048, 19586.0),
+    ("stuck/V2", 0.0, None, 0, 0.0),
+    ("stuck/V3", 0.0, None, 0, 0.0),
+    ("spike/V1", 0.0, None, 0, 0.0),
+    ("spike/V2", 0.0, None, 0, 0.0),
+    ("spike/V3", 0.0, None, 0, 0.0),
+    ("range/V1", 0.0, None, 0, 0.0),
+    ("range/V2", 0.0, None, 0, 0.0),
+    ("range/V3", 0.0, None, 0, 0.0),
+    ("dropout/V1", 0.0, None, 0, 0.0),
+    ("dropout/V2", 0.0, None, 0, 0.0),
+    ("dropout/V3", 0.0, 13.0, 10, 10.0),
+    ("orifice/V1", 0.32331426761414855, None, 0, -1.7289550376548455),
+    ("orifice/V2", 0.4444003882225407, 10.08, 1283, 47.68492501011455),
+    ("orifice/V3", 0.3669736230298947, None, 0, 0.7946922516924033),
+    ("outlet/V1", 0.28043862395001706, None, 0, -0.19524086929326412),
+    ("outlet/V2", 0.35430736245398586, 10.06, 1287, 48.15026842647171),
+    ("outlet/V3", 0.26708607824262504, None, 0, 0.700507507586899),
+    ("supply/V1", 878734.6163200919, 11.03, 1091, -11955101.47014036),
+    ("supply/V2", 896036.1429055462, 10.065, 1286, 121924755.05281615),
+    ("supply/V3", 927327.6632896876, 11.5, 993, -8047674.792949464),
+    ("energy/V1", 22.31629992169073, None, 0, -92.99453620566094),
+    ("energy/V2", 22.02752515085938, 10.1, 1279, 1872.8776031699604),
+    ("energy/V3", 25.528310235755146, None, 0, -56.27770001558612),
+    ("inlet/V1", 14.206922512389633, None, 0, -29.525650984860476),
+    ("inlet/V2", 22.00437806609002, None, 0, 6.960275492926883),
+    ("inlet/V3", 22.08612723766763, None, 0, 26.422198657633203),
+]
+
+
+def _nominal(make_synth: Any) -> list[TestRecord]:
+    return [make_synth(n=4000, rate_hz=RATE, seed=s) for s in (21, 22)]
+
+
+def _faulty(make_synth: Any) -> TestRecord:
+    """A flow bias on V2 from 10 s, V1.P2 stuck from 11 s, a 50 ms gap of V3.T_in at 13 s."""
+    rec = make_synth(n=4000, rate_hz=RATE, seed=23)
+    data = rec.data.copy()
+    data[rec.channels.index("V2.Q"), 2400:] += 0.03
+    p2 = rec.channels.index("V1.P2")
+    data[p2, 2600:] = data[p2, 2600]
+    data[rec.channels.index("V3.T_in"), 3000:3010] = np.nan
+    return TestRecord(rec.t, data, rec.channels, rec.meta)
+
+
+def test_numbers_are_those_of_before_the_contract(make_synth: Any) -> None:
+    nominal = _nominal(make_synth)
+    s = calibrate(nominal, base=default_settings(RATE))
+    sensor = calibrate_sensors(nominal, s)
+    traces = {tr.key: tr for tr in run_sensor_checks(_faulty(make_synth), s, sensor)}
+    assert {k for k, *_ in BEFORE} <= set(traces)
+    for key, threshold, first, n_flagged, res_sum in BEFORE:
+        tr = traces[key]
+        assert tr.threshold == pytest.approx(threshold, rel=1e-9), key
+        assert tr.first_alarm_s == (None if first is None else pytest.approx(first)), key
+        assert int(tr.flag.sum()) == n_flagged, key
+        assert float(np.nansum(tr.residual)) == pytest.approx(res_sum, rel=1e-9, abs=1e-9), key
+
+
+@pytest.mark.parametrize("name", list(SENSOR_REGISTRY))
+def test_sensor_checks_are_diagnosers_of_the_contract(name: str) -> None:
+    cls = SENSOR_REGISTRY[name]
+    assert issubclass(cls, Diagnoser) and cls.name == name
+    assert cls.settings_type is SensorSettings and cls.default_on
+    # the relations flag from a CUSUM on their residual, the channel checks from a rule
+    assert cls.has_cusum == (name in RELATION_CHECKS)
+    for sec in SECTIONS:
+        block = cls.default_settings(sec, RATE)
+        assert isinstance(block, SensorSettings) and block.source == "defaults"
+        check = cls(sec, block)
+        assert check.section == sec and check.channels
+
+
+def test_default_settings_carry_the_diagnosers_a_priori_noise() -> None:
+    """The a-priori channel noise is the one the diagnoser defaults give the checks."""
+    for cls in SENSOR_REGISTRY.values():
+        for rate in (RATE, 1000.0):
+            assert dict(cls.default_settings("V2", rate).noise) == channel_noise(
+                default_settings(rate)
+            )
+
+
+def test_a_relation_without_its_block_never_flags(make_synth: Any) -> None:
+    """A relation built from the a-priori settings alone (no constant identified) computes
+    its residual and never flags."""
+    rec = _faulty(make_synth)
+    for name in RELATION_CHECKS:
+        check = SENSOR_REGISTRY[name]("V2", SENSOR_REGISTRY[name].default_settings("V2", RATE))
+        assert check.settings.relation(name, "V2") == RelationSettings()
+        tr = check.run(rec)
+        assert tr.threshold == np.inf and not tr.flag.any(), name
+
+
+def test_lacking_names_what_a_check_needs(make_synth: Any) -> None:
+    rec = make_synth(n=100, rate_hz=RATE, seed=1)
+    assert all(cls.lacking("V2", rec) == () for cls in SENSOR_REGISTRY.values())
+    only_v2 = rec.select([c for c in rec.channels if c.startswith("V2.")])
+    assert SENSOR_REGISTRY["stuck"].lacking("V2", only_v2) == ()
+    assert SENSOR_REGISTRY["stuck"].lacking("V1", only_v2) == tuple(
+        f"V1.{s}" for s in ("P1", "P2", "Q", "T_in", "T_out", "T_wall")
+    )
+    assert SENSOR_REGISTRY["orifice"].lacking("V2", only_v2) == ()
+    # the cross-branch relations read other branches: with V2 alone they cannot run
+    assert SENSOR_REGISTRY["inlet"].lacking("V2", only_v2) == tuple(
+        f"{s}.T_in" for s in SECTIONS if s != "V2"
+    )
+    assert "V1.P1" in SENSOR_REGISTRY["supply"].lacking("V2", only_v2)
+    with_two = rec.select([c for c in rec.channels if c[:2] in ("V1", "V2", "V3")])
+    assert SENSOR_REGISTRY["inlet"].lacking("V2", with_two) == ()
+
+
+def test_one_registry_of_the_contract() -> None:
+    assert SENSOR_REGISTRY is SENSOR_CHECKS
+    assert not set(REGISTRY) & set(SENSOR_REGISTRY)
+    assert list(contract_classes()) == [*REGISTRY, *SENSOR_REGISTRY]
+    with pytest.raises(ValueError, match="already registered"):
+        register(type("Stuck", (REGISTRY["PI"],), {"name": "stuck"}))
