@@ -1,6 +1,7 @@
-"""One suite over every registered diagnoser: streaming equals batch on every per-sample
-output (extras included), reset restores, inputs are left alone, missing and non-physical
-samples are handled inside update."""
+"""One suite over every class of the contract (the diagnosers and the sensor checks, from the
+registries): streaming equals batch on every per-sample output (extras included), reset
+restores, inputs are left alone and only the declared channels are read, missing and
+non-physical samples are handled inside update."""
 
 from __future__ import annotations
 
@@ -8,13 +9,17 @@ import numpy as np
 import pytest
 
 from workbench.diag import REGISTRY, Status, Trace, build, calibrate, default_settings
-from workbench.diag.base import SAMPLE_FIELDS
-from workbench.diag.registry import cusum_names
+from workbench.diag.base import SAMPLE_FIELDS, Diagnoser
+from workbench.diag.registry import SENSOR_REGISTRY, contract_classes, cusum_names
+from workbench.diag.sensor import build_sensor_check, calibrate_sensors
+from workbench.diag.settings import Settings
 from workbench.record import TestRecord
 
 FIELDS = SAMPLE_FIELDS
 #: CUSUM diagnosers that read the orifice law's P1 and P2 (P1 <= P2 has no real root).
 ORIFICE = [n for n in cusum_names() if {"P1", "P2"} <= set(REGISTRY[n].signals)]
+#: Every class of the contract: the diagnosers, then the sensor checks.
+EVERY = list(contract_classes())
 
 
 @pytest.fixture(scope="module")
@@ -22,6 +27,20 @@ def settings(make_synth):
     """Calibrated for every registered diagnoser (opt-in ones included)."""
     s = calibrate([make_synth(seed=11)], base=default_settings(diagnosers=REGISTRY))
     return s.with_general(start_s=3.0)
+
+
+@pytest.fixture(scope="module")
+def make(settings, make_synth):
+    """``make(name, section)``: a fresh diagnoser or sensor check, with the settings above and
+    the sensor settings calibrated on the same nominal record."""
+    sensor = calibrate_sensors([make_synth(seed=11)], settings)
+
+    def build_any(name: str, section: str, s: Settings = settings) -> Diagnoser:
+        if name in SENSOR_REGISTRY:
+            return build_sensor_check(name, section, s, sensor)
+        return build(name, section, s)
+
+    return build_any
 
 
 def _streamed(d, record: TestRecord) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
@@ -57,11 +76,11 @@ def _with_holes(record: TestRecord) -> TestRecord:
     return TestRecord(record.t, data, record.channels, record.meta)
 
 
-@pytest.mark.parametrize("name", list(REGISTRY))
-def test_streaming_equals_batch(name, synth, settings):
+@pytest.mark.parametrize("name", EVERY)
+def test_streaming_equals_batch(name, synth, make):
     rec = _with_holes(synth).slice_time(-2.0, 9.0)
-    batch = build(name, "V2", settings).run(rec)
-    streamed, extra = _streamed(build(name, "V2", settings), rec)
+    batch = make(name, "V2").run(rec)
+    streamed, extra = _streamed(make(name, "V2"), rec)
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(batch, f), streamed[f], err_msg=f)
     # the streaming path carries every per-sample series the batch trace carries
@@ -77,9 +96,9 @@ def test_streaming_equals_batch(name, synth, settings):
             np.testing.assert_array_equal(step.extra[k], extra[k][i], err_msg=k)
 
 
-@pytest.mark.parametrize("name", list(REGISTRY))
-def test_reset_restores_initial_behaviour(name, synth, settings):
-    d = build(name, "V1", settings)
+@pytest.mark.parametrize("name", EVERY)
+def test_reset_restores_initial_behaviour(name, synth, make):
+    d = make(name, "V1")
     first = d.run(synth)
     d.reset()
     _same(first, d.run(synth))
@@ -89,23 +108,28 @@ def test_reset_restores_initial_behaviour(name, synth, settings):
     _same(first, d.run(synth))
 
 
-@pytest.mark.parametrize("name", list(REGISTRY))
-def test_run_leaves_the_record_alone_and_reads_only_its_branch(name, synth, settings):
-    """``run`` never writes into the record it is given, and a diagnoser of branch M reads
-    only M's channels: scrambling every other branch changes nothing in its trace."""
+@pytest.mark.parametrize("name", EVERY)
+def test_run_leaves_the_record_alone_and_reads_only_its_channels(name, synth, make):
+    """``run`` never writes into the record it is given, and a diagnoser or check of branch M
+    reads only the channels it declares (a diagnoser: M's own; a cross-branch relation: the
+    other branches' too): scrambling every other channel changes nothing in its trace."""
     rec = _with_holes(synth)
     before = rec.data.copy()
-    a = build(name, "M", settings).run(rec)
+    d = make(name, "M")
+    if name in REGISTRY:
+        assert all(c.startswith("M.") for c in d.channels if c in rec)
+    a = d.run(rec)
     np.testing.assert_array_equal(rec.data, before)
     data = rec.data.copy()
-    others = [j for j, c in enumerate(rec.channels) if not c.startswith("M.")]
+    others = [j for j, c in enumerate(rec.channels) if c not in d.channels]
     data[others] = np.random.default_rng(1).permutation(data[others], axis=1)
-    b = build(name, "M", settings).run(TestRecord(rec.t, data, rec.channels, rec.meta))
+    b = make(name, "M").run(TestRecord(rec.t, data, rec.channels, rec.meta))
     _same(a, b)
-    # while its own channels do matter
-    own = [j for j, c in enumerate(rec.channels) if c.startswith("M.")]
+    # while its own channels do matter (their values, and whether they are there)
+    own = [j for j, c in enumerate(rec.channels) if c in d.channels]
     data[own] *= 1.05
-    c = build(name, "M", settings).run(TestRecord(rec.t, data, rec.channels, rec.meta))
+    data[own, 12_000:12_500] = np.nan
+    c = make(name, "M").run(TestRecord(rec.t, data, rec.channels, rec.meta))
     assert not all(np.array_equal(getattr(a, f), getattr(c, f), equal_nan=True) for f in FIELDS)
 
 
@@ -193,12 +217,13 @@ def test_threads_give_the_same_traces(synth, settings):
         _same(x, y)
 
 
-@pytest.mark.parametrize("name", list(REGISTRY))
-def test_update_with_absent_channels(name, synth, settings):
+@pytest.mark.parametrize("name", EVERY)
+def test_update_with_absent_channels(name, synth, make):
     """A sample without the diagnoser's channels (a dropped message) is MISSING, never an
-    exception; the next full samples carry on."""
-    d = build(name, "V3", settings)
-    own = [c for c in synth.channels if c.startswith("V3.")]
+    exception, and raises no flag (but the dropout check's, which flags exactly that); the
+    next full samples carry on."""
+    d = make(name, "V3")
+    own = [c for c in d.channels if c in synth]
     i = 0
     while True:  # stream until armed (past start_s, settled, reference identified)
         step = d.update(synth.t[i], {c: synth[c][i] for c in own})
@@ -206,5 +231,30 @@ def test_update_with_absent_channels(name, synth, settings):
         if step.status == Status.OK:
             break
     step = d.update(synth.t[i], {})
-    assert step.status == Status.MISSING and not step.flag
+    assert step.status == Status.MISSING and step.flag == (name == "dropout")
     assert d.update(synth.t[i + 1], {c: synth[c][i + 1] for c in own}).status == Status.OK
+
+
+@pytest.mark.parametrize("name", list(SENSOR_REGISTRY))
+def test_a_missing_sample_never_raises_a_sensor_flag(name, synth, make):
+    """Through dropouts (and P1 <= P2 samples) on nominal data with calibrated settings, no
+    sensor check flags, but the dropout check, whose flag is exactly the lost samples of the
+    channels the record carries; a relation reports a lost sample of its own branch MISSING
+    (or NO_ROOT); a cross-branch one goes on through another branch's (the median of the
+    others)."""
+    holes = _with_holes(synth)
+    check = make(name, "V2")
+    tr = check.run(holes)
+    lost = np.zeros(synth.n_samples, bool)
+    for c in check.channels:
+        lost |= np.isnan(holes[c])
+    assert lost.sum() > 10
+    if name == "dropout":
+        np.testing.assert_array_equal(tr.flag, lost)
+        assert np.all(tr.status[lost] == Status.MISSING)
+        return
+    assert not tr.flag.any()
+    if check.has_cusum:
+        own = np.any([np.isnan(holes[c]) for c in check.channels if c.startswith("V2.")], axis=0)
+        armed = tr.status != Status.WARMUP
+        assert np.all(np.isin(tr.status[own & armed], (Status.MISSING, Status.NO_ROOT)))

@@ -1,18 +1,20 @@
-"""The diagnoser contract: every registered class honours the base, settings and layouts are
-derived from the registry, parameter slots are checked filled."""
+"""The diagnoser contract: every registered class (diagnosers and sensor checks) honours the
+base, settings and layouts are derived from the registry, parameter slots are checked
+filled."""
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 
 import numpy as np
 import pytest
 
-from workbench.channels import SECTIONS
+from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag import kernels as k
 from workbench.diag.base import Diagnoser, Status
 from workbench.diag.pi import PI
-from workbench.diag.registry import REGISTRY, cusum_names, default_names
+from workbench.diag.registry import REGISTRY, contract_classes, cusum_names, default_names
 from workbench.diag.settings import DIAGNOSER_TABLES, default_settings
 from workbench.diag.settings_base import CusumSettings, problems
 from workbench.diag.slots import Block, Layout
@@ -32,6 +34,30 @@ def test_registered_classes_honour_the_contract(name):
         assert problems(block) == [], (name, sec)
 
 
+@pytest.mark.parametrize("name", list(contract_classes()))
+def test_every_class_of_the_contract_has_its_signature(name):
+    """Diagnosers and sensor checks alike: concrete subclasses of the base, built from
+    ``(section, settings, general)``, with the streaming and batch methods of the base and
+    the class hooks answering for every branch."""
+    cls = contract_classes()[name]
+    assert issubclass(cls, Diagnoser) and cls.name == name and not inspect.isabstract(cls)
+    assert list(inspect.signature(cls).parameters) == ["section", "settings", "general"]
+    for method in ("update", "run", "reset"):
+        base = inspect.signature(getattr(Diagnoser, method)).parameters
+        assert list(inspect.signature(getattr(cls, method)).parameters) == list(base), method
+    assert isinstance(cls.has_cusum, bool) and isinstance(cls.default_on, bool)
+    assert cls.sees <= {"L1", "L2", "L3"}
+    every = {branch_channel(sec, sig) for sec in SECTIONS for sig in BRANCH_SIGNALS}
+    for sec in SECTIONS:
+        block = cls.default_settings(sec, 1000.0)
+        assert isinstance(block, cls.settings_type)
+        assert problems(block) == [], (name, sec)
+        assert cls.lacking(sec, every) == ()
+        assert cls.lacking(sec, set()) != ()
+        d = cls(sec, block)
+        assert d.section == sec and d.channels
+
+
 def test_settings_tables_are_the_registry():
     assert list(DIAGNOSER_TABLES) == list(REGISTRY)
     s = default_settings()
@@ -45,6 +71,11 @@ def test_settings_tables_are_the_registry():
 def test_status_codes_of_the_kernels_are_the_enum():
     assert (k.OK, k.MISSING, k.NO_ROOT, k.WARMUP, k.HELD) == tuple(float(s) for s in Status)
     assert (k.OK_CODE, k.MISSING_CODE, k.WARMUP_CODE) == (0, 1, 3)
+    # the sensor checks' kernels too
+    from workbench.diag.sensor import base as sensor_base
+
+    codes = (sensor_base.OK, sensor_base.MISSING, sensor_base.NO_ROOT, sensor_base.WARMUP)
+    assert codes == tuple(float(s) for s in Status)[:4]
 
 
 def test_layouts_number_their_slots_from_the_blocks():
