@@ -146,3 +146,73 @@ def test_one_registry_of_the_contract() -> None:
     assert list(contract_classes()) == [*REGISTRY, *SENSOR_REGISTRY]
     with pytest.raises(ValueError, match="already registered"):
         register(type("Stuck", (REGISTRY["PI"],), {"name": "stuck"}))
+
+
+def test_the_settings_file_carries_the_sensor_settings(make_synth: Any, tmp_path: Any) -> None:
+    """``[sensor]`` tables written and read back: the checks run from the file as from the
+    calibration (values rounded to 7 digits), and the text is stable."""
+    from workbench.diag.sensor import sensor_settings_of
+    from workbench.diag.settings import load_settings, rounded, save_settings, settings_text
+
+    nominal = _nominal(make_synth)
+    s = calibrate(nominal, base=default_settings(RATE))
+    sensor = calibrate_sensors(nominal, s)
+    with_sensor = s.with_sensor(sensor)
+    path = save_settings(with_sensor, tmp_path / "s.toml")
+    text = path.read_text()
+    assert "[sensor.general]" in text and "[sensor.orifice.V2]" in text
+    assert "[sensor.stuck.V2]" in text and "# sensor check orifice on branch V2" in text
+    loaded = load_settings(path)
+    assert loaded == rounded(with_sensor) and loaded.sensor is not None
+    assert settings_text(loaded) == text
+    assert loaded.sensor.noise == {}  # the channel noise is the KF-P and KF-T blocks'
+    from_file = sensor_settings_of(None, loaded)  # type: ignore[arg-type]  # campaign unused
+    assert dict(from_file.noise) == channel_noise(loaded)
+    rec = _faulty(make_synth)
+    a = {tr.key: tr for tr in run_sensor_checks(rec, s, sensor)}
+    b = {tr.key: tr for tr in run_sensor_checks(rec, loaded, from_file)}
+    assert a.keys() == b.keys()
+    for key in a:
+        assert b[key].threshold == pytest.approx(a[key].threshold, rel=1e-6), key
+        assert b[key].first_alarm_s == a[key].first_alarm_s, key
+    # calibrating again drops a base's sensor tables (calibrated on other tests)
+    assert calibrate(nominal, base=loaded).sensor is None
+
+
+def test_sensor_tables_are_read_strictly(tmp_path: Any) -> None:
+    from workbench.diag.settings import load_settings
+    from workbench.errors import WorkbenchError
+
+    for body, why in (
+        ("[sensor.wobble.V2]\nx = 1\n", "sensor: unknown table 'wobble'"),
+        ("[sensor.orifice.V9]\nsigma = 1\n", "sensor.orifice.V9: unknown section"),
+        ("[sensor.orifice.V2]\nsigmaa = 1\n", "sensor.orifice.V2: unknown key 'sigmaa'"),
+        ("[sensor.stuck.V2]\nP1 = -1\n", r"sensor.stuck.V2.P1: expected a hold >= 0"),
+        ("[sensor.general]\nlearn_s = 'x'\n", "sensor.general.learn_s: expected a number"),
+    ):
+        (tmp_path / "s.toml").write_text(body)
+        with pytest.raises(WorkbenchError, match=why):
+            load_settings(tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text("[sensor.orifice.V2]\nlambda = 30\n")
+    got = load_settings(tmp_path / "s.toml").sensor
+    assert got is not None and got.relation("orifice", "V2").lambda_ == 30.0
+
+
+def test_without_sensor_tables_the_checks_calibrate_and_say_so(
+    make_synth: Any, capsys: Any
+) -> None:
+    from types import SimpleNamespace
+
+    from workbench.diag.sensor import default_sensor_settings, sensor_settings_of
+
+    nominal = _nominal(make_synth)
+    s = calibrate(nominal, base=default_settings(RATE))
+    entries = [SimpleNamespace(id=f"N{i}", nominal=True) for i in range(2)]
+    campaign = SimpleNamespace(entries=entries, name="c", load=lambda i: nominal[int(i[1])])
+    got = sensor_settings_of(campaign, s)  # type: ignore[arg-type]
+    assert got == calibrate_sensors(nominal, s)
+    assert "sensor checks: calibrated on 2 nominal test(s) of c" in capsys.readouterr().err
+    # no nominal test: the a-priori settings, as the diagnosers'
+    campaign.entries = []
+    assert sensor_settings_of(campaign, s) == default_sensor_settings(s)
+    assert capsys.readouterr().err == ""

@@ -47,6 +47,7 @@ def calibrate(
     from workbench.diag.calibrate import calibrate as calibrate_records
     from workbench.diag.calibrate import calibrate_campaign
     from workbench.diag.capability import capability, capability_lines, redline_notes
+    from workbench.diag.sensor import calibrate_sensors
     from workbench.diag.settings import default_settings, save_settings, settings_hash
     from workbench.io.atomic import refuse_overwrite
     from workbench.sources import calibrated_label
@@ -65,6 +66,8 @@ def calibrate(
         settings, ids = calibrate_campaign(campaign, base=base)
     c = open_campaign(campaign)
     records = [c.load(i) for i in ids]
+    with progress.work("the sensor checks on the nominal tests"):
+        settings = settings.with_sensor(calibrate_sensors(records, settings))
 
     def calibrate_on(recs: Sequence[TestRecord]) -> Settings:
         return calibrate_records(recs, base=base, reference=c.info.reference)

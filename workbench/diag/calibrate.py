@@ -145,7 +145,8 @@ def calibrate(
     ids = [r.meta.test_id for r in recs if r.meta.test_id]
     rate = float(np.median([r.sample_rate_hz for r in recs]))
     s = base if base is not None else default_settings(rate)
-    s = s.with_general(rate_hz=rate)
+    # a base's [sensor] tables were calibrated on other tests (workbench calibrate redoes them)
+    s = s.with_general(rate_hz=rate).with_sensor(None)
     check_settings(s, why=" (calibration base)")
     reference = reference or {}
     _check_reference(reference)

@@ -8,6 +8,14 @@ Layout (``docs/diagnosers.md`` lists every key)::
     [KF-T.V2]            rho_v2_kg, h0, var_h0, qh, qh_warmup, qt, sigma_q, sigma_t_in,
                          sigma_t_wall, sigma_t_out, + CUSUM keys
     [redline.V2]         min_time_s, p1_min, p1_max, ..., t_wall_max
+    [sensor.general]     the sensor checks' design choices (SensorGeneral), optional:
+    [sensor.stuck.V2]    P1, P2, Q, T_in, T_out, T_wall: longest nominal hold [s]
+    [sensor.orifice.V2]  constant, sigma, sigma_lr, wander, delta, lambda (every relation)
+
+The ``[sensor]`` tables are the sensor-check settings calibrated on the nominal tests
+(``workbench calibrate`` writes them); the checks' channel noise is not repeated there (it is
+KF-P's and KF-T's sigmas). A file without them leaves the checks to be calibrated on the
+campaign's nominal tests when they run (:attr:`Settings.sensor` is ``None``).
 
 CUSUM keys of every residual: ``mu0``, ``sigma`` (residual noise std on a nominal interval;
 for PI the noise of the instantaneous c), ``sigma_lr`` (the residual's long-run std,
@@ -41,13 +49,14 @@ from typing import Any
 import tomlkit
 from tomlkit.items import Table
 
-from workbench.channels import SECTIONS
+from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag.cusum import design_lambda
 from workbench.diag.kfp import KFPSettings
 from workbench.diag.kft import KFTSettings
 from workbench.diag.pi import PISettings
 from workbench.diag.redlines import RedlineSettings
-from workbench.diag.registry import REGISTRY, cusum_names, default_names
+from workbench.diag.registry import REGISTRY, SENSOR_REGISTRY, cusum_names, default_names
+from workbench.diag.sensor.settings import RelationSettings, SensorGeneral, SensorSettings
 from workbench.diag.settings_base import (
     MU0_MARGIN,
     NOMINAL_FLOW_KG_S,
@@ -116,6 +125,9 @@ class Settings:
 
     general: General = field(default_factory=General)
     tables: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    #: the sensor checks' settings calibrated on the nominal tests, without the channel
+    #: noise (KF-P's and KF-T's sigmas are the checks'); ``None``: calibrated when they run
+    sensor: SensorSettings | None = None
 
     @property
     def diagnosers(self) -> tuple[str, ...]:
@@ -145,6 +157,11 @@ class Settings:
 
     def with_general(self, **changes: Any) -> Settings:
         return replace(self, general=replace(self.general, **changes))
+
+    def with_sensor(self, sensor: SensorSettings | None) -> Settings:
+        """A copy carrying the sensor-check settings ``sensor`` (their channel noise left
+        out: it is read off the diagnoser blocks when the checks run)."""
+        return replace(self, sensor=None if sensor is None else replace(sensor, noise={}))
 
     def with_cusum(
         self,
@@ -213,7 +230,29 @@ class Settings:
         doc: dict[str, Any] = {"general": _as_dict(self.general)}
         for name in self.diagnosers:
             doc[name] = {sec: _as_dict(s) for sec, s in self.table(name).items()}
+        if self.sensor is not None:
+            doc["sensor"] = _sensor_dict(self.sensor)
         return doc
+
+
+def _sensor_dict(sensor: SensorSettings) -> dict[str, Any]:
+    """The ``[sensor]`` tables: general, the stuck check's holds per branch, then each
+    relation's block per branch (registry order)."""
+    doc: dict[str, Any] = {"general": _as_dict(sensor.general)}
+    holds: dict[str, dict[str, float]] = {}
+    for sec in SECTIONS:
+        for sig in BRANCH_SIGNALS:
+            ch = branch_channel(sec, sig)
+            if ch in sensor.hold_s:
+                holds.setdefault(sec, {})[sig] = float(sensor.hold_s[ch])
+    if holds:
+        doc["stuck"] = holds
+    for name in SENSOR_REGISTRY:
+        table = {sec: _as_dict(sensor.relations[f"{name}/{sec}"]) for sec in SECTIONS
+                 if f"{name}/{sec}" in sensor.relations}  # fmt: skip
+        if table:
+            doc[name] = table
+    return doc
 
 
 def _with_table(s: Settings, diagnoser: str, table: Mapping[str, Any]) -> Settings:
@@ -296,7 +335,7 @@ def settings_from_dict(
     its field's declared range (and ordered pairs such as ``start_s < stop_s``)."""
     path = Path(path)
     base = default_settings() if base is None else base
-    allowed = ["general", *REGISTRY]
+    allowed = ["general", *REGISTRY, "sensor"]
     for key in doc:
         if key not in allowed:
             raise WorkbenchError(path, f"top level: unknown table {key!r}{_closest(key, allowed)}")
@@ -317,7 +356,51 @@ def settings_from_dict(
                 )
             table[sec] = _parse_block(path, f"{name}.{sec}", block, cls, out.get(name, sec))
         out = _with_table(out, name, table)
+    if "sensor" in doc:
+        out = replace(out, sensor=_parse_sensor(path, doc["sensor"], out.sensor))
     return out
+
+
+def _parse_sensor(path: Path, raw: Any, base: SensorSettings | None) -> SensorSettings:
+    """The ``[sensor]`` tables (strict, as the diagnosers'): ``general``, ``stuck.<branch>``
+    (holds [s], >= 0) and ``<relation>.<branch>`` for the relations of the registry."""
+    if not isinstance(raw, dict):
+        raise WorkbenchError(path, "sensor: expected a table")
+    base = SensorSettings(source="calibrated") if base is None else base
+    relations = [n for n, cls in SENSOR_REGISTRY.items() if cls.has_cusum]
+    allowed = ["general", "stuck", *relations]
+    general = _parse_block(path, "sensor.general", raw.get("general", {}), SensorGeneral,
+                           base.general)  # fmt: skip
+    holds = dict(base.hold_s)
+    rel = dict(base.relations)
+    for name, table in raw.items():
+        if name not in allowed:
+            raise WorkbenchError(path, f"sensor: unknown table {name!r}{_closest(name, allowed)}")
+        if name == "general":
+            continue
+        if not isinstance(table, dict):
+            raise WorkbenchError(path, f"sensor.{name}: expected a table of sections")
+        for sec, block in table.items():
+            where = f"sensor.{name}.{sec}"
+            if sec not in SECTIONS:
+                raise WorkbenchError(
+                    path, f"{where}: unknown section {sec!r} (known: {', '.join(SECTIONS)})"
+                )
+            if name != "stuck":
+                key = f"{name}/{sec}"
+                rel[key] = _parse_block(path, where, block, RelationSettings,
+                                        rel.get(key, RelationSettings()))  # fmt: skip
+                continue
+            if not isinstance(block, dict):
+                raise WorkbenchError(path, f"{where}: expected a table, got {type(block).__name__}")
+            for sig, value in block.items():
+                if sig not in BRANCH_SIGNALS:
+                    raise WorkbenchError(path, f"{where}: unknown key {sig!r}"
+                                         f"{_closest(sig, list(BRANCH_SIGNALS))}")  # fmt: skip
+                if isinstance(value, bool) or not isinstance(value, int | float) or value < 0:
+                    raise WorkbenchError(path, f"{where}.{sig}: expected a hold >= 0 [s]")
+                holds[branch_channel(sec, sig)] = float(value)
+    return replace(base, general=general, hold_s=holds, relations=rel, noise={})
 
 
 def load_settings(path: str | Path) -> Settings:
@@ -354,7 +437,15 @@ def rounded(settings: Settings) -> Settings:
         name: {sec: _rounded_block(b) for sec, b in settings.table(name).items()}
         for name in settings.diagnosers
     }
-    return Settings(general=_rounded_block(settings.general), tables=tables)
+    sensor = settings.sensor
+    if sensor is not None:
+        sensor = replace(
+            sensor,
+            general=_rounded_block(sensor.general),
+            hold_s={c: _round(v) for c, v in sensor.hold_s.items()},
+            relations={k: _rounded_block(r) for k, r in sensor.relations.items()},
+        )
+    return Settings(general=_rounded_block(settings.general), tables=tables, sensor=sensor)
 
 
 def _summary(cls: type) -> str:
@@ -389,7 +480,35 @@ def settings_text(settings: Settings, header: Iterable[str] = ()) -> str:
                 t.add(key, value)
             sup.add(sec, t)
         doc.add(name, sup)
+    if r.sensor is not None:
+        doc.add(tomlkit.nl())
+        doc.add("sensor", _sensor_tables(r.sensor))
     return tomlkit.dumps(doc)
+
+
+def _sensor_tables(sensor: SensorSettings) -> Table:
+    """The commented ``[sensor]`` tables of a settings file."""
+    sup = tomlkit.table(is_super_table=True)
+    sup.comment(f"sensor checks: {_summary(SensorSettings)}")
+    for name, value in _sensor_dict(sensor).items():
+        if name == "general":
+            t: Table = tomlkit.table()
+            t.comment(f"sensor checks: {_summary(SensorGeneral)}")
+            for key, v in value.items():
+                t.add(key, v)
+            sup.add(name, t)
+            continue
+        what = ("longest hold of each channel on the nominal tests [s]" if name == "stuck"
+                else _summary(RelationSettings))  # fmt: skip
+        per = tomlkit.table(is_super_table=True)
+        for sec, block in value.items():
+            t = tomlkit.table()
+            t.comment(f"sensor check {name} on branch {sec}: {what}")
+            for key, v in block.items():
+                t.add(key, v)
+            per.add(sec, t)
+        sup.add(name, per)
+    return sup
 
 
 def header_lines(text: str) -> list[str]:

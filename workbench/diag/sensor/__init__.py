@@ -20,6 +20,7 @@ settings.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -118,12 +119,25 @@ def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
 
 
 def sensor_settings_of(campaign: Campaign, settings: Settings) -> SensorSettings:
-    """Sensor-check settings calibrated on ``campaign``'s nominal tests (defaults if none)."""
-    from workbench.diag.sensor.calibrate import calibrate_sensors, default_sensor_settings
+    """Sensor-check settings for ``campaign``: those ``settings`` carry (a settings file's
+    ``[sensor]`` tables), with the channel noise of their KF-P and KF-T blocks; else
+    calibrated on the campaign's nominal tests, said on stderr (the a-priori defaults, as
+    the diagnosers', when it has none)."""
+    import sys
 
+    from workbench.diag.sensor.calibrate import (
+        calibrate_sensors,
+        channel_noise,
+        default_sensor_settings,
+    )
+
+    if settings.sensor is not None:
+        return replace(settings.sensor, noise=channel_noise(settings))
     ids = [e.id for e in campaign.entries if e.nominal is True]
     if not ids:
         return default_sensor_settings(settings)
+    print(f"sensor checks: calibrated on {len(ids)} nominal test(s) of {campaign.name} "
+          "(the settings carry no [sensor] tables)", file=sys.stderr)  # fmt: skip
     return calibrate_sensors([campaign.load(i) for i in ids], settings)
 
 

@@ -49,8 +49,9 @@ class SensorGeneral:
 
 @dataclass(frozen=True)
 class RelationSettings:
-    """One analytical-redundancy residual on one branch: its model constant and CUSUM. The
-    default block (a relation whose constants were never identified nor taken from the
+    """One analytical-redundancy residual on one branch: its model constant and CUSUM.
+
+    The default block (a relation whose constants were never identified nor taken from the
     nominal table) has an infinite ``lambda``: the residual is computed, never flagged."""
 
     constant: float = 1.0  # c (orifice), g (outlet), A = rho V2 H (energy), k (supply)
