@@ -19,7 +19,7 @@ from workbench.diag.sensor import (
     calibrate_sensors,
     run_sensor_checks,
 )
-from workbench.diag.sensor.calibrate import channel_noise
+from workbench.diag.sensor.calibrate import channel_noise, default_sensor_settings
 from workbench.diag.sensor.settings import RelationSettings
 from workbench.record import TestRecord
 
@@ -166,7 +166,7 @@ def test_the_settings_file_carries_the_sensor_settings(make_synth: Any, tmp_path
     assert loaded == rounded(with_sensor) and loaded.sensor is not None
     assert settings_text(loaded) == text
     assert loaded.sensor.noise == {}  # the channel noise is the KF-P and KF-T blocks'
-    from_file = sensor_settings_of(None, loaded)  # type: ignore[arg-type]  # campaign unused
+    from_file = sensor_settings_of(None, loaded)  # a test file outside any campaign
     assert dict(from_file.noise) == channel_noise(loaded)
     rec = _faulty(make_synth)
     a = {tr.key: tr for tr in run_sensor_checks(rec, s, sensor)}
@@ -175,6 +175,8 @@ def test_the_settings_file_carries_the_sensor_settings(make_synth: Any, tmp_path
     for key in a:
         assert b[key].threshold == pytest.approx(a[key].threshold, rel=1e-6), key
         assert b[key].first_alarm_s == a[key].first_alarm_s, key
+    # without tables and campaign: the a-priori sensor settings, as the diagnosers'
+    assert sensor_settings_of(None, s) == default_sensor_settings(s)
     # calibrating again drops a base's sensor tables (calibrated on other tests)
     assert calibrate(nominal, base=loaded).sensor is None
 
@@ -203,7 +205,7 @@ def test_without_sensor_tables_the_checks_calibrate_and_say_so(
 ) -> None:
     from types import SimpleNamespace
 
-    from workbench.diag.sensor import default_sensor_settings, sensor_settings_of
+    from workbench.diag.sensor import sensor_settings_of
 
     nominal = _nominal(make_synth)
     s = calibrate(nominal, base=default_settings(RATE))

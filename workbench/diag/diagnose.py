@@ -39,16 +39,12 @@ class DiagnoseResult:
 def diagnose_source(source: Source, run: SettingsRun) -> DiagnoseResult:
     """Run every diagnoser on every test of ``source`` (a campaign folder or a test file,
     see :func:`workbench.sources.open_source`) with the settings of ``run``."""
-    from workbench.diag.sensor import default_sensor_settings, sensor_pass, sensor_settings_of
+    from workbench.diag.sensor import sensor_pass, sensor_settings_of
 
     settings: Settings = run.settings
     result = DiagnoseResult(settings, run.source, run.digest or settings_hash(settings))
     campaign = source.campaign
-    sensor = (
-        sensor_settings_of(campaign, settings)
-        if campaign is not None
-        else default_sensor_settings(settings)
-    )
+    sensor = sensor_settings_of(campaign, settings)
     records = [(t.id, t.file, t.load) for t in source.tests]
     for test_id, file, load in records:
         record = load()

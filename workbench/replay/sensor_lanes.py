@@ -76,20 +76,17 @@ def gaps_path(test_id: str, label: str, section: str) -> str:
 
 
 def sensor_runner(campaign: Campaign | None) -> SensorPass:
-    """The sensor pass of a replay: the checks calibrated on ``campaign``'s nominal tests (once
-    per settings run), else the a-priori sensor settings."""
-    from workbench.diag.sensor import default_sensor_settings, sensor_pass, sensor_settings_of
+    """The sensor pass of a replay, once per settings run: the settings' ``[sensor]`` tables
+    when they carry them, else the checks calibrated on ``campaign``'s nominal tests, else the
+    a-priori sensor settings."""
+    from workbench.diag.sensor import sensor_pass, sensor_settings_of
 
     cache: dict[int, Any] = {}
 
     def run(record: TestRecord, settings: Any, traces: Sequence[Trace]) -> tuple[list[Trace], Any]:
         key = id(settings)
         if key not in cache:
-            cache[key] = (
-                sensor_settings_of(campaign, settings)
-                if campaign is not None
-                else default_sensor_settings(settings)
-            )
+            cache[key] = sensor_settings_of(campaign, settings)
         return sensor_pass(record, settings, cache[key], traces)
 
     return run

@@ -118,11 +118,11 @@ def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
     return sensor_settings_of(campaign, settings)
 
 
-def sensor_settings_of(campaign: Campaign, settings: Settings) -> SensorSettings:
-    """Sensor-check settings for ``campaign``: those ``settings`` carry (a settings file's
-    ``[sensor]`` tables), with the channel noise of their KF-P and KF-T blocks; else
-    calibrated on the campaign's nominal tests, said on stderr (the a-priori defaults, as
-    the diagnosers', when it has none)."""
+def sensor_settings_of(campaign: Campaign | None, settings: Settings) -> SensorSettings:
+    """Sensor-check settings for ``campaign`` (``None``: a test file outside any campaign):
+    those ``settings`` carry (a settings file's ``[sensor]`` tables), with the channel noise
+    of their KF-P and KF-T blocks; else calibrated on the campaign's nominal tests, said on
+    stderr (the a-priori defaults, as the diagnosers', when there is none)."""
     import sys
 
     from workbench.diag.sensor.calibrate import (
@@ -133,8 +133,8 @@ def sensor_settings_of(campaign: Campaign, settings: Settings) -> SensorSettings
 
     if settings.sensor is not None:
         return replace(settings.sensor, noise=channel_noise(settings))
-    ids = [e.id for e in campaign.entries if e.nominal is True]
-    if not ids:
+    ids = [] if campaign is None else [e.id for e in campaign.entries if e.nominal is True]
+    if campaign is None or not ids:
         return default_sensor_settings(settings)
     print(f"sensor checks: calibrated on {len(ids)} nominal test(s) of {campaign.name} "
           "(the settings carry no [sensor] tables)", file=sys.stderr)  # fmt: skip
