@@ -160,3 +160,91 @@ def test_an_mr_rise_while_armed_is_not_a_new_operating_point():
             assert not tr.flag[tr.t < onset_s].any(), tr.key
             tripped += [tr.section] if tr.flag.any() else []
     assert len(tripped) >= 3, tripped
+
+
+def test_between_test_band_has_its_designed_coverage():
+    """The band of a firing's offset is a prediction interval: a new nominal firing's offset,
+    drawn from the same between-test spread as the calibration's, falls outside
+    ``t_dof(1 - alpha/2) s_b sqrt(1 + h)`` at the rate ``alpha``, at the centre of the tests
+    and far outside their range (where the leverage widens it)."""
+    from scipy.stats import t as student_t
+
+    from workbench.diag import oppoint as op
+
+    rng = np.random.default_rng(7)
+    alpha, reps, sd = 0.1, 1500, 1.0
+    pcs = np.array([25.0, 27.0, 29.0, 31.0, 33.0, 35.0]) * 1e5
+    ref = {"Pc": 30e5, "MR": 4.5, "T_in": 288.0}
+    tt = np.arange(100) * 0.1
+    outside = {30e5: 0, 45e5: 0}
+    for _ in range(reps):
+        y = [480.0 + 4e-5 * (pc - 30e5) + rng.normal(0.0, sd) + rng.normal(0.0, 0.05, tt.size)
+             for pc in pcs]  # fmt: skip
+        x = [{"Pc": np.full(tt.size, pc), "MR": np.full(tt.size, 4.5),
+              "T_in": np.full(tt.size, 288.0)} for pc in pcs]  # fmt: skip
+        m = op.fit_signal("T_wall", y, x, ref, [tt] * pcs.size, 0.0)
+        assert m.dof == pcs.size - 2  # intercept and Pc
+        inv = op.between_design([{"Pc": pc} for pc in pcs], ["Pc"])
+        q = float(student_t.ppf(1.0 - alpha / 2.0, m.dof))
+        for pc0 in outside:
+            h = 1.0 / pcs.size + inv[0, 0] * (pc0 - pcs.mean()) ** 2
+            y0 = 480.0 + 4e-5 * (pc0 - 30e5) + rng.normal(0.0, sd)
+            y_hat = m.ref + m.coef["Pc"] * (pc0 - 30e5)
+            outside[pc0] += abs(y0 - y_hat) > q * m.spread * np.sqrt(1.0 + h)
+    for pc0, n_out in outside.items():
+        # binomial standard error of the rate: sqrt(0.1 * 0.9 / 1500) = 0.0077
+        assert abs(n_out / reps - alpha) < 0.025, (pc0, n_out / reps)
+
+
+def test_band_widens_with_leverage(calibrated):
+    s, _ = calibrated
+    centre = {"Pc": s.pc_ref, "MR": s.mr_ref}
+    near = float(s.half_width("T_wall", centre))
+    edge = float(s.half_width("T_wall", {"Pc": s.pc_hi, "MR": s.mr_ref}))
+    far = float(s.half_width("T_wall", {"Pc": 45e5, "MR": s.mr_ref}))
+    assert s.t_wall_between > 0.0 and s.h_pc_pc > 0.0
+    assert near < edge < far
+    # at the centre h = 1 / n_tests: band + between sqrt(1 + 1/5)
+    assert near == pytest.approx(s.t_wall_band + s.t_wall_between * np.sqrt(1.2), rel=1e-6)
+    # T_in has no between-test regressor: its band does not depend on Pc
+    assert s.half_width("T_in", {"Pc": 45e5, "MR": 4.5}) == s.half_width("T_in", centre)
+    # the designed rate: 0.02 alarm events per firing over the 30 redlined channels
+    assert s.band_alpha == pytest.approx(0.02 / 30)
+
+
+def test_a_larger_offset_inside_and_just_outside_the_range_does_not_trip(calibrated):
+    """Firings inside the range and 2 bar above it whose wall sits 3 K further above the model
+    than the calibration's offsets (uniform in +-1 K) do not trip: the band at their
+    operating point is wider than the calibration tests' spread shows; the one outside the
+    range says so."""
+    s, _ = calibrated
+    for seed, pc in ((61, 31.0), (62, 38.0), (63, 38.0)):
+        rec = branch_test(pc, seed)
+        data = rec.data.copy()
+        data[rec.channels.index("V2.T_wall")] += 3.0
+        tr = run(s, TestRecord(rec.t, data, rec.channels))
+        assert not tr.flag.any(), (seed, pc)
+    assert str(tr.info["operating_point"]).startswith("outside the calibrated range: Pc 38 bar")
+
+
+def test_a_leak_trips_the_redlines():
+    """A 50 % L3 leak on V2 (ideal profile, nominal tests at several chamber pressures) trips
+    the V2 redlines after the onset and not before."""
+    from workbench.diag import calibrate, run_diagnosers
+    from workbench.record import Fault, OperatingPoint
+    from workbench.sim import SimSpec, simulate
+
+    def sim(i: int, pc: float, faults: tuple[Fault, ...] = ()) -> TestRecord:
+        spec = SimSpec(
+            test_id=f"N{i}", duration_s=30.0, rate_hz=100.0, seed=500 + i,
+            operating_point=OperatingPoint(pc, 4.5), faults=faults,
+        )  # fmt: skip
+        return simulate(spec).record
+
+    settings = calibrate([sim(i, pc) for i, pc in enumerate((26, 28, 30, 32, 34, 30))])
+    onset_s = 17.0
+    record = sim(9, 31, (Fault("L3", "V2", onset_s, 0.01, 0.5),))
+    (tr,) = [t for t in run_diagnosers(record, settings) if t.key == "redline/V2"]
+    assert not tr.flag[tr.t < onset_s].any()
+    after = (tr.t >= onset_s + 2.0) & (tr.t < onset_s + 10.0)
+    assert tr.flag[after].mean() > 0.9

@@ -9,12 +9,13 @@ a linear model around the reference point ``x_ref`` (the mean of the nominal tes
 
     y_hat = y_ref + sum_k b_k (x_k - x_ref_k)          k in REGRESSORS[signal]
 
-fitted by least squares on the nominal tests (block means of ``BLOCK_S``). The band
-half-width is ``band_factor`` times the largest out-of-sample residual: each nominal test is
-left out in turn, the model refitted on the others and the left-out test's block residuals
-measured (leave-one-out), so the band covers what a new firing at another operating point
-does, not only the tests it was fitted on. A regressor that only varies between tests (Pc,
-MR) needs at least ``3 + its rank`` nominal tests: with fewer, it is left out (and said so).
+fitted by least squares on the nominal tests (block means of ``BLOCK_S``). The residual of a
+firing is split into its mean offset (constant over the firing: orifice coefficients, wall
+conductance, sensor offsets) and the deviations around it: the offsets give the between-test
+spread ``s_b`` (:func:`fit_signal`, the scale of the prediction interval the redlines use),
+the largest deviation the within-firing envelope. A regressor that only varies between tests
+(Pc, MR) needs at least ``3 + its rank`` nominal tests: with fewer, it is left out (and said
+so). :func:`between_design` is the leverage of a firing's operating point.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ __all__ = [
     "OP_CHANNELS",
     "REGRESSORS",
     "SignalModel",
+    "between_design",
     "block_means",
     "fit_signal",
     "lowpass",
@@ -160,8 +162,11 @@ def block_means(x: np.ndarray, n_block: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SignalModel:
-    """A fitted model of one signal: ``y_hat = ref + sum coef[k] (x_k - x_ref_k)`` and its
-    band half-width [signal unit]; ``notes`` say what was left out and why."""
+    """A fitted model of one signal: ``y_hat = ref + sum coef[k] (x_k - x_ref_k)``; ``band``
+    the within-firing half-width [signal unit] (the largest settled deviation of a nominal
+    test from its own mean offset, at least the floor), ``spread`` the between-test standard
+    deviation ``s_b`` of the firings' mean offsets [signal unit] on ``dof`` degrees of freedom
+    (0: not estimable); ``notes`` say what was left out and why."""
 
     signal: str
     ref: float
@@ -169,6 +174,8 @@ class SignalModel:
     band: float
     notes: tuple[str, ...] = ()
     settle_s: float = 0.0  # after the arming time, the start-up transient's end [s]
+    spread: float = 0.0
+    dof: int = 0
 
 
 def _spread(name: str, parts: Sequence[np.ndarray]) -> float:
@@ -197,15 +204,20 @@ def fit_signal(
     y: Sequence[np.ndarray],
     x: Sequence[Mapping[str, np.ndarray]],
     x_ref: Mapping[str, float],
-    band_factor: float = 2.5,
     t: Sequence[np.ndarray] | None = None,
     floor: float = 0.0,
 ) -> SignalModel:
     """Fit the model of ``signal`` on per-test block means ``y[i]`` (signal) and ``x[i][k]``
-    (regressors), centred on ``x_ref``; the band is ``band_factor`` times the largest
-    leave-one-out block residual (in-sample when there is one test) after the start-up
-    transient (:func:`settle_time`; ``t[i]`` are the blocks' times since arming [s]), and at
-    least ``floor``."""
+    (regressors), centred on ``x_ref``, by least squares over every block of every test.
+
+    The residual ``r_ij`` of block ``j`` of test ``i`` is split into the test's mean offset
+    ``rbar_i`` (over the blocks after the start-up transient, :func:`settle_time`; ``t[i]``
+    are the blocks' times since arming [s]) and the within-test deviation ``r_ij - rbar_i``.
+    A firing's offset from the model (orifice coefficients, wall conductance, sensor offsets)
+    is constant over the firing, so the offsets are the samples of the between-test spread:
+    ``s_b^2 = sum_i rbar_i^2 / dof`` with ``dof = n_tests - 1 - n_between`` (the intercept and
+    the kept regressors that vary between tests only). ``band`` is the largest settled
+    within-test deviation, at least ``floor``."""
     n_tests = len(y)
     notes: list[str] = []
     wanted = list(REGRESSORS[signal])
@@ -226,44 +238,65 @@ def fit_signal(
             n_between += 1
         keep.append(k)
 
-    def design(idx: Sequence[int]) -> tuple[np.ndarray, list[np.ndarray]]:
-        yy = np.concatenate([y[i] for i in idx])
-        cols = [np.concatenate([x[i][k] for i in idx]) - x_ref[k] for k in keep]
+    def cols_of(i: int) -> list[np.ndarray]:
+        return [x[i][k] - x_ref[k] for k in keep]
+
+    times = [t[i] if t is not None else np.zeros(y[i].size) for i in range(n_tests)]
+
+    def fit(t_from: float) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Least squares on the blocks from ``t_from`` on; the residuals of every block."""
+        yy = np.concatenate(
+            [np.where(tt >= t_from, yi, np.nan) for yi, tt in zip(y, times, strict=True)]
+        )
+        cols = [np.concatenate([x[i][k] - x_ref[k] for i in range(n_tests)]) for k in keep]
         ok = np.isfinite(yy)
         for c in cols:
             ok &= np.isfinite(c)
-        return yy[ok], [c[ok] for c in cols]
-
-    yy, cols = design(range(n_tests))
-    sol = _lstsq(yy, cols) if yy.size > len(keep) else np.r_[np.nanmean(yy), np.zeros(len(keep))]
-    res: list[np.ndarray] = []  # |residual| per block, NaN where unusable
-    times: list[np.ndarray] = []
-    for i in range(n_tests):
-        tt = t[i] if t is not None else np.zeros(y[i].size)
-        cols_i = [x[i][k] - x_ref[k] for k in keep]
-        if n_tests >= 2:
-            oy, oc = design([j for j in range(n_tests) if j != i])
-            if oy.size <= len(keep):
-                continue
-            b = _lstsq(oy, oc)
+        if ok.sum() > len(keep):
+            sol = _lstsq(yy[ok], [c[ok] for c in cols])
         else:
-            b = sol
-        r = y[i] - b[0] - sum(bk * c for bk, c in zip(b[1:], cols_i, strict=True))
-        res.append(np.abs(r))
-        times.append(tt)
-    if n_tests < 2:
-        notes.append("one nominal test: band from its own spread (not cross-validated)")
-    settle, worst = 0.0, 0.0
-    if res:
-        r_all, t_all = np.concatenate(res), np.concatenate(times)
-        ok = np.isfinite(r_all)
-        r_all, t_all = r_all[ok], t_all[ok]
-        settle = settle_time(r_all, t_all, band_factor, floor)
-        after = r_all[t_all >= settle]
-        worst = float(after.max()) if after.size else 0.0
+            sol = np.r_[np.nanmean(yy) if ok.any() else 0.0, np.zeros(len(keep))]
+        res = [
+            np.asarray(
+                y[i] - sol[0] - sum(b * c for b, c in zip(sol[1:], cols_of(i), strict=True)),
+                np.float64,
+            )
+            for i in range(n_tests)
+        ]
+        return sol, res
+
+    sol, res = fit(-math.inf)
+    # the start-up transient: on the deviations from each test's offset (the median is robust
+    # to the transient itself); then the fit, the offsets and the envelope after it
+    settle = 0.0
+    if n_tests:
+        dev = [np.abs(r - np.nanmedian(r)) if np.isfinite(r).any() else r for r in res]
+        d_all, t_all = np.concatenate(dev), np.concatenate(times)
+        good = np.isfinite(d_all)
+        settle = settle_time(d_all[good], t_all[good], 2.0, floor)
+        if settle > 0.0:
+            sol, res = fit(settle)
+    offsets: list[float] = []
+    worst = 0.0
+    for r, tt in zip(res, times, strict=True):
+        after = r[(tt >= settle) & np.isfinite(r)]
+        if after.size == 0:
+            continue
+        m = float(np.mean(after))
+        offsets.append(m)
+        worst = max(worst, float(np.max(np.abs(after - m))))
+    dof = len(offsets) - 1 - n_between
+    if dof >= 1:
+        s_b = math.sqrt(sum(o * o for o in offsets) / dof)
+    else:
+        s_b, dof = 0.0, 0
+        notes.append(
+            f"{len(offsets)} nominal test(s): the between-test spread cannot be estimated "
+            "(band is the within-firing envelope only)"
+        )
     coef = {k: float(b) for k, b in zip(keep, sol[1:], strict=True)}
-    band = max(band_factor * worst, floor)
-    return SignalModel(signal, float(sol[0]), coef, band, tuple(notes), settle)
+    band = max(worst, floor)
+    return SignalModel(signal, float(sol[0]), coef, band, tuple(notes), settle, s_b, dof)
 
 
 def settle_time(r: np.ndarray, t: np.ndarray, band_factor: float, floor: float) -> float:
@@ -286,3 +319,16 @@ def settle_time(r: np.ndarray, t: np.ndarray, band_factor: float, floor: float) 
         settle += SETTLE_STEP_S
     # a new firing's start-up differs from the nominal ones': a margin once there was one
     return min(settle + SETTLE_MARGIN_S, SETTLE_MAX_S) if settle > 0.0 else 0.0
+
+
+def between_design(points: Sequence[Mapping[str, float]], names: Sequence[str]) -> np.ndarray:
+    """``S^-1`` of the between-test design: ``S = sum_i d_i d_i'`` with ``d_i`` the test means
+    ``points[i][k]`` of the regressors ``names`` centred on their mean over the tests. The
+    leverage of an operating point ``x0`` is ``h = 1/n + d0' S^-1 d0`` (``d0`` centred on the
+    same mean): the ordinary-least-squares leverage of a regression of the tests' offsets on
+    an intercept and ``names``. A singular ``S`` is pseudo-inverted."""
+    if not names or not points:
+        return np.zeros((len(names), len(names)))
+    z = np.array([[float(p[k]) for k in names] for p in points], np.float64)
+    d = z - z.mean(axis=0)
+    return np.asarray(np.linalg.pinv(d.T @ d))

@@ -19,8 +19,9 @@ from dataclasses import dataclass, fields, replace
 from typing import ClassVar, NamedTuple
 
 import numpy as np
+from scipy.stats import t as student_t
 
-from workbench.channels import BRANCH_SIGNALS, branch_channel
+from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag import kernels as k
 from workbench.diag import oppoint as op
 from workbench.diag.base import Diagnoser, NominalBranch, Step, Trace
@@ -33,12 +34,17 @@ __all__ = ["Redline", "RedlineSettings", "TEMPERATURES", "OP_RANGE"]
 _BAND = Range(inf=True)
 _HALF = Range(lo=0.0, lo_open=True, inf=True)
 _LAG = Range(lo=0.0, hi=60.0)
+_SPREAD = Range(lo=0.0, inf=True)
 #: Branch signals whose bands are widened by kelvins (the others by a share of the mean).
 TEMPERATURES = ("T_in", "T_out", "T_wall")
 #: Operating-point quantities whose calibrated range is kept: key prefix -> regressor.
 OP_RANGE = {"pc": "Pc", "mr": "MR", "p1": "P1", "t_in": "T_in"}
 #: Smallest band half-width, in sensor noise sigmas (single samples are compared with it).
 NOISE_FLOOR = 4.0
+#: Designed alarm events per nominal firing of all the redlines together (calibration option
+#: ``redline_false_alarm``), shared by the ``REDLINE_CHANNELS`` channels (union bound).
+FALSE_ALARM_PER_FIRING = 0.02
+REDLINE_CHANNELS = len(SECTIONS) * len(BRANCH_SIGNALS)
 _DISPLAY = {"Pc": (1e-5, "bar"), "MR": (1.0, ""), "P1": (1e-5, "bar"), "T_in": (1.0, "K")}
 
 
@@ -80,6 +86,21 @@ class RedlineSettings:
     t_out_band: float = num(math.inf, _HALF)
     t_wall_ref: float = num(0.0)
     t_wall_band: float = num(math.inf, _HALF)
+    # between-test half-width at the centre of the calibrated tests [signal unit]:
+    # t_dof(1 - band_alpha / 2) s_b, widened by sqrt(1 + h) at the operating point
+    p1_between: float = num(0.0, _SPREAD)
+    p2_between: float = num(0.0, _SPREAD)
+    q_between: float = num(0.0, _SPREAD)
+    t_in_between: float = num(0.0, _SPREAD)
+    t_out_between: float = num(0.0, _SPREAD)
+    t_wall_between: float = num(0.0, _SPREAD)
+    # leverage h = h_0 + d' H d, d = (Pc - pc_ref, MR - mr_ref): h_0 = 1 / n_tests [-], H the
+    # inverse between-test scatter of (Pc, MR) [1/Pa^2, 1/Pa, -]
+    h_0: float = num(0.0, _SPREAD)
+    h_pc_pc: float = num(0.0, _SPREAD)
+    h_pc_mr: float = num(0.0)
+    h_mr_mr: float = num(0.0, _SPREAD)
+    band_alpha: float = num(0.0, Range(lo=0.0, hi=1.0))  # [-] designed two-sided rate / channel
     # slopes [signal unit per regressor unit]
     p1_per_pc: float = num(0.0)
     p1_per_mr: float = num(0.0)
@@ -115,8 +136,33 @@ class RedlineSettings:
         return getattr(self, f"{key}_min"), getattr(self, f"{key}_max")
 
     def band(self, signal: str) -> float:
-        """Half-width of the operating-point band of ``signal`` (inf: none)."""
+        """Within-firing half-width of the operating-point band of ``signal`` (inf: none)."""
         return float(getattr(self, f"{signal.lower()}_band"))
+
+    def between(self, signal: str) -> float:
+        """Between-test half-width of ``signal``'s band at the centre of the calibration."""
+        return float(getattr(self, f"{signal.lower()}_between"))
+
+    def leverage(self, signal: str, x: Mapping[str, np.ndarray | float]) -> np.ndarray | float:
+        """Leverage ``h`` of operating point ``x`` for ``signal``'s model: ``h_0`` for a signal
+        without between-test regressors (T_in), else ``h_0 + d' H d``."""
+        if not any(r in op.BETWEEN for r in op.REGRESSORS[signal]):
+            return self.h_0
+        dp = x["Pc"] - self.pc_ref
+        dm = x["MR"] - self.mr_ref
+        return (
+            self.h_0 + self.h_pc_pc * dp * dp + 2.0 * self.h_pc_mr * dp * dm
+            + self.h_mr_mr * dm * dm
+        )  # fmt: skip
+
+    def half_width(self, signal: str, x: Mapping[str, np.ndarray | float]) -> np.ndarray | float:
+        """Half-width of ``signal``'s band at operating point ``x``: the within-firing envelope
+        plus the prediction interval of the firing's offset, ``band + between sqrt(1 + h)``."""
+        b = self.between(signal)
+        if b == 0.0:
+            return self.band(signal)
+        widen: np.ndarray | float = np.sqrt(1.0 + self.leverage(signal, x))
+        return self.band(signal) + b * widen
 
     def slope(self, signal: str, regressor: str) -> float:
         """``d y_hat / d x`` of ``signal`` on ``regressor`` (0 when not a regressor)."""
@@ -139,15 +185,15 @@ class RedlineSettings:
 
 
 def _z(s: RedlineSettings, signal: str, v: np.ndarray, x: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Normalised deviation of ``signal``: ``(v - y_hat) / band`` (0 without a band or where the
-    operating point is unknown), +-inf outside the absolute limits, NaN where ``v`` is NaN. A
-    channel is outside when ``|z| > 1``."""
+    """Normalised deviation of ``signal``: ``(v - y_hat) / half_width`` (0 without a band or
+    where the operating point is unknown), +-inf outside the absolute limits, NaN where ``v``
+    is NaN. A channel is outside when ``|z| > 1``."""
     lo, hi = s.limits(signal)
-    band = s.band(signal)
-    if math.isinf(band):
+    if math.isinf(s.band(signal)):
         z = np.zeros_like(v)
     else:
-        z = (v - np.asarray(s.predict(signal, x), np.float64)) / band
+        y_hat = np.asarray(s.predict(signal, x), np.float64)
+        z = (v - y_hat) / np.asarray(s.half_width(signal, x), np.float64)
         z = np.where(np.isfinite(z), z, 0.0)
     z = np.where(v < lo, -np.inf, np.where(v > hi, np.inf, z))
     return np.where(np.isnan(v), np.nan, z)
@@ -163,6 +209,8 @@ class _Line(NamedTuple):
     band: float
     y0: float
     terms: tuple[tuple[str, float, float], ...]
+    settings: RedlineSettings
+    signal: str
 
 
 def _line(s: RedlineSettings, signal: str) -> _Line:
@@ -171,7 +219,8 @@ def _line(s: RedlineSettings, signal: str) -> _Line:
         (r, s.slope(signal, r), ref[r]) for r in op.REGRESSORS[signal] if s.slope(signal, r) != 0.0
     )
     lo, hi = s.limits(signal)
-    return _Line(lo, hi, s.band(signal), float(getattr(s, f"{signal.lower()}_ref")), terms)
+    y0 = float(getattr(s, f"{signal.lower()}_ref"))
+    return _Line(lo, hi, s.band(signal), y0, terms, s, signal)
 
 
 #: MR is held this many lags ``lag_s`` after the redlines arm (see ``regressor_series``).
@@ -186,12 +235,15 @@ def _z_one(line: _Line, v: float, x: Mapping[str, float]) -> float:
         return -math.inf
     if v > line.hi:
         return math.inf
-    if math.isinf(line.band) or line.band == 0.0:
+    if math.isinf(line.band):
         return 0.0
     y = line.y0
     for r, b, r0 in line.terms:
         y = y + b * (x[r] - r0)
-    z = (v - y) / line.band
+    half = float(line.settings.half_width(line.signal, x))
+    if not half > 0.0:
+        return 0.0
+    z = (v - y) / half
     return z if math.isfinite(z) else 0.0
 
 
@@ -349,38 +401,50 @@ def calibrate_bands(
 ) -> tuple[RedlineSettings, list[str]]:
     """Operating-point bands of every channel fitted on the nominal tests' armed windows
     (:func:`workbench.diag.oppoint.fit_signal`), the calibrated range of the operating point,
-    and the notes on what was left out. Options (``nominal.options``): ``redline_band_factor``
-    (2.5; temperatures ``redline_band_factor_k``, 3.5: their model error after a throttle
-    step, through the wall's lag and conductance spread, exceeds what a few tests show),
-    ``redline_min_time_s`` (0.5 s), ``redline_lag_s`` (lag of Pc and MR, 1 s). The channels
-    arm ``settle_s`` after the others: the longest start-up transient of a model's
-    residual (see :func:`~workbench.diag.oppoint.fit_signal`)."""
+    and the notes on what was left out.
+
+    The half-width at an operating point ``x`` is the within-firing envelope plus a
+    prediction interval of the firing's offset, ``band + t_dof(1 - alpha/2) s_b sqrt(1 + h)``:
+    ``s_b`` the between-test spread of the offsets on ``dof`` degrees of freedom, ``h`` the
+    leverage of ``x`` among the nominal tests (:func:`~workbench.diag.oppoint.between_design`)
+    and ``alpha = redline_false_alarm / REDLINE_CHANNELS`` (option ``redline_false_alarm``,
+    0.02 alarm events per firing, shared by every redlined channel of every branch: union
+    bound). Options ``redline_min_time_s`` (0.5 s), ``redline_lag_s`` (lag of Pc and MR, 1 s).
+    The channels arm ``settle_s`` after the others: the longest start-up transient of a
+    model's residual."""
     opts = nominal.options
-    factor = float(opts.get("redline_band_factor", 2.5))
-    factor_k = float(opts.get("redline_band_factor_k", 3.5))
+    target = float(opts.get("redline_false_alarm", FALSE_ALARM_PER_FIRING))
+    alpha = target / REDLINE_CHANNELS
     lag = float(opts.get("redline_lag_s", 1.0))
     sec = nominal.section
     wins = [w for w in nominal.windows if w.n_samples > 20]
     if not wins:
         return current, ["no nominal samples: bands left open"]
-    # the reference point: the mean over the nominal tests
     raw = [op.regressor_series(w, sec, {}, 0.0) for w in wins]
-    ref = {}
-    for name in ("Pc", "MR", "P1", "T_in"):
-        v = np.concatenate([r[name] for r in raw])
-        v = v[np.isfinite(v)]
-        ref[name] = float(np.mean(v)) if v.size else math.nan
     changes: dict[str, float] = {"lag_s": lag, "pc_ref": 0.0, "mr_ref": 0.0}
     for key, name in OP_RANGE.items():
         v = np.concatenate([r[name] for r in raw])
         v = v[np.isfinite(v)]
         if v.size:
             changes[f"{key}_lo"], changes[f"{key}_hi"] = (float(np.min(v)), float(np.max(v)))
-    for name, key in (("Pc", "pc_ref"), ("MR", "mr_ref")):
-        if math.isfinite(ref[name]):
-            changes[key] = ref[name]
-        else:
-            ref[name] = 0.0
+    # the reference point: Pc and MR the mean of the tests' means (the centre of the between-test
+    # design), P1 and T_in the mean over every sample
+    means: list[dict[str, float]] = []
+    for r in raw:
+        point = {}
+        for name in ("Pc", "MR"):
+            v = r[name][np.isfinite(r[name])]
+            point[name] = float(np.mean(v)) if v.size else math.nan
+        means.append(point)
+    ref: dict[str, float] = {}
+    for name in ("Pc", "MR"):
+        v = np.array([m[name] for m in means])
+        ref[name] = float(np.mean(v)) if np.isfinite(v).all() else 0.0
+        changes[f"{name.lower()}_ref"] = ref[name]
+    for name in ("P1", "T_in"):
+        v = np.concatenate([r[name] for r in raw])
+        v = v[np.isfinite(v)]
+        ref[name] = float(np.mean(v)) if v.size else math.nan
     t_blocks: list[np.ndarray] = []
     x_blocks: list[dict[str, np.ndarray]] = []
     y_blocks: dict[str, list[np.ndarray]] = {sig: [] for sig in BRANCH_SIGNALS}
@@ -395,20 +459,33 @@ def calibrate_bands(
             y_blocks[sig].append(op.block_means(v, n_block))
     notes: list[str] = []
     settle = 0.0
+    kept_between: set[str] = set()
     for sig in BRANCH_SIGNALS:
         if not any(np.isfinite(b).any() for b in y_blocks[sig]):
             continue
         # at least NOISE_FLOOR sensor sigmas: the trip compares single samples
         floor = NOISE_FLOOR * float(nominal.sigma.get(sig, 0.0))
-        f = factor_k if sig in TEMPERATURES else factor
-        m = op.fit_signal(sig, y_blocks[sig], x_blocks, ref, f, t_blocks, floor)
+        m = op.fit_signal(sig, y_blocks[sig], x_blocks, ref, t_blocks, floor)
         settle = max(settle, m.settle_s)
         key = sig.lower()
         changes[f"{key}_ref"] = m.ref
         changes[f"{key}_band"] = m.band if m.band > 0.0 else math.inf
-        for r in op.REGRESSORS[sig]:
-            changes[f"{key}_per_{r.lower()}"] = m.coef.get(r, 0.0)
+        q = float(student_t.ppf(1.0 - 0.5 * alpha, m.dof)) if m.dof >= 1 else 0.0
+        changes[f"{key}_between"] = q * m.spread
+        for reg in op.REGRESSORS[sig]:
+            changes[f"{key}_per_{reg.lower()}"] = m.coef.get(reg, 0.0)
+        kept_between |= {reg for reg in m.coef if reg in op.BETWEEN}
         notes += [f"redline/{sec} {sig}: {n}" for n in m.notes]
+    names = [r for r in op.BETWEEN if r in kept_between]
+    inv = op.between_design(means, names)
+    lev = {f"h_{a.lower()}_{b.lower()}": 0.0 for a, b in (("Pc", "Pc"), ("Pc", "MR"), ("MR", "MR"))}
+    for i, a in enumerate(names):
+        for j, b in enumerate(names):
+            if i <= j:
+                lev[f"h_{a.lower()}_{b.lower()}"] = float(inv[i, j])
+    changes.update(lev)
+    changes["h_0"] = 1.0 / len(wins)
+    changes["band_alpha"] = alpha
     changes["min_time_s"] = float(opts.get("redline_min_time_s", 0.5))
     changes["settle_s"] = settle
     out = replace(
