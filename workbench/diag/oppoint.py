@@ -301,7 +301,7 @@ def fit_signal(
 
 def settle_time(r: np.ndarray, t: np.ndarray, band_factor: float, floor: float) -> float:
     """End of the start-up transient [s after arming]: the first multiple of ``SETTLE_STEP_S``
-    (at most ``SETTLE_MAX_S``) after which every out-of-sample residual ``r`` (at times ``t``)
+    (at most ``SETTLE_MAX_S``) after which every deviation ``r`` (at times ``t``)
     stays within half the band the settled part gives (``band_factor`` times the largest
     residual from ``SETTLE_MAX_S`` on, at least ``floor``), plus ``SETTLE_MARGIN_S`` when
     there was a transient."""

@@ -3,12 +3,15 @@ made to follow the operating point.
 
 Each water channel of a branch has an operating-point band: its nominal value ``y_hat`` is a
 linear model of the operating point (Pc, MR, the branch's P1 and T_in; see
-:mod:`workbench.diag.oppoint`) and the channel is outside when ``|y - y_hat| > band``. It also
-has absolute limits ``[min, max]`` [SI] (open unless set). A channel trips when it stays
-outside for at least ``min_time_s``. The branch flag is raised while any channel is tripped;
-each channel's trip is kept in ``Trace.extra["trip.<signal>"]``. Armed in the same window as
-the other diagnosers (start-up and shutdown cross every steady-state band). A test whose
-operating point leaves the calibrated range says so in ``Trace.info["operating_point"]``.
+:mod:`workbench.diag.oppoint`) and the channel is outside when ``|y - y_hat|`` exceeds the
+half-width at the operating point (:meth:`RedlineSettings.half_width`: the within-firing
+envelope plus a prediction interval of the firing's offset, at a designed false-alarm rate;
+see :func:`calibrate_bands`). It also has absolute limits ``[min, max]`` [SI] (open unless
+set). A channel trips when it stays outside for at least ``min_time_s``. The branch flag is
+raised while any channel is tripped; each channel's trip is kept in
+``Trace.extra["trip.<signal>"]``. Armed in the same window as the other diagnosers (start-up
+and shutdown cross every steady-state band). A test whose operating point leaves the
+calibrated range says so in ``Trace.info["operating_point"]``.
 """
 
 from __future__ import annotations
