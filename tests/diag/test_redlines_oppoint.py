@@ -248,3 +248,16 @@ def test_a_leak_trips_the_redlines():
     assert not tr.flag[tr.t < onset_s].any()
     after = (tr.t >= onset_s + 2.0) & (tr.t < onset_s + 10.0)
     assert tr.flag[after].mean() > 0.9
+
+
+def test_two_tests_give_no_between_term_and_say_so():
+    """With two nominal tests the between-test spread has one degree of freedom (a Cauchy
+    interval): it is not estimated, the band is the within-firing envelope, and the notes
+    say so; with three it is."""
+    two = [branch_test(pc, seed) for seed, pc in enumerate((30.0, 30.0))]
+    s, notes = calibrate_bands(RedlineSettings(), nominal(two))
+    assert s.t_wall_between == 0.0 and np.isfinite(s.t_wall_band)
+    assert any("T_wall: 2 nominal test(s): the between-test spread needs 3" in n for n in notes)
+    three = [branch_test(pc, seed) for seed, pc in enumerate((30.0, 30.0, 30.0))]
+    s3, _ = calibrate_bands(RedlineSettings(), nominal(three))
+    assert s3.t_wall_between > 0.0

@@ -62,6 +62,10 @@ BLOCK_S = 0.1
 #: A regressor that spans less than this share of its reference value (:func:`_spread`) is
 #: constant (up to noise) over the nominal tests and left out: its slope cannot be identified.
 MIN_SPAN = 0.005
+#: Fewest degrees of freedom of the between-test spread: with one (two tests, no regressor
+#: varying between them) the prediction interval is Cauchy (no mean, quantile 955 at the
+#: redlines' rate); like a between-test regressor, the intercept needs 3 tests.
+MIN_DOF = 2
 #: Resolution and bound of the start-up transient's end after arming [s].
 SETTLE_STEP_S = 0.5
 SETTLE_MAX_S = 10.0
@@ -216,8 +220,8 @@ def fit_signal(
     A firing's offset from the model (orifice coefficients, wall conductance, sensor offsets)
     is constant over the firing, so the offsets are the samples of the between-test spread:
     ``s_b^2 = sum_i rbar_i^2 / dof`` with ``dof = n_tests - 1 - n_between`` (the intercept and
-    the kept regressors that vary between tests only). ``band`` is the largest settled
-    within-test deviation, at least ``floor``."""
+    the kept regressors that vary between tests only; below ``MIN_DOF`` not estimated: 0, and
+    said). ``band`` is the largest settled within-test deviation, at least ``floor``."""
     n_tests = len(y)
     notes: list[str] = []
     wanted = list(REGRESSORS[signal])
@@ -286,13 +290,14 @@ def fit_signal(
         offsets.append(m)
         worst = max(worst, float(np.max(np.abs(after - m))))
     dof = len(offsets) - 1 - n_between
-    if dof >= 1:
+    if dof >= MIN_DOF:
         s_b = math.sqrt(sum(o * o for o in offsets) / dof)
     else:
         s_b, dof = 0.0, 0
         notes.append(
-            f"{len(offsets)} nominal test(s): the between-test spread cannot be estimated "
-            "(band is the within-firing envelope only)"
+            f"{len(offsets)} nominal test(s): the between-test spread needs "
+            f"{MIN_DOF + 1 + n_between} (band is the within-firing envelope only, no designed "
+            "false-alarm rate)"
         )
     coef = {k: float(b) for k, b in zip(keep, sol[1:], strict=True)}
     band = max(worst, floor)
