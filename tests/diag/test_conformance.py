@@ -184,14 +184,19 @@ def test_redline_trips_after_min_time(synth, settings):
     s = settings.with_section(
         "redline", "V2", p2_max=float(np.mean(synth["V2.P2"])) + 1e5, min_time_s=0.05
     )
-    data = synth.data.copy()
     j = synth.channels.index("V2.P2")
+    short = synth.data.copy()
+    short[j, 12_000:12_030] += 5e5  # 0.03 s: shorter than the minimum time
+    tr = build("redline", "V2", s).run(TestRecord(synth.t, short, synth.channels))
+    assert not tr.flag.any()
+    data = synth.data.copy()
     data[j, 10_000:10_200] += 5e5  # 0.2 s above the band
-    data[j, 12_000:12_030] += 5e5  # 0.03 s: shorter than the minimum time
     tr = build("redline", "V2", s).run(TestRecord(synth.t, data, synth.channels))
     trip = tr.extra["trip.P2"]
     assert not trip[:10_050].any()
-    assert trip[10_050:10_200].all() and not trip[10_200:].any()
+    # latched once tripped (the bench would have shut down), until the arming window ends
+    armed = tr.status != Status.WARMUP
+    assert trip[10_050:][armed[10_050:]].all() and not trip[~armed].any()
     assert np.array_equal(trip, tr.flag)
 
 

@@ -711,9 +711,12 @@ R_MIN_TIME, R_START, R_STOP = REDLINE_PRM.indices("min_time_s", "start_s", "stop
 def redline_channel(
     time_out_s: float, v: float, lo: float, hi: float, dt: float, min_time_s: float
 ) -> tuple[float, float]:
-    """One channel, one sample: (time outside the band [s], trip 0/1). NaN holds the timer."""
-    if math.isnan(v):
-        return time_out_s, 1.0 if time_out_s >= min_time_s and time_out_s > 0.0 else 0.0
+    """One channel, one sample: (time outside the band [s], trip 0/1). NaN holds the timer.
+    A trip is latched until the channel is disarmed: on the bench a redline trip starts the
+    shutdown sequence, so the firing would not have come back inside the band."""
+    tripped = time_out_s >= min_time_s and time_out_s > 0.0
+    if tripped or math.isnan(v):
+        return time_out_s, 1.0 if tripped else 0.0
     if v < lo or v > hi:
         time_out_s += dt
         return time_out_s, 1.0 if time_out_s >= min_time_s else 0.0

@@ -412,7 +412,7 @@ def calibrate_bands(
     leverage of ``x`` among the nominal tests (:func:`~workbench.diag.oppoint.between_design`)
     and ``alpha = redline_false_alarm / REDLINE_CHANNELS`` (option ``redline_false_alarm``,
     0.02 alarm events per firing, shared by every redlined channel of every branch: union
-    bound). Options ``redline_min_time_s`` (0.5 s), ``redline_lag_s`` (lag of Pc and MR, 1 s).
+    bound). Options ``redline_min_time_s`` (0.2 s), ``redline_lag_s`` (lag of Pc and MR, 1 s).
     The channels arm ``settle_s`` after the others: the longest start-up transient of a
     model's residual."""
     opts = nominal.options
@@ -489,7 +489,7 @@ def calibrate_bands(
     changes.update(lev)
     changes["h_0"] = 1.0 / len(wins)
     changes["band_alpha"] = alpha
-    changes["min_time_s"] = float(opts.get("redline_min_time_s", 0.5))
+    changes["min_time_s"] = float(opts.get("redline_min_time_s", 0.2))
     changes["settle_s"] = settle
     out = replace(
         current,
