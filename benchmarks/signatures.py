@@ -7,7 +7,8 @@ each residual of the branch flagged over the ``--window`` seconds after the onse
 the CUSUM's upper / lower sum, the sign held longest; 0: never flagged). Prints the table's
 signs beside the observed ones and whether they match (a residual the table marks as moved
 with either sign, ``*``, matches anything; ``p`` / ``m``, moved up / down or not at all, match
-that sign or 0).
+that sign or 0). Then an L1 (GH2 valve obstruction): the wall relation's sign on every branch
+(expected silent: the chamber moves every wall alike) and the verdict held longest.
 
 Usage: ``python benchmarks/signatures.py [--seeds 2] [--duration 30] [--rate 1000]``
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import numpy as np
 from sensor_faults import calibrated, noise_of, run_one, simulated
@@ -31,6 +33,14 @@ def fault_of(kind: str, section: str, onset_s: float) -> Fault:
         return Fault("L3", section, onset_s, 0.01, 0.3)
     ch = f"{section}.{kind}"
     return Fault("bias", section, onset_s, 0.01, 10.0 * noise_of(ch), channel=ch)
+
+
+def _held_sign(tr: Any, onset_s: float, window_s: float) -> int:
+    """The sign a residual flags with longest over the window after the onset (0: none)."""
+    w = (tr.t >= onset_s) & (tr.t < onset_s + window_s)
+    s = _signs(tr)[w]
+    up, down = int(np.count_nonzero(s > 0)), int(np.count_nonzero(s < 0))
+    return 0 if up == down == 0 else (1 if up >= down else -1)
 
 
 def sign_text(v: int) -> str:
@@ -68,10 +78,7 @@ def main() -> None:
                 if tr is None:
                     row.append(0)
                     continue
-                w = (tr.t >= a.onset) & (tr.t < a.onset + a.window)
-                s = _signs(tr)[w]
-                up, down = int(np.count_nonzero(s > 0)), int(np.count_nonzero(s < 0))
-                row.append(0 if up == down == 0 else (1 if up >= down else -1))
+                row.append(_held_sign(tr, a.onset, a.window))
             seen.append("".join(sign_text(v) for v in row))
             ok = ok and all(e == ANY or e == o or (abs(e) == MAYBE_UP and o in (0, e // 3))
                             for e, o in zip(expected, row, strict=True))  # fmt: skip
@@ -79,6 +86,18 @@ def main() -> None:
         n_match += ok
         print(f"| {kind} | {''.join(sign_text(v) for v in expected)} | {' '.join(seen)} | "
               f"{'yes' if ok else 'NO'} |", flush=True)  # fmt: skip
+    # L1 moves every wall by the same factor: the wall relation of every branch stays silent
+    seen = []
+    for seed in range(a.seeds):
+        rec = simulated("S", 300 + seed, (Fault("L1", "GH2", a.onset, 0.01, 0.3),), a.duration,
+                        a.rate)  # fmt: skip
+        traces, verdict = run_one(rec, settings, sensor)
+        walls = "".join(sign_text(_held_sign(tr, a.onset, a.window)) for tr in traces
+                        if tr.diagnoser == "wall")  # fmt: skip
+        main = verdict.main(a.onset, float("inf"))
+        seen.append(f"{walls} ({main.text if main else 'no verdict'})")
+    print()
+    print(f"L1 (GH2 valve obstruction), wall residual of each branch: {'; '.join(seen)}")
     print()
     print(f"{n_match}/{n_rows} signatures match on every seed; wall time "
           f"{time.perf_counter() - t0:.0f} s")  # fmt: skip

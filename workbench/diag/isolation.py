@@ -21,7 +21,10 @@ Isolation, per sample (evaluated once per run of identical flags):
    supported only by the cross-branch residuals (supply, inlet) of a branch, while another
    branch's sensor verdict names a channel they read, is that fault's echo and is dropped;
 3. thermal flags (KF-T, redlines) without any hydraulic residual on two branches or more are
-   the combustion side ("L1 GH2 valve obstruction (KF-T/M, KF-T/V2)"), checked first;
+   the combustion side ("L1 GH2 valve obstruction (KF-T/M, KF-T/V2)"), checked first; a
+   wall-probe verdict supported only by thermal residuals beside it is its echo and dropped
+   (the wall relation reads the chamber off the other walls and should not move, but a
+   transient of the chamber may still show in it);
    component flags left unexplained are named as such ("unexplained: KF-P/M only").
 
 Dropouts are not flags: they are reported as gaps with their length.
@@ -53,11 +56,11 @@ __all__ = [
 ]
 
 #: Analytical-redundancy residuals of a branch, in table order.
-RELATIONS: tuple[str, ...] = ("orifice", "outlet", "supply", "energy", "inlet")
+RELATIONS: tuple[str, ...] = ("orifice", "outlet", "supply", "energy", "inlet", "wall")
 #: Residuals read with their sign by the isolation: the relations and KF-T's innovation.
 SIGNED: tuple[str, ...] = (*RELATIONS, "KF-T")
 #: Cross-branch residuals: a sensor fault on one branch also moves the other branches' ones.
-CROSS_BRANCH: tuple[str, ...] = ("supply", "inlet")
+CROSS_BRANCH: tuple[str, ...] = ("supply", "inlet", "wall")
 #: A residual the fault class moves with either sign (neither scored for nor against).
 ANY = 2
 #: A residual the fault class may move with this sign, or leave silent (an adaptive one).
@@ -66,17 +69,19 @@ MAYBE_UP, MAYBE_DOWN = 3, -3
 #: fault class -> sign of each residual it moves (positive fault; absent: not moved).
 SIGNATURES: dict[str, dict[str, int]] = {
     # L2: the outlet law breaks; the 30 % lower flow also shows the few 0.1 % error of the
-    # calibrated c in the orifice residual, and KF-T re-identifies H (either sign)
-    "L2": {"outlet": -1, "energy": -1, "orifice": ANY, "KF-T": ANY},
-    # L3: a large leak raises the flow enough to show the inlet line's small laminar term
-    "L3": {"orifice": +1, "outlet": +1, "supply": MAYBE_UP, "energy": +1, "KF-T": +1},
+    # calibrated c in the orifice residual, KF-T re-identifies H (either sign); less water
+    # through cavity 2 heats its wall
+    "L2": {"outlet": -1, "energy": -1, "orifice": ANY, "KF-T": ANY, "wall": +1},
+    # L3: a large leak raises the flow enough to show the inlet line's small laminar term;
+    # the water that leaks upstream of cavity 2 no longer cools its wall
+    "L3": {"orifice": +1, "outlet": +1, "supply": MAYBE_UP, "energy": +1, "KF-T": +1, "wall": +1},
     "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1, "KF-T": +1},
     "P1": {"orifice": -1, "supply": +1},
     "P2": {"orifice": +1, "outlet": -1},
-    "T_in": {"energy": -1, "inlet": +1, "KF-T": -1},
+    "T_in": {"energy": -1, "inlet": +1, "KF-T": -1, "wall": -1},
     # KF-T's H absorbs a T_out drift, or a bias after a second: either sign or none
     "T_out": {"energy": +1, "KF-T": MAYBE_UP},
-    "T_wall": {"energy": -1, "KF-T": MAYBE_DOWN},  # KF-T's H absorbs most of a wall bias
+    "T_wall": {"energy": -1, "KF-T": MAYBE_DOWN, "wall": +1},  # KF-T's H absorbs most of it
 }
 #: Component failures of a branch in the table; the other keys are branch signals.
 BRANCH_FAULTS: tuple[str, ...] = ("L2", "L3")
@@ -94,6 +99,7 @@ _RELATION_READS = {
     "supply": ("P1", "Q"),
     "energy": ("Q", "T_in", "T_out", "T_wall"),
     "inlet": ("T_in",),
+    "wall": ("T_wall", "T_in"),
     "KF-T": COMPONENT_DIAGNOSERS["KF-T"],
 }
 _HYDRAULIC = ("orifice", "outlet", "supply")
@@ -337,6 +343,13 @@ def _cross_branch_echo(v: Verdict, others: Sequence[Verdict]) -> bool:
                for o in others)  # fmt: skip
 
 
+def _l1_echo(v: Verdict) -> bool:
+    """A wall-probe bias/drift verdict supported only by thermal residuals (the wall relation,
+    the energy balance, KF-T): what an L1 does to a wall when the chamber changes."""
+    return (v.kind == "bias/drift" and v.where.endswith(".T_wall")
+            and {s[:-1] for s in v.support} <= {"wall", "energy", "KF-T"})  # fmt: skip
+
+
 def _evaluate(
     column: Mapping[str, int],
     available: Sequence[str],
@@ -357,6 +370,9 @@ def _evaluate(
         verdicts += v
         leftover += left
     verdicts = [v for v in verdicts if not _cross_branch_echo(v, verdicts)]
+    if len(thermal) >= 2:
+        # the combustion side moves every wall: a wall-probe verdict beside L1 is its echo
+        verdicts = [v for v in verdicts if not _l1_echo(v)]
     if leftover:
         verdicts.append(Verdict("unexplained", ", ".join(leftover)))
     return tuple(verdicts)

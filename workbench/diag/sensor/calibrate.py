@@ -123,6 +123,7 @@ def default_sensor_settings(
             "supply": ((_SUPPLY_PA - 45e5) / q**2,
                        1.3 * math.hypot(n["P1"], 2 * (_SUPPLY_PA - 45e5) / q * n["Q"])),
             "inlet": (0.0, n["T_in"] * math.sqrt(1 + math.pi / 8)),
+            "wall": (0.0, n["T_wall"] * math.sqrt(1 + math.pi / 8)),
         }  # fmt: skip
         for name, (const, sigma) in consts.items():
             rel[f"{name}/{sec}"] = RelationSettings(constant=const, sigma=sigma, sigma_lr=sigma)

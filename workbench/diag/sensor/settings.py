@@ -45,13 +45,16 @@ class SensorGeneral:
     wander_factor: float = 2.0  # relation delta at least this many times the nominal wander
     throttle_step_pa: float = 1.0e5  # a chamber-pressure change this large re-settles [Pa]
     settle_s: float = 3.0  # after a throttle step, relations wait this long, then re-learn [s]
+    wall_settle_s: float = 2.0  # the wall relation arms this long after the others [s]
+    wall_tau_s: float = 0.2  # wall relation: low-pass time constant of every T_wall [s]
+    wall_tau_in_s: float = 1.0  # wall relation: low-pass time constant of T_in [s]
 
 
 @dataclass(frozen=True)
 class RelationSettings:
     """One analytical-redundancy residual on one branch: its model constant and CUSUM."""
 
-    constant: float = 1.0  # c (orifice), g (outlet), A = rho V2 H (energy), k (supply)
+    constant: float = 1.0  # c (orifice), g (outlet), A = rho V2 H (energy), k (supply), 0 (wall)
     sigma: float = 1.0  # residual std on nominal data [residual unit]
     sigma_lr: float = 1.0  # residual long-run std (autocorrelation included)
     wander: float = 0.0  # largest |mean of r - mu0| over wander_window_s on nominal tests
