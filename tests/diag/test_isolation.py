@@ -17,14 +17,17 @@ def texts(column: dict[str, int]) -> list[str]:
 
 
 def test_leak_and_obstruction_are_named_with_their_branch_and_support() -> None:
-    leak = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1, "PI/V2": 1, "KF-P/V2": 1}
-    assert texts(leak) == ["L3 leak, V2 (orifice+, outlet+, energy+, PI, KF-P agree)"]
+    leak = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1, "wall/V2": 1, "heating/V2": 1,
+            "PI/V2": 1, "KF-P/V2": 1}  # fmt: skip
+    assert texts(leak) == [
+        "L3 leak, V2 (orifice+, outlet+, energy+, wall+, heating+, PI, KF-P agree)"
+    ]
     assert texts({"outlet/V3": -1, "energy/V3": -1, "redline/V3": 1}) == [
         "L2 outlet obstruction, V3 (outlet-, energy-, redline agree)"
     ]
 
 
-@pytest.mark.parametrize("signal", ["Q", "P1", "P2", "T_in", "T_out"])
+@pytest.mark.parametrize("signal", ["Q", "P1", "P2", "T_in", "T_out", "T_wall"])
 @pytest.mark.parametrize("sign", [+1, -1])
 def test_each_sensor_signature_names_its_channel_and_sign(signal: str, sign: int) -> None:
     column = {f"{r}/V1": sign * s for r, s in SIGNATURES[signal].items() if abs(s) == 1}
@@ -33,15 +36,34 @@ def test_each_sensor_signature_names_its_channel_and_sign(signal: str, sign: int
 
 
 def test_energy_alone_names_the_more_visible_t_out() -> None:
-    # a wall-probe bias moves only the energy balance, as a T_out bias of the other sign
+    # the energy balance alone reads a wall-probe bias as a T_out bias of the other sign
     (v,) = _evaluate({"energy/V1": -1}, AVAILABLE)
     assert (v.kind, v.where, v.sign) == ("bias/drift", "V1.T_out", -1)
 
 
+def test_the_wall_relation_tells_the_wall_probe_from_t_out_and_a_leak_from_the_flowmeter() -> None:
+    (v,) = _evaluate({"wall/V1": 1}, AVAILABLE)
+    assert (v.kind, v.where, v.sign) == ("bias/drift", "V1.T_wall", 1)
+    (v,) = _evaluate({"energy/V1": -1, "wall/V1": 1}, AVAILABLE)
+    assert (v.kind, v.where, v.sign) == ("bias/drift", "V1.T_wall", 1)
+    leak = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1, "wall/V2": 1}
+    assert _evaluate(leak, AVAILABLE)[0].kind == "L3"
+
+
+def test_l1_is_never_put_on_a_water_branch_by_a_wall_flag() -> None:
+    # KF-T on two branches is L1; a wall residual moving beside it on a third is L1's echo
+    column = {"KF-T/M": 1, "KF-T/V1": 1, "wall/V3": 1, "energy/V3": -1}
+    (v,) = _evaluate(column, AVAILABLE)
+    assert v.kind == "L1"
+
+
 def test_supply_residual_tells_a_flowmeter_bias_from_a_leak() -> None:
+    # the leak's water no longer cools cavity 2 (wall, heating); a flowmeter bias does not
     partial = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1}
-    assert _evaluate(partial, AVAILABLE)[0].kind == "L3"
+    assert _evaluate({**partial, "wall/V2": 1, "heating/V2": 1}, AVAILABLE)[0].kind == "L3"
     (v,) = _evaluate({**partial, "supply/V2": 1}, AVAILABLE)
+    assert (v.kind, v.where) == ("bias/drift", "V2.Q")
+    (v,) = _evaluate(partial, AVAILABLE)
     assert (v.kind, v.where) == ("bias/drift", "V2.Q")
 
 

@@ -138,8 +138,9 @@ def test_dropout_lane_gives_gaps_with_their_length() -> None:
         ("V2.Q", 0.03, {"orifice/V2": +1, "outlet/V2": +1, "supply/V2": +1, "energy/V2": +1}),
         ("V2.P1", 0.5e5, {"orifice/V2": -1, "supply/V2": +1}),
         ("V2.P2", 0.5e5, {"orifice/V2": +1, "outlet/V2": -1}),
-        ("V2.T_in", 3.0, {"energy/V2": -1, "inlet/V2": +1}),
-        ("V2.T_out", 3.0, {"energy/V2": +1}),
+        ("V2.T_in", 3.0, {"energy/V2": -1, "inlet/V2": +1, "wall/V2": -1, "heating/V2": -1}),
+        ("V2.T_out", 3.0, {"energy/V2": +1, "heating/V2": +1}),
+        ("V2.T_wall", 6.0, {"energy/V2": -1, "wall/V2": +1}),
     ],
 )
 def test_relations_move_with_the_signs_of_the_signature_table(channel, size, moved) -> None:
@@ -153,7 +154,7 @@ def test_relations_move_with_the_signs_of_the_signature_table(channel, size, mov
     x = rec[channel].copy()
     x[rec.t >= 12.0] += size
     s, sensor = _settings()
-    relations = ["orifice", "outlet", "supply", "energy", "inlet"]
+    relations = ["orifice", "outlet", "supply", "energy", "inlet", "wall", "heating"]
     edited = _record(**{channel.replace(".", "_"): x})
     traces = run_sensor_checks(edited, s, sensor, checks=relations)
     for tr in traces:
@@ -165,7 +166,7 @@ def test_relations_move_with_the_signs_of_the_signature_table(channel, size, mov
             sign = moved[tr.key]
             assert (up if sign > 0 else down).any() and not (down if sign > 0 else up).any()
             assert tr.first_alarm_s is not None and tr.first_alarm_s < 14.0, tr.key
-        elif tr.section == "V2" or tr.diagnoser not in ("supply", "inlet"):
+        elif tr.section == "V2" or tr.diagnoser not in ("supply", "inlet", "wall", "heating"):
             assert not tr.flag.any(), tr.key
 
 

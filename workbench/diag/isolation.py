@@ -12,9 +12,10 @@ Isolation, per sample (evaluated once per run of identical flags):
 1. a channel flagged stuck or out of range is named ("V1.P2 stuck"); the residuals and the
    component diagnosers of its branch that read it are explained by it;
 2. on each branch, the signs of the unexplained residuals are scored against every
-   signature (a match +1, an opposite or unexpected sign -2, an expected residual still
-   silent -0.25; a component diagnoser that agrees with L2 or L3 +0.1): the best is named
-   ("L3 leak, V2 (orifice+, outlet+, energy+, PI, KF-P agree)"); a tie goes to the class that
+   signature (a match +1, half of it for an adaptive residual that may go silent, an
+   opposite or unexpected sign -2, an expected residual still silent -0.25; a component
+   diagnoser that agrees with L2 or L3 +0.1): the best is named ("L3 leak, V2 (orifice+,
+   outlet+, energy+, PI, KF-P agree)"); a tie goes to the class that
    moves the fewest residuals; a branch's verdict is kept while no residual contradicts it
    (a fault persists, and an adaptive residual such as KF-T's goes silent);
    KF-T's innovation is read with its sign as one more residual; a bias/drift verdict
@@ -56,11 +57,12 @@ __all__ = [
 ]
 
 #: Analytical-redundancy residuals of a branch, in table order.
-RELATIONS: tuple[str, ...] = ("orifice", "outlet", "supply", "energy", "inlet", "wall")
+RELATIONS: tuple[str, ...] = (
+    "orifice", "outlet", "supply", "energy", "inlet", "wall", "heating")  # fmt: skip
 #: Residuals read with their sign by the isolation: the relations and KF-T's innovation.
 SIGNED: tuple[str, ...] = (*RELATIONS, "KF-T")
 #: Cross-branch residuals: a sensor fault on one branch also moves the other branches' ones.
-CROSS_BRANCH: tuple[str, ...] = ("supply", "inlet", "wall")
+CROSS_BRANCH: tuple[str, ...] = ("supply", "inlet", "wall", "heating")
 #: A residual the fault class moves with either sign (neither scored for nor against).
 ANY = 2
 #: A residual the fault class may move with this sign, or leave silent (an adaptive one).
@@ -71,16 +73,24 @@ SIGNATURES: dict[str, dict[str, int]] = {
     # L2: the outlet law breaks; the 30 % lower flow also shows the few 0.1 % error of the
     # calibrated c in the orifice residual, KF-T re-identifies H (either sign); less water
     # through cavity 2 heats its wall
-    "L2": {"outlet": -1, "energy": -1, "orifice": ANY, "KF-T": ANY, "wall": +1},
+    "L2": {"outlet": -1, "energy": -1, "orifice": ANY, "KF-T": ANY, "wall": +1, "heating": +1},
     # L3: a large leak raises the flow enough to show the inlet line's small laminar term;
     # the water that leaks upstream of cavity 2 no longer cools its wall
-    "L3": {"orifice": +1, "outlet": +1, "supply": MAYBE_UP, "energy": +1, "KF-T": +1, "wall": +1},
+    "L3": {
+        "orifice": +1,
+        "outlet": +1,
+        "supply": MAYBE_UP,
+        "energy": +1,
+        "KF-T": +1,
+        "wall": +1,
+        "heating": +1,
+    },
     "Q": {"orifice": +1, "outlet": +1, "supply": +1, "energy": +1, "KF-T": +1},
     "P1": {"orifice": -1, "supply": +1},
     "P2": {"orifice": +1, "outlet": -1},
-    "T_in": {"energy": -1, "inlet": +1, "KF-T": -1, "wall": -1},
+    "T_in": {"energy": -1, "inlet": +1, "KF-T": -1, "wall": -1, "heating": -1},
     # KF-T's H absorbs a T_out drift, or a bias after a second: either sign or none
-    "T_out": {"energy": +1, "KF-T": MAYBE_UP},
+    "T_out": {"energy": +1, "KF-T": MAYBE_UP, "heating": +1},
     "T_wall": {"energy": -1, "KF-T": MAYBE_DOWN, "wall": +1},  # KF-T's H absorbs most of it
 }
 #: Component failures of a branch in the table; the other keys are branch signals.
@@ -100,6 +110,7 @@ _RELATION_READS = {
     "energy": ("Q", "T_in", "T_out", "T_wall"),
     "inlet": ("T_in",),
     "wall": ("T_wall", "T_in"),
+    "heating": ("T_out", "T_in"),
     "KF-T": COMPONENT_DIAGNOSERS["KF-T"],
 }
 _HYDRAULIC = ("orifice", "outlet", "supply")
@@ -241,7 +252,9 @@ def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, i
                 continue
             exp = sign * int(np.sign(raw))
             if abs(raw) == MAYBE_UP and obs in (0, exp):
-                continue  # neither for nor against: only an opposite sign counts
+                # an adaptive residual: silent is no evidence, moving with the sign half a match
+                score += 0.5 * (obs != 0)
+                continue
             if obs != 0 and obs == exp:
                 score += 1.0
             elif obs != 0:
@@ -346,8 +359,8 @@ def _cross_branch_echo(v: Verdict, others: Sequence[Verdict]) -> bool:
 def _l1_echo(v: Verdict) -> bool:
     """A wall-probe bias/drift verdict supported only by thermal residuals (the wall relation,
     the energy balance, KF-T): what an L1 does to a wall when the chamber changes."""
-    return (v.kind == "bias/drift" and v.where.endswith(".T_wall")
-            and {s[:-1] for s in v.support} <= {"wall", "energy", "KF-T"})  # fmt: skip
+    return (v.kind == "bias/drift" and v.where.endswith((".T_wall", ".T_out"))
+            and {s[:-1] for s in v.support} <= {"wall", "heating", "energy", "KF-T"})  # fmt: skip
 
 
 def _evaluate(

@@ -9,8 +9,9 @@
    ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
    branches matter);
 4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
-   ``sigma_lr`` (batch means over blocks of half ``wander_window_s``, at least ``sigma``)
-   after the learning seconds, and its ``wander``: the largest ``|mean of r -
+   ``sigma_lr`` (batch means over blocks of half ``wander_window_s`` about each test's own
+   mean residual, at least ``sigma``) after the learning seconds, and its ``wander``: the
+   largest ``|mean of r -
    mu0|`` over ``wander_window_s`` (a realistic bench's slow changes: supply and inlet drifts,
    the walls still warming, lags); ``delta = max(delta_sigma sigma_lr, wander_factor wander)``
    and ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
@@ -124,6 +125,7 @@ def default_sensor_settings(
                        1.3 * math.hypot(n["P1"], 2 * (_SUPPLY_PA - 45e5) / q * n["Q"])),
             "inlet": (0.0, n["T_in"] * math.sqrt(1 + math.pi / 8)),
             "wall": (0.0, n["T_wall"] * math.sqrt(1 + math.pi / 8)),
+            "heating": (0.0, n["T_out"] * math.sqrt(1 + math.pi / 8)),
         }  # fmt: skip
         for name, (const, sigma) in consts.items():
             rel[f"{name}/{sec}"] = RelationSettings(constant=const, sigma=sigma, sigma_lr=sigma)
@@ -199,7 +201,10 @@ def calibrate_sensors(
             res = (tr.residual - tr.extra["mu0"])[keep]
             wander[tr.key] = max(wander.get(tr.key, 0.0), largest_window_mean(res, 2 * width))
             residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
-            blocks.setdefault(tr.key, []).append(block_means(res, width))
+            # the noise about the test's own level: its offset from mu0 is the wander's part
+            ok = np.isfinite(res)
+            level = float(np.mean(res[ok])) if ok.any() else 0.0
+            blocks.setdefault(tr.key, []).append(block_means(res - level, width))
     for key, parts in residuals.items():
         res = np.concatenate(parts)
         if res.size > 10:

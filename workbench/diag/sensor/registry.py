@@ -45,7 +45,7 @@ RELATION_CHECKS: dict[str, type[RelationCheck]] = {
     "supply": SupplyCheck,
     "energy": EnergyCheck,
     "inlet": InletCheck,
-    "wall": __import__("workbench.diag.sensor.wall", fromlist=["WallCheck"]).WallCheck,
+    **__import__("workbench.diag.sensor.wall", fromlist=["WALL_CHECKS"]).WALL_CHECKS,
 }
 #: Every sensor check: name -> class.
 SENSOR_CHECKS: dict[str, type[SensorCheck]] = {**CHANNEL_CHECKS, **RELATION_CHECKS}

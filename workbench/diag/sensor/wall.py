@@ -25,6 +25,7 @@ chamber (Pc, MR, L1), which moves every wall alike.
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -34,7 +35,7 @@ from workbench.diag.sensor import base as b
 from workbench.diag.sensor.relation import RelationCheck
 from workbench.record import TestRecord
 
-__all__ = ["WallCheck"]
+__all__ = ["WALL_CHECKS", "HeatingCheck", "WallCheck"]
 
 _TAU_WALL, _TAU_IN = b.N_RELATION_P, b.N_RELATION_P + 1  # low-pass time constants [s]
 _N = b.N_RELATION_X  # first state slot of the branches' blocks
@@ -103,7 +104,11 @@ def wall_run(
 
 
 class WallCheck(RelationCheck):
+    """The wall probe's rise over the inlet against the other branches' (module docstring)."""
+
     name = "wall"
+    #: the probe whose rise over the inlet water is compared across branches
+    probe: ClassVar[str] = "T_wall"
     involves = ("T_wall", "T_in")
     estimate_unit = "K"
     step_kernel = wall_step
@@ -113,7 +118,7 @@ class WallCheck(RelationCheck):
         return (self.section, *(s for s in SECTIONS if s != self.section))
 
     def inputs(self) -> tuple[str, ...]:
-        return tuple(branch_channel(s, sig) for s in self.order() for sig in ("T_wall", "T_in"))
+        return tuple(branch_channel(s, sig) for s in self.order() for sig in (self.probe, "T_in"))
 
     def _setup(self) -> None:
         super()._setup()
@@ -133,6 +138,22 @@ class WallCheck(RelationCheck):
 
     def available(self, record: TestRecord) -> bool:
         def has(sec: str) -> bool:
-            return all(branch_channel(sec, s) in record for s in ("T_wall", "T_in"))
+            return all(branch_channel(sec, s) in record for s in (self.probe, "T_in"))
 
         return has(self.section) and sum(has(s) for s in self.order()[1:]) >= 2
+
+
+class HeatingCheck(WallCheck):
+    """The water's heating ``T_out - T_in`` against the other branches': the same relation on
+    the outlet probe (``Q (T_out - T_in)`` is the heat the wall passes the water, so the heating
+    follows the chamber's heat flux as the wall's rise does, and the supply's drift and ripple
+    change every branch's flow alike). Moved by T_out (+), T_in (-), an L2 or L3 (+); not by
+    the wall probe, the flowmeter or the chamber."""
+
+    name = "heating"
+    probe = "T_out"
+    involves = ("T_out", "T_in")
+
+
+#: The relations of this module by name (registered in :mod:`workbench.diag.sensor.registry`).
+WALL_CHECKS: dict[str, type[WallCheck]] = {"wall": WallCheck, "heating": HeatingCheck}
