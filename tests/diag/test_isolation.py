@@ -115,3 +115,10 @@ def test_isolate_gives_spans_over_time_and_the_verdict_held_longest() -> None:
     assert main is not None and main.names("L3", "V2") and not main.names("L3", "V1")
     assert tv.lines()[-1].endswith("L3 leak, V2 (orifice+, outlet+, energy+, KF-P agree)")
     assert isolate([_trace("KF-P/V2", t, np.zeros(t.size, bool))]).spans == []
+
+
+def test_a_leak_s_echo_in_another_branch_s_cross_branch_residual_is_dropped() -> None:
+    # a large V2 leak raises its flow, and the supply residual of branch T moves the other way
+    leak = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1, "wall/V2": 1, "heating/V2": 1}
+    (v,) = _evaluate({**leak, "supply/T": -1}, AVAILABLE)
+    assert (v.kind, v.where) == ("L3", "V2")

@@ -182,3 +182,16 @@ def test_relation_thresholds_meet_the_bench_wide_false_alarm_target() -> None:
                                        3.0 * se)  # fmt: skip
         assert r.delta == pytest.approx(sensor.general.delta_sigma * r.sigma_lr)
     assert 0.0 < total <= sensor.general.target_false_alarms * (1 + 1e-6)
+
+
+def test_supply_median_is_not_moved_by_one_branch_when_the_branches_sit_at_other_levels() -> None:
+    # V1 reads its inlet pressure 0.3 bar high all along (an offset, learnt as its level); a
+    # 1 bar P1 bias on V2 at 12 s must flag V2's supply residual only
+    rec = synthetic_record(n=4000, rate_hz=RATE, seed=3)
+    p1_v1 = rec["V1.P1"] + 0.3e5
+    p1_v2 = rec["V2.P1"].copy()
+    p1_v2[rec.t >= 12.0] += 1.0e5
+    s, sensor = _settings()
+    traces = run_sensor_checks(_record(V1_P1=p1_v1, V2_P1=p1_v2), s, sensor, checks=["supply"])
+    flagged = {tr.section for tr in traces if tr.flag.any()}
+    assert flagged == {"V2"}

@@ -19,8 +19,9 @@ Isolation, per sample (evaluated once per run of identical flags):
    moves the fewest residuals; a branch's verdict is kept while no residual contradicts it
    (a fault persists, and an adaptive residual such as KF-T's goes silent);
    KF-T's innovation is read with its sign as one more residual; a bias/drift verdict
-   supported only by the cross-branch residuals (supply, inlet) of a branch, while another
-   branch's sensor verdict names a channel they read, is that fault's echo and is dropped;
+   supported only by the cross-branch residuals (supply, inlet, wall, heating) of a branch,
+   while another branch's sensor verdict names a channel they read or another branch has an
+   L2 or L3 verdict, is that fault's echo and is dropped;
 3. thermal flags (KF-T, redlines) without any hydraulic residual on two branches or more are
    the combustion side ("L1 GH2 valve obstruction (KF-T/M, KF-T/V2)"), checked first; a
    wall-probe verdict supported only by thermal residuals beside it is its echo and dropped
@@ -342,16 +343,20 @@ def _thermal_only(sec: str, column: Mapping[str, int]) -> bool:
 
 def _cross_branch_echo(v: Verdict, others: Sequence[Verdict]) -> bool:
     """A bias/drift verdict supported only by cross-branch residuals, while another branch's
-    sensor verdict names a signal those residuals read: the echo of that fault."""
+    sensor verdict names a signal those residuals read, or another branch has a leak or an
+    obstruction (which changes its flow, pressures and temperatures): the echo of that fault."""
     if v.kind != "bias/drift" or not v.support:
         return False
     rels = {s[:-1] for s in v.support}
     if not rels <= set(CROSS_BRANCH):
         return False
     read = {sig for r in rels for sig in _RELATION_READS[r]}
+    branch = v.where.split(".")[0]
+    if any(o.kind in BRANCH_FAULTS and o.where != branch for o in others):
+        return True
     return any(o is not v and o.kind in ("bias/drift", "stuck", "out of range")
                and o.where.split(".")[1] in read
-               and o.where.split(".")[0] != v.where.split(".")[0]
+               and o.where.split(".")[0] != branch
                and not {s[:-1] for s in o.support} <= set(CROSS_BRANCH)
                for o in others)  # fmt: skip
 

@@ -8,15 +8,15 @@
    ``Q = g sqrt(P2 - P_drain)``; ``A`` of ``Q (T_out - T_in) = A (T_wall - T_out)``; ``k`` of
    ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
    branches matter);
-4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
-   ``sigma_lr`` (batch means over blocks of half ``wander_window_s`` about each test's own
-   mean residual, at least ``sigma``) after the learning seconds, and its ``wander``: the
-   largest ``|mean of r -
+4. each relation is run on the nominal tests, and on the samples its CUSUM runs on (armed and
+   learnt; not while it sits out a throttle step or the shutdown) its residual's ``sigma``,
+   long-run ``sigma_lr`` (batch means over blocks of half ``wander_window_s`` about each
+   test's own mean residual, at least ``sigma``) and ``wander``: the largest ``|mean of r -
    mu0|`` over ``wander_window_s`` (a realistic bench's slow changes: supply and inlet drifts,
-   the walls still warming, lags); ``delta = max(delta_sigma sigma_lr, wander_factor wander)``
-   and ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
-   by every relation residual (union bound), with mu0 off by ``max(3 standard errors,
-   wander)``.
+   the walls still warming, lags; and the error of each test's mu0);
+   ``delta = max(delta_sigma sigma_lr, wander_factor wander)`` and ``lambda`` the smallest
+   (>= 2) meeting the bench-wide false-alarm target shared equally by every relation residual
+   (union bound), with mu0 off by ``max(3 standard errors, wander)``.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from dataclasses import replace
 import numpy as np
 
 from workbench.channels import SECTIONS, branch_channel
+from workbench.diag.base import Status
 from workbench.diag.cusum import design_lambda, long_run_sigma
 from workbench.diag.sensor.settings import RelationSettings, SensorGeneral, SensorSettings
 from workbench.diag.settings import NOMINAL_FLOW_KG_S, Settings
@@ -198,7 +199,10 @@ def calibrate_sensors(
         stop = g.for_record(float(r.t[-1])).stop_s
         keep = (r.t >= g.start_s + out.general.learn_s) & (r.t < stop)
         for tr in run_checks(r, settings, out, checks=_relation_names()):
-            res = (tr.residual - tr.extra["mu0"])[keep]
+            # the samples the CUSUM sees: armed and learnt (not a throttle step's or the
+            # shutdown's re-settling, which the relation sits out)
+            seen = keep & (tr.status == int(Status.OK))
+            res = np.where(seen, tr.residual - tr.extra["mu0"], np.nan)[keep]
             wander[tr.key] = max(wander.get(tr.key, 0.0), largest_window_mean(res, 2 * width))
             residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
             # the noise about the test's own level: its offset from mu0 is the wander's part

@@ -45,6 +45,7 @@ class SensorGeneral:
     wander_factor: float = 2.0  # relation delta at least this many times the nominal wander
     throttle_step_pa: float = 1.0e5  # a chamber-pressure change this large re-settles [Pa]
     settle_s: float = 3.0  # after a throttle step, relations wait this long, then re-learn [s]
+    cross_tau_s: float = 0.2  # supply relation: low-pass of every branch's estimate [s]
     wall_settle_s: float = 2.0  # the wall relation arms this long after the others [s]
     wall_tau_s: float = 0.2  # wall relation: low-pass time constant of every T_wall [s]
     wall_tau_in_s: float = 1.0  # wall relation: low-pass time constant of T_in [s]

@@ -35,7 +35,7 @@ from workbench.diag.sensor import base as b
 from workbench.diag.sensor.relation import RelationCheck
 from workbench.record import TestRecord
 
-__all__ = ["WALL_CHECKS", "HeatingCheck", "WallCheck"]
+__all__ = ["WALL_CHECKS", "HeatingCheck", "WallCheck", "lag"]
 
 _TAU_WALL, _TAU_IN = b.N_RELATION_P, b.N_RELATION_P + 1  # low-pass time constants [s]
 _N = b.N_RELATION_X  # first state slot of the branches' blocks
@@ -43,7 +43,7 @@ _PER = 6  # per branch: T_wall lag, its time, T_in lag, its time, rise sum, rise
 
 
 @njit(cache=True, nogil=True)
-def _lag(state: np.ndarray, i: int, t_s: float, u: float, tau_s: float) -> None:
+def lag(state: np.ndarray, i: int, t_s: float, u: float, tau_s: float) -> None:
     """First-order lag ``y += dt / (tau + dt) (u - y)`` of ``state[i]``, its last time in
     ``state[i + 1]`` (NaN: not started); a NaN ``u`` holds it."""
     if np.isnan(u):
@@ -68,8 +68,8 @@ def wall_step(
         if t_s < prm[b.R_START]:
             state[s + 4] = 0.0
             state[s + 5] = 0.0
-        _lag(state, s, t_s, x[2 * j], prm[_TAU_WALL])
-        _lag(state, s + 2, t_s, x[2 * j + 1], prm[_TAU_IN])
+        lag(state, s, t_s, x[2 * j], prm[_TAU_WALL])
+        lag(state, s + 2, t_s, x[2 * j + 1], prm[_TAU_IN])
         if not (np.isnan(state[s + 1]) or np.isnan(state[s + 3])):
             rise[j] = state[s] - state[s + 2]
             if learning:
