@@ -138,8 +138,9 @@ def test_dropout_lane_gives_gaps_with_their_length() -> None:
         ("V2.Q", 0.03, {"orifice/V2": +1, "outlet/V2": +1, "supply/V2": +1, "energy/V2": +1}),
         ("V2.P1", 0.5e5, {"orifice/V2": -1, "supply/V2": +1}),
         ("V2.P2", 0.5e5, {"orifice/V2": +1, "outlet/V2": -1}),
-        ("V2.T_in", 3.0, {"energy/V2": -1, "inlet/V2": +1}),
-        ("V2.T_out", 3.0, {"energy/V2": +1}),
+        ("V2.T_in", 3.0, {"energy/V2": -1, "inlet/V2": +1, "wall/V2": -1, "heating/V2": -1}),
+        ("V2.T_out", 3.0, {"energy/V2": +1, "heating/V2": +1}),
+        ("V2.T_wall", 6.0, {"energy/V2": -1, "wall/V2": +1}),
     ],
 )
 def test_relations_move_with_the_signs_of_the_signature_table(channel, size, moved) -> None:
@@ -153,7 +154,7 @@ def test_relations_move_with_the_signs_of_the_signature_table(channel, size, mov
     x = rec[channel].copy()
     x[rec.t >= 12.0] += size
     s, sensor = _settings()
-    relations = ["orifice", "outlet", "supply", "energy", "inlet"]
+    relations = ["orifice", "outlet", "supply", "energy", "inlet", "wall", "heating"]
     edited = _record(**{channel.replace(".", "_"): x})
     traces = run_sensor_checks(edited, s, sensor, checks=relations)
     for tr in traces:
@@ -165,7 +166,7 @@ def test_relations_move_with_the_signs_of_the_signature_table(channel, size, mov
             sign = moved[tr.key]
             assert (up if sign > 0 else down).any() and not (down if sign > 0 else up).any()
             assert tr.first_alarm_s is not None and tr.first_alarm_s < 14.0, tr.key
-        elif tr.section == "V2" or tr.diagnoser not in ("supply", "inlet"):
+        elif tr.section == "V2" or tr.diagnoser not in ("supply", "inlet", "wall", "heating"):
             assert not tr.flag.any(), tr.key
 
 
@@ -181,3 +182,16 @@ def test_relation_thresholds_meet_the_bench_wide_false_alarm_target() -> None:
                                        3.0 * se)  # fmt: skip
         assert r.delta == pytest.approx(sensor.general.delta_sigma * r.sigma_lr)
     assert 0.0 < total <= sensor.general.target_false_alarms * (1 + 1e-6)
+
+
+def test_supply_median_is_not_moved_by_one_branch_when_the_branches_sit_at_other_levels() -> None:
+    # V1 reads its inlet pressure 0.3 bar high all along (an offset, learnt as its level); a
+    # 1 bar P1 bias on V2 at 12 s must flag V2's supply residual only
+    rec = synthetic_record(n=4000, rate_hz=RATE, seed=3)
+    p1_v1 = rec["V1.P1"] + 0.3e5
+    p1_v2 = rec["V2.P1"].copy()
+    p1_v2[rec.t >= 12.0] += 1.0e5
+    s, sensor = _settings()
+    traces = run_sensor_checks(_record(V1_P1=p1_v1, V2_P1=p1_v2), s, sensor, checks=["supply"])
+    flagged = {tr.section for tr in traces if tr.flag.any()}
+    assert flagged == {"V2"}

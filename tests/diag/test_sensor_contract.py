@@ -27,7 +27,10 @@ RATE = 200.0
 
 #: ``(key, threshold, first alarm [s], flagged samples, sum of the residual)`` of the checks on
 #: V1-V3 of the record of :func:`_faulty` with settings calibrated on :func:`_nominal`, as
-#: computed by the sensor checks before they were put on the diagnoser contract.
+#: computed by the sensor checks before they were put on the diagnoser contract (re-pinned
+#: with the calibration on the CUSUM's own samples and the wall and heating relations, from
+#: that code before the merge; the only differences after it are wall/V3 and heating/V3,
+#: which now skip the samples of the V3.T_in gap as MISSING).
 BEFORE: list[tuple[str, float, float | None, int, float]] = [
     ("stuck/V1", 0.0, 11.255, 1048, 19586.0),
     ("stuck/V2", 0.0, None, 0, 0.0),
@@ -41,21 +44,27 @@ BEFORE: list[tuple[str, float, float | None, int, float]] = [
     ("dropout/V1", 0.0, None, 0, 0.0),
     ("dropout/V2", 0.0, None, 0, 0.0),
     ("dropout/V3", 0.0, 13.0, 10, 10.0),
-    ("orifice/V1", 0.32331426761414855, None, 0, -1.7289550376548455),
-    ("orifice/V2", 0.4444003882225407, 10.08, 1283, 47.68492501011455),
-    ("orifice/V3", 0.3669736230298947, None, 0, 0.7946922516924033),
-    ("outlet/V1", 0.28043862395001706, None, 0, -0.19524086929326412),
-    ("outlet/V2", 0.35430736245398586, 10.06, 1287, 48.15026842647171),
-    ("outlet/V3", 0.26708607824262504, None, 0, 0.700507507586899),
-    ("supply/V1", 878734.6163200919, 11.03, 1091, -11955101.47014036),
-    ("supply/V2", 896036.1429055462, 10.065, 1286, 121924755.05281615),
-    ("supply/V3", 927327.6632896876, 11.5, 993, -8047674.792949464),
-    ("energy/V1", 22.31629992169073, None, 0, -92.99453620566094),
-    ("energy/V2", 22.02752515085938, 10.1, 1279, 1872.8776031699604),
-    ("energy/V3", 25.528310235755146, None, 0, -56.27770001558612),
-    ("inlet/V1", 14.206922512389633, None, 0, -29.525650984860476),
-    ("inlet/V2", 22.00437806609002, None, 0, 6.960275492926883),
-    ("inlet/V3", 22.08612723766763, None, 0, 26.422198657633203),
+    ("orifice/V1", 0.2734872037365145, None, 0, -1.7289550376548455),
+    ("orifice/V2", 0.27082573434037516, 10.05, 1289, 47.68492501011455),
+    ("orifice/V3", 0.37668242720370965, None, 0, 0.7946922516924033),
+    ("outlet/V1", 0.2877454851782258, None, 0, -0.19524086929326412),
+    ("outlet/V2", 0.27825907553339463, 10.05, 1289, 48.15026842647171),
+    ("outlet/V3", 0.2739543567861535, None, 0, 0.700507507586899),
+    ("supply/V1", 509660.0790440719, None, 0, -3847931.322010104),
+    ("supply/V2", 586948.4301894675, 10.15, 1269, 117549158.49194402),
+    ("supply/V3", 618082.6226300504, None, 0, -1222607.560719105),
+    ("energy/V1", 22.889740576512256, None, 0, -92.99453620566094),
+    ("energy/V2", 17.133484879854166, 10.08, 1283, 1872.8776031699604),
+    ("energy/V3", 26.197409669440457, None, 0, -56.27770001558612),
+    ("inlet/V1", 14.571984237545285, None, 0, -29.525650984860476),
+    ("inlet/V2", 17.09227496343241, None, 0, 6.960275492926883),
+    ("inlet/V3", 12.908717963646778, None, 0, 26.422198657633203),
+    ("wall/V1", 11.839065114280112, None, 0, -0.9918741461347054),
+    ("wall/V2", 17.58982537219942, None, 0, 16.069457618364822),
+    ("wall/V3", 17.58798691058016, None, 0, -37.735128069217524),
+    ("heating/V1", 17.444151439209516, None, 0, -4.165524741988044),
+    ("heating/V2", 18.486487684432504, None, 0, 19.020656496301406),
+    ("heating/V3", 16.39920052808371, None, 0, -47.75527270003001),
 ]
 
 

@@ -8,14 +8,15 @@
    ``Q = g sqrt(P2 - P_drain)``; ``A`` of ``Q (T_out - T_in) = A (T_wall - T_out)``; ``k`` of
    ``P_supply = P1 + k Q|Q|`` with the a-priori supply pressure (only differences between
    branches matter);
-4. each relation is run on the nominal tests: its residual's ``sigma`` and long-run
-   ``sigma_lr`` (batch means over blocks of half ``wander_window_s``, at least ``sigma``)
-   after the learning seconds, and its ``wander``: the largest ``|mean of r -
+4. each relation is run on the nominal tests, and on the samples its CUSUM runs on (armed and
+   learnt; not while it sits out a throttle step or the shutdown) its residual's ``sigma``,
+   long-run ``sigma_lr`` (batch means over blocks of half ``wander_window_s`` about each
+   test's own mean residual, at least ``sigma``) and ``wander``: the largest ``|mean of r -
    mu0|`` over ``wander_window_s`` (a realistic bench's slow changes: supply and inlet drifts,
-   the walls still warming, lags); ``delta = max(delta_sigma sigma_lr, wander_factor wander)``
-   and ``lambda`` the smallest (>= 2) meeting the bench-wide false-alarm target shared equally
-   by every relation residual (union bound), with mu0 off by ``max(3 standard errors,
-   wander)``.
+   the walls still warming, lags; and the error of each test's mu0);
+   ``delta = max(delta_sigma sigma_lr, wander_factor wander)`` and ``lambda`` the smallest
+   (>= 2) meeting the bench-wide false-alarm target shared equally by every relation residual
+   (union bound), with mu0 off by ``max(3 standard errors, wander)``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from dataclasses import replace
 import numpy as np
 
 from workbench.channels import SECTIONS, branch_channel
+from workbench.diag.base import Status
 from workbench.diag.cusum import design_lambda, long_run_sigma
 from workbench.diag.sensor.settings import RelationSettings, SensorGeneral, SensorSettings
 from workbench.diag.settings import NOMINAL_FLOW_KG_S, Settings
@@ -123,6 +125,8 @@ def default_sensor_settings(
             "supply": ((_SUPPLY_PA - 45e5) / q**2,
                        1.3 * math.hypot(n["P1"], 2 * (_SUPPLY_PA - 45e5) / q * n["Q"])),
             "inlet": (0.0, n["T_in"] * math.sqrt(1 + math.pi / 8)),
+            "wall": (0.0, n["T_wall"] * math.sqrt(1 + math.pi / 8)),
+            "heating": (0.0, n["T_out"] * math.sqrt(1 + math.pi / 8)),
         }  # fmt: skip
         for name, (const, sigma) in consts.items():
             rel[f"{name}/{sec}"] = RelationSettings(constant=const, sigma=sigma, sigma_lr=sigma)
@@ -195,10 +199,16 @@ def calibrate_sensors(
         stop = g.for_record(float(r.t[-1])).stop_s
         keep = (r.t >= g.start_s + out.general.learn_s) & (r.t < stop)
         for tr in run_checks(r, settings, out, checks=_relation_names()):
-            res = (tr.residual - tr.extra["mu0"])[keep]
+            # the samples the CUSUM sees: armed and learnt (not a throttle step's or the
+            # shutdown's re-settling, which the relation sits out)
+            seen = keep & (tr.status == int(Status.OK))
+            res = np.where(seen, tr.residual - tr.extra["mu0"], np.nan)[keep]
             wander[tr.key] = max(wander.get(tr.key, 0.0), largest_window_mean(res, 2 * width))
             residuals.setdefault(tr.key, []).append(res[np.isfinite(res)])
-            blocks.setdefault(tr.key, []).append(block_means(res, width))
+            # the noise about the test's own level: its offset from mu0 is the wander's part
+            ok = np.isfinite(res)
+            level = float(np.mean(res[ok])) if ok.any() else 0.0
+            blocks.setdefault(tr.key, []).append(block_means(res - level, width))
     for key, parts in residuals.items():
         res = np.concatenate(parts)
         if res.size > 10:

@@ -22,6 +22,7 @@ from workbench.diag.sensor.settings import SensorSettings
 from workbench.diag.sensor.spike import SpikeCheck
 from workbench.diag.sensor.stuck import StuckCheck
 from workbench.diag.sensor.supply import SupplyCheck
+from workbench.diag.sensor.wall import HeatingCheck, WallCheck
 from workbench.record import TestRecord
 
 if TYPE_CHECKING:  # the diagnoser settings sit above the registry of the checks
@@ -50,6 +51,8 @@ RELATION_CHECKS: dict[str, type[RelationCheck]] = {
     "supply": SupplyCheck,
     "energy": EnergyCheck,
     "inlet": InletCheck,
+    "wall": WallCheck,
+    "heating": HeatingCheck,
 }
 #: Every sensor check: name -> class.
 SENSOR_CHECKS: dict[str, type[SensorCheck]] = {**CHANNEL_CHECKS, **RELATION_CHECKS}
