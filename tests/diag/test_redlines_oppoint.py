@@ -261,3 +261,25 @@ def test_two_tests_give_no_between_term_and_say_so():
     three = [branch_test(pc, seed) for seed, pc in enumerate((30.0, 30.0, 30.0))]
     s3, _ = calibrate_bands(RedlineSettings(), nominal(three))
     assert s3.t_wall_between > 0.0
+
+
+def test_the_temperatures_follow_the_inlet_one_to_one():
+    """T_out and T_wall carry T_in with a unit slope, not a fitted one: on nominal tests whose
+    wall warms up while the inlet drifts (the two confounded within a test), a fitted slope
+    soaks up the warm-up; the fixed one predicts a firing with a 3 K warmer inlet."""
+    from workbench.diag.oppoint import fit_signal
+
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 20.0, 0.1)
+    y, x = [], []
+    for i in range(4):
+        t_in = 286.0 + i + 0.05 * t  # the inlet drifts up by 1 K over the test
+        warm = 6.0 * (1.0 - np.exp(-t / 8.0))  # the wall's own slow warm-up
+        y.append(t_in + 260.0 + warm + rng.normal(0.0, 0.05, t.size))
+        x.append({"T_in": t_in, "Pc": np.full(t.size, 30e5), "MR": np.full(t.size, 4.5)})
+    ref = {"T_in": 287.5, "Pc": 30e5, "MR": 4.5, "P1": 45e5}
+    m = fit_signal("T_wall", y, x, ref, [t] * 4, floor=0.1)
+    assert m.coef["T_in"] == 1.0
+    warmer = 291.5 + 0.05 * t[-1]  # 3 K above the warmest nominal inlet, end of the test
+    predicted = m.ref + (warmer - ref["T_in"])
+    assert abs(predicted - (warmer + 266.0 - 6.0 * np.exp(-t[-1] / 8.0))) < 1.0

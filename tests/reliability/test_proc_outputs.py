@@ -68,7 +68,9 @@ def test_two_concurrent_writers_one_wins_the_other_exits_2(
     assert codes == [0, 2], results
     loser = next(err for code, err in results if code == 2)
     lines = loser.strip().splitlines()
-    assert lines == [f"workbench: error: {out}: already exists; pass --force to replace it"]
+    # one error line, last; before it at most the run's notes (the sensor checks' calibration)
+    assert lines[-1] == f"workbench: error: {out}: already exists; pass --force to replace it"
+    assert all(line.startswith("sensor checks: calibrated on") for line in lines[:-1]), lines
     assert out.stat().st_size > 0
     if out.suffix == ".parquet":
         assert read_test_file(out).channels  # complete and readable

@@ -33,6 +33,7 @@ from workbench.record import TestRecord
 __all__ = [
     "BETWEEN",
     "BLOCK_S",
+    "FIXED_SLOPES",
     "OP_CHANNELS",
     "REGRESSORS",
     "SignalModel",
@@ -55,6 +56,16 @@ REGRESSORS: dict[str, tuple[str, ...]] = {
 }
 #: Regressors that vary between tests only (each needs a further nominal test).
 BETWEEN = ("Pc", "MR")
+#: Regressors whose slope is set by the physics, not fitted: the outlet water and the wall
+#: follow the inlet water one to one (the heating ``T_out - T_in = q / (m_dot c_p)`` and the
+#: wall superheat ``T_wall - T_water = q / (h A)`` do not depend on the inlet temperature, to
+#: first order). Fitted, the slope soaks up the walls' slow warm-up, which runs alongside the
+#: inlet drift within a test: 7-8 K/K on four realistic nominal tests, 25 K off at a firing
+#: 3 K warmer.
+FIXED_SLOPES: dict[str, dict[str, float]] = {
+    "T_out": {"T_in": 1.0},
+    "T_wall": {"T_in": 1.0},
+}
 #: Combustion-side channel of each combustion regressor.
 OP_CHANNELS = {"Pc": "chamber.Pc", "MR": "chamber.MR"}
 #: Length of the blocks the fit and the band are computed on [s] (about a trip's persistence).
@@ -224,7 +235,13 @@ def fit_signal(
     said). ``band`` is the largest settled within-test deviation, at least ``floor``."""
     n_tests = len(y)
     notes: list[str] = []
-    wanted = list(REGRESSORS[signal])
+    fixed = FIXED_SLOPES.get(signal, {})
+    if fixed:  # the fixed part of the model is taken off before the fit
+        y = [
+            yi - sum(b * (xi[k] - x_ref[k]) for k, b in fixed.items())
+            for yi, xi in zip(y, x, strict=True)
+        ]
+    wanted = [k for k in REGRESSORS[signal] if k not in fixed]
     keep: list[str] = []
     n_between = 0
     for k in wanted:
@@ -299,7 +316,7 @@ def fit_signal(
             f"{MIN_DOF + 1 + n_between} (band is the within-firing envelope only, no designed "
             "false-alarm rate)"
         )
-    coef = {k: float(b) for k, b in zip(keep, sol[1:], strict=True)}
+    coef = {**fixed, **{k: float(b) for k, b in zip(keep, sol[1:], strict=True)}}
     band = max(worst, floor)
     return SignalModel(signal, float(sol[0]), coef, band, tuple(notes), settle, s_b, dof)
 
