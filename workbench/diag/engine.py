@@ -218,7 +218,7 @@ class KernelDiagnoser(Diagnoser[C]):
 def prediction_limit(n_tests: float, coverage: float = 0.9973) -> float:
     """Half-width, in spreads, of the two-sided ``coverage`` prediction interval of one new
     value from ``n_tests`` values whose std is the spread: ``t(n - 1) sqrt(1 + 1 / n)``."""
-    from scipy.stats import t as student_t
+    from scipy.special import stdtrit  # the Student-t quantile (scipy.stats: 1.5 s to import)
 
     n = float(n_tests)
-    return float(student_t.ppf(0.5 + coverage / 2.0, n - 1.0) * math.sqrt(1.0 + 1.0 / n))
+    return float(stdtrit(n - 1.0, 0.5 + coverage / 2.0) * math.sqrt(1.0 + 1.0 / n))

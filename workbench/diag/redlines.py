@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields, replace
 from typing import ClassVar, NamedTuple
 
 import numpy as np
-from scipy.stats import t as student_t
+from scipy.special import stdtrit
 
 from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag import kernels as k
@@ -473,7 +473,7 @@ def calibrate_bands(
         key = sig.lower()
         changes[f"{key}_ref"] = m.ref
         changes[f"{key}_band"] = m.band if m.band > 0.0 else math.inf
-        q = float(student_t.ppf(1.0 - 0.5 * alpha, m.dof)) if m.dof >= 1 else 0.0
+        q = float(stdtrit(m.dof, 1.0 - 0.5 * alpha)) if m.dof >= 1 else 0.0  # Student-t quantile
         changes[f"{key}_between"] = q * m.spread
         for reg in op.REGRESSORS[sig]:
             changes[f"{key}_per_{reg.lower()}"] = m.coef.get(reg, 0.0)
