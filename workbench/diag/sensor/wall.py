@@ -40,6 +40,7 @@ __all__ = ["HeatingCheck", "WallCheck", "lag"]
 _TAU_WALL, _TAU_IN = b.N_RELATION_P, b.N_RELATION_P + 1  # low-pass time constants [s]
 _N = b.N_RELATION_X  # first state slot of the branches' blocks
 _PER = 6  # per branch: T_wall lag, its time, T_in lag, its time, rise sum, rise count
+_SCRATCH = 2  # per branch, after the blocks: this sample's rise, the others' ratios
 
 
 @njit(cache=True, nogil=True)
@@ -57,12 +58,28 @@ def lag(state: np.ndarray, i: int, t_s: float, u: float, tau_s: float) -> None:
 
 
 @njit(cache=True, nogil=True)
+def median_in_place(v: np.ndarray, lo: int, m: int) -> float:
+    """Median of ``v[lo:lo + m]`` (``m >= 1``), sorting that slice in place: a few values per
+    sample, so an insertion sort and no allocation."""
+    for i in range(lo + 1, lo + m):
+        key = v[i]
+        j = i - 1
+        while j >= lo and v[j] > key:
+            v[j + 1] = v[j]
+            j -= 1
+        v[j + 1] = key
+    mid = lo + m // 2
+    return float(v[mid]) if m % 2 == 1 else 0.5 * float(v[mid - 1] + v[mid])
+
+
+@njit(cache=True, nogil=True)
 def wall_step(
     state: np.ndarray, prm: np.ndarray, t_s: float, x: np.ndarray, out: np.ndarray
 ) -> None:
     n = x.shape[0] // 2
     learning = prm[b.R_START] <= t_s < prm[b.R_START] + prm[b.R_LEARN]
-    rise = np.full(n, np.nan)
+    rise = _N + _PER * n  # scratch: this sample's rise of each branch, then the others' ratios
+    others = rise + n
     for j in range(n):
         s = _N + _PER * j  # [T_wall lag, its time, T_in lag, its time, rise sum, rise count]
         if t_s < prm[b.R_START]:
@@ -70,25 +87,25 @@ def wall_step(
             state[s + 5] = 0.0
         lag(state, s, t_s, x[2 * j], prm[_TAU_WALL])
         lag(state, s + 2, t_s, x[2 * j + 1], prm[_TAU_IN])
+        state[rise + j] = np.nan
         if not (np.isnan(state[s + 1]) or np.isnan(state[s + 3])):
-            rise[j] = state[s] - state[s + 2]
+            state[rise + j] = state[s] - state[s + 2]
             if learning:
-                state[s + 4] += rise[j]
+                state[s + 4] += state[rise + j]
                 state[s + 5] += 1.0
-    others = np.empty(n - 1)
     m = 0
     for j in range(1, n):
         s = _N + _PER * j
-        if not np.isnan(rise[j]) and state[s + 5] > 0.0 and state[s + 4] > 0.0:
-            others[m] = rise[j] / (state[s + 4] / state[s + 5])
+        if not np.isnan(state[rise + j]) and state[s + 5] > 0.0 and state[s + 4] > 0.0:
+            state[others + m] = state[rise + j] / (state[s + 4] / state[s + 5])
             m += 1
     r, status = np.nan, b.OK
     # a lost sample of the branch's own probe or inlet: MISSING (its lag carries on)
-    if np.isnan(x[0]) or np.isnan(x[1]) or np.isnan(rise[0]) or m < 2 or state[_N + 5] <= 0.0:
+    if np.isnan(x[0]) or np.isnan(x[1]) or np.isnan(state[rise]) or m < 2 or state[_N + 5] <= 0.0:
         status = b.MISSING
     else:
         # r = T_wall - T_in - k_b median of the other branches' (T_wall - T_in) / k_j
-        r = rise[0] - state[_N + 4] / state[_N + 5] * np.median(others[:m])
+        r = state[rise] - state[_N + 4] / state[_N + 5] * median_in_place(state, others, m)
     b.relation_tail(state, prm, t_s, r, status, out)
 
 
@@ -125,7 +142,7 @@ class WallCheck(RelationCheck):
         super()._setup()
         # the walls are still warming when the other relations arm
         self._prm[b.R_START] += self.settings.general.wall_settle_s
-        self.n_state = b.N_RELATION_X + _PER * len(SECTIONS)
+        self.n_state = b.N_RELATION_X + (_PER + _SCRATCH) * len(SECTIONS)
 
     def extra_parameters(self) -> list[float]:
         g = self.settings.general
