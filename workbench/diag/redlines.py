@@ -212,8 +212,10 @@ class _Line(NamedTuple):
     band: float
     y0: float
     terms: tuple[tuple[str, float, float], ...]
-    settings: RedlineSettings
-    signal: str
+    #: between-test half-width at the centre (0: the band alone)
+    between: float
+    #: whether the model has between-test regressors (its leverage follows Pc and MR)
+    varies: bool
 
 
 def _line(s: RedlineSettings, signal: str) -> _Line:
@@ -223,15 +225,17 @@ def _line(s: RedlineSettings, signal: str) -> _Line:
     )
     lo, hi = s.limits(signal)
     y0 = float(getattr(s, f"{signal.lower()}_ref"))
-    return _Line(lo, hi, s.band(signal), y0, terms, s, signal)
+    varies = any(r in op.BETWEEN for r in op.REGRESSORS[signal])
+    return _Line(lo, hi, s.band(signal), y0, terms, s.between(signal), varies)
 
 
 #: MR is held this many lags ``lag_s`` after the redlines arm (see ``regressor_series``).
 MR_HOLD_LAGS = 3.0
 
 
-def _z_one(line: _Line, v: float, x: Mapping[str, float]) -> float:
-    """:func:`_z` of one sample (the streaming path; same arithmetic on Python floats)."""
+def _z_one(line: _Line, v: float, x: Mapping[str, float], widen: float) -> float:
+    """:func:`_z` of one sample (the streaming path; same arithmetic on Python floats);
+    ``widen`` is ``sqrt(1 + h)`` at this sample's operating point for the line's model."""
     if math.isnan(v):
         return math.nan
     if v < line.lo:
@@ -243,7 +247,7 @@ def _z_one(line: _Line, v: float, x: Mapping[str, float]) -> float:
     y = line.y0
     for r, b, r0 in line.terms:
         y = y + b * (x[r] - r0)
-    half = float(line.settings.half_width(line.signal, x))
+    half = line.band if line.between == 0.0 else line.band + line.between * widen
     if not half > 0.0:
         return 0.0
     z = (v - y) / half
@@ -319,8 +323,13 @@ class Redline(Diagnoser[RedlineSettings]):
             "T_in": float(sample.get(branch_channel(self.section, "T_in"), nan)),
         }
         values = self._values
+        # sqrt(1 + h) once per sample: h_0 + d' H d for the models on Pc and MR, h_0 for T_in
+        s = self.settings
+        widen_op = math.sqrt(1.0 + float(s.leverage("P2", x)))
+        widen_0 = math.sqrt(1.0 + s.h_0)
         for j, (line, c) in enumerate(zip(self._lines, self.channels, strict=True)):
-            values[j] = _z_one(line, float(sample.get(c, nan)), x)
+            widen = widen_op if line.varies else widen_0
+            values[j] = _z_one(line, float(sample.get(c, nan)), x, widen)
         status = k.redline_step(
             self._state, self._prm, self._lo, self._hi, float(t_s), values, self._trips
         )
