@@ -283,3 +283,13 @@ def test_the_temperatures_follow_the_inlet_one_to_one():
     warmer = 291.5 + 0.05 * t[-1]  # 3 K above the warmest nominal inlet, end of the test
     predicted = m.ref + (warmer - ref["T_in"])
     assert abs(predicted - (warmer + 266.0 - 6.0 * np.exp(-t[-1] / 8.0))) < 1.0
+
+
+def test_calibrate_passes_the_redline_options(make_synth):
+    """``calibrate(..., redline_options=...)`` reaches the redlines' own calibration."""
+    from workbench.diag import calibrate
+
+    nominal = [make_synth(n=3000, rate_hz=200.0, seed=s) for s in (31, 32)]
+    default = calibrate(nominal).tables["redline"]["V2"]
+    slower = calibrate(nominal, redline_options={"redline_min_time_s": 0.7}).tables["redline"]
+    assert default.min_time_s == 0.2 and slower["V2"].min_time_s == 0.7

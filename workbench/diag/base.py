@@ -144,7 +144,7 @@ class NominalBranch:
     reference: Mapping[str, float]
     windows: Sequence[TestRecord]
     test_ids: tuple[str, ...] = ()
-    #: calibration options (``redline_margin``, ``redline_margin_k``, ...)
+    #: calibration options (``redline_false_alarm``, ``redline_min_time_s``, ...)
     options: Mapping[str, float] = field(default_factory=dict)
 
     @cached_property

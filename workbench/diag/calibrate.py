@@ -127,15 +127,15 @@ def calibrate(
     base: Settings | None = None,
     reference: Mapping[str, Mapping[str, float]] | None = None,
     delta_sigma: float = 1.0,
-    redline_margin: float = 0.05,
-    redline_margin_k: float = 10.0,
+    redline_options: Mapping[str, float] | None = None,
 ) -> Settings:
     """Settings identified on nominal tests, for the diagnosers ``base`` enables (default:
     the default set), each by its :meth:`~workbench.diag.base.Diagnoser.calibrate` hook.
 
     ``reference`` is a campaign's ``[reference.<section>]`` tables (geometry, a priori ``c0``);
-    ``redline_margin`` widens the pressure and flow bands by that fraction of the nominal
-    mean, ``redline_margin_k`` the temperature bands by that many kelvin. Never returns
+    ``redline_options`` are the redlines' calibration options (``redline_false_alarm``,
+    ``redline_min_time_s``, ``redline_lag_s``: :func:`workbench.diag.redlines.calibrate_bands`).
+    Never returns
     settings that :func:`~workbench.diag.settings.load_settings` would refuse: an unusable
     channel or value is a :class:`WorkbenchError` naming the channel or key and the tests.
     """
@@ -156,7 +156,7 @@ def calibrate(
             None,
             f"{_tests(ids)}: no samples after start_s = {s.general.start_s} s (steady state)",
         )
-    options = {"redline_margin": redline_margin, "redline_margin_k": redline_margin_k}
+    options = dict(redline_options or {})
     for sec in SECTIONS:
         chans = {sig: branch_channel(sec, sig) for sig in BRANCH_SIGNALS}
         if not all(c in windows[0] for c in chans.values()):
