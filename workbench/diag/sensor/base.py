@@ -128,10 +128,9 @@ class SensorCheck(Diagnoser[SensorSettings]):
 
     ``signals`` are the branch signals a check is about, one flag row each (the channel
     checks: every branch signal); the relations have none and read the ``channels`` their
-    ``inputs()`` give (other branches' channels too, for the cross-branch ones). A check
-    declaring ``involves`` (the analytical-redundancy residuals,
-    :class:`~workbench.diag.sensor.relation.RelationCheck`) flags from a CUSUM
-    (``has_cusum``); the channel checks do not.
+    ``inputs()`` give (other branches' channels too, for the cross-branch ones). The
+    analytical-redundancy residuals (:class:`~workbench.diag.sensor.relation.RelationCheck`)
+    flag from a CUSUM (``has_cusum``); the channel checks do not.
     """
 
     name: ClassVar[str]
@@ -146,11 +145,6 @@ class SensorCheck(Diagnoser[SensorSettings]):
     n_state: int = 1
     channels: tuple[str, ...] = ()
     _prm: np.ndarray
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if "has_cusum" not in vars(cls):
-            cls.has_cusum = hasattr(cls, "involves")
 
     def __init__(
         self, section: str, settings: SensorSettings, general: General | None = None

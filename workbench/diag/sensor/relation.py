@@ -60,6 +60,7 @@ class RelationCheck(b.SensorCheck):
 
     #: signals whose sensor faults move this residual (for the signature table and isolation)
     involves: ClassVar[tuple[str, ...]] = ()
+    has_cusum: ClassVar[bool] = True
     settings: SensorSettings
     _steps_text: str = ""
 
