@@ -10,6 +10,8 @@ a fresh mu0 at the new operating point. The streaming :meth:`update` does not se
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -24,34 +26,74 @@ __all__ = ["RelationCheck", "throttle_steps", "PC_CHANNEL"]
 PC_CHANNEL = "chamber.Pc"
 
 
+class ThrottleDetector:
+    """Causal detection of throttle steps, block by block: a step starts at the first sample
+    where the chamber pressure's ``window_s`` moving mean [Pa] differs by more than
+    ``step_pa`` from its value ``lag_s`` earlier, and ends at the last such sample of the run.
+    Fed the whole record at once or in consecutive blocks, it reports the same events: it
+    keeps just the history the next block's windows reach back to."""
+
+    def __init__(self, step_pa: float, window_s: float = 0.5, lag_s: float = 1.0) -> None:
+        self.step_pa, self.window_s, self.lag_s = float(step_pa), float(window_s), float(lag_s)
+        self._t = np.empty(0)
+        self._pc = np.empty(0)
+        self._in_step = False
+        self._last_s = math.nan  # time of the last sample of the current step
+
+    def push(self, t: np.ndarray, pc: np.ndarray | None) -> list[tuple[int, str, float]]:
+        """Events of this block, in order: ``(index in the block, "start" | "end", time)``;
+        an end is reported at the first sample after the step (its time is the step's last
+        sample). ``pc`` None: no chamber pressure, no event."""
+        if pc is None or t.size == 0:
+            return []
+        h = self._t.size
+        tt = np.concatenate((self._t, t))
+        pp = np.concatenate((self._pc, pc))
+        ok = np.isfinite(pp)
+        c = np.concatenate(([0.0], np.cumsum(np.where(ok, pp, 0.0))))
+        n = np.concatenate(([0], np.cumsum(ok)))
+        lo = np.searchsorted(tt, tt - self.window_s, side="right")
+        idx = np.arange(tt.size)
+        cnt = n[idx + 1] - n[lo]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(cnt > 0, (c[idx + 1] - c[lo]) / np.maximum(cnt, 1), np.nan)
+        j = np.searchsorted(tt, tt[h:] - self.lag_s, side="right") - 1
+        with np.errstate(invalid="ignore"):
+            change = (j >= 0) & (np.abs(mean[h:] - mean[np.maximum(j, 0)]) > self.step_pa)
+        events: list[tuple[int, str, float]] = []
+        edges = np.flatnonzero(np.diff(np.concatenate(([self._in_step], change)).astype(np.int8)))
+        for i in edges:
+            if change[i]:
+                events.append((int(i), "start", float(t[i])))
+            else:
+                last = float(t[i - 1]) if i > 0 else self._last_s
+                events.append((int(i), "end", last))
+        self._in_step = bool(change[-1])
+        if self._in_step:
+            self._last_s = float(t[-1])
+        # keep what the next samples' windows reach: from the window of the oldest sample a
+        # later lag can land on
+        oldest = int(np.searchsorted(tt, tt[-1] - self.lag_s, side="right")) - 1
+        keep = int(lo[oldest]) if oldest >= 0 else 0
+        self._t, self._pc = tt[keep:], pp[keep:]
+        return events
+
+
 def throttle_steps(
     t: np.ndarray, pc: np.ndarray, step_pa: float, window_s: float = 0.5, lag_s: float = 1.0
 ) -> list[tuple[float, float]]:
-    """Throttle steps of a record: ``(start, end)`` test times [s] where the chamber pressure's
-    ``window_s`` moving mean differs by more than ``step_pa`` [Pa] from its value ``lag_s``
-    earlier (the start is moved ``lag_s`` back, to when the change began)."""
-    if t.size < 3:
-        return []
-    rate = (t.size - 1) / max(float(t[-1] - t[0]), 1e-12)
-    w, lag = max(int(round(window_s * rate)), 1), max(int(round(lag_s * rate)), 1)
-    ok = np.isfinite(pc)
-    c = np.concatenate(([0.0], np.cumsum(np.where(ok, pc, 0.0))))
-    n = np.concatenate(([0], np.cumsum(ok)))
-    mean = np.full(t.size, np.nan)
-    cnt = n[w:] - n[:-w]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean[w - 1 :] = np.where(cnt > 0, (c[w:] - c[:-w]) / np.maximum(cnt, 1), np.nan)
-    change = np.zeros(t.size, dtype=bool)
-    with np.errstate(invalid="ignore"):
-        change[lag:] = np.abs(mean[lag:] - mean[:-lag]) > step_pa
-    out: list[tuple[float, float]] = []
-    idx = np.flatnonzero(change)
-    if idx.size == 0:
-        return out
-    breaks = np.flatnonzero(np.diff(idx) > 1)
-    for a, z in zip(np.r_[0, breaks + 1], np.r_[breaks, idx.size - 1], strict=True):
-        out.append((float(t[idx[a]]) - lag_s, float(t[idx[z]])))
-    return out
+    """Throttle steps of a whole record: ``(start, end)`` test times [s] as
+    :class:`ThrottleDetector` finds them (an unfinished step ends at the record's end)."""
+    steps: list[tuple[float, float]] = []
+    start = math.nan
+    for _, kind, t_s in ThrottleDetector(step_pa, window_s, lag_s).push(t, pc):
+        if kind == "start":
+            start = t_s
+        else:
+            steps.append((start, t_s))
+    if not math.isnan(start) and (not steps or steps[-1][0] != start):
+        steps.append((start, float(t[-1])))
+    return steps
 
 
 class RelationCheck(b.SensorCheck):
@@ -62,7 +104,6 @@ class RelationCheck(b.SensorCheck):
     involves: ClassVar[tuple[str, ...]] = ()
     has_cusum: ClassVar[bool] = True
     settings: SensorSettings
-    _steps_text: str = ""
 
     def inputs(self) -> tuple[str, ...]:
         raise NotImplementedError
@@ -86,50 +127,73 @@ class RelationCheck(b.SensorCheck):
     def _init_state(self) -> None:
         b.relation_init(self._state)
 
+    def reset(self) -> None:
+        """Forget all learned state, the throttle steps seen included."""
+        super().reset()
+        if not hasattr(self, "_start_s"):  # the first reset, at the end of construction
+            self._start_s = float(self._prm[b.R_START])
+            self._stop_s = float(self._prm[b.R_STOP])
+        self._prm[b.R_START] = self._start_s
+        self._detector = ThrottleDetector(self.settings.general.throttle_step_pa)
+        self._step_ignored = False
+        self._steps: list[str] = []
+        self._step_start_s = math.nan
+
     def run(self, record: TestRecord) -> Trace:
-        """The whole test from a fresh state, re-learnt after each throttle step (module
-        docstring); without steps, one pass from the current state."""
-        steps = []
-        if PC_CHANNEL in record and record.n_samples > 2:
-            steps = throttle_steps(
-                record.t, record[PC_CHANNEL], self.settings.general.throttle_step_pa
-            )
-            steps = [
-                (a, z) for a, z in steps if a < self._prm[b.R_STOP] and z > self._prm[b.R_START]
-            ]
-        if not steps:
-            return super().run(record)
+        """The test (or the next block of one) from the current state, disarmed from each
+        throttle step's start, re-armed ``settle_s`` after its end with a fresh mu0 (module
+        docstring); the steps come from the check's own :class:`ThrottleDetector`."""
+        pc = record[PC_CHANNEL] if PC_CHANNEL in record else None
+        return self.run_block(record, self._detector.push(record.t, pc))
+
+    def run_block(self, record: TestRecord, events: Sequence[tuple[int, str, float]]) -> Trace:
+        """:meth:`run` with the throttle events of this block given (one detector shared by
+        every relation of a pipeline)."""
         t = record.t
         x = np.full((len(self.channels), t.size), np.nan)
         for j, c in enumerate(self.channels):
-            x[j] = record[c]
+            if c in record:
+                x[j] = record[c]
         out = np.empty((self.n_out, t.size))
-        start, stop = float(self._prm[b.R_START]), float(self._prm[b.R_STOP])
-        edges = [(-np.inf, start, steps[0][0])]
-        for k, (_, z) in enumerate(steps):
-            nxt = steps[k + 1][0] if k + 1 < len(steps) else np.inf
-            edges.append((steps[k][0], z + self.settings.general.settle_s, nxt))
-        for lo, arm, hi in edges:
-            sel = (t >= lo) & (t < hi)
-            if not sel.any():
-                continue
-            prm = self._prm.copy()
-            prm[b.R_START], prm[b.R_STOP] = max(start, arm), min(stop, hi)
-            self.reset()
-            seg = np.empty((self.n_out, int(sel.sum())))
-            type(self).run_kernel(self._state, prm, t[sel], np.ascontiguousarray(x[:, sel]), seg)
-            out[:, sel] = seg
-        self._steps_text = ", ".join(f"{a:.2f}-{z:.2f} s" for a, z in steps)
-        try:
+        if not events:
+            type(self).run_kernel(self._state, self._prm, t, x, out)
             return self._trace(t, out)
-        finally:
-            self._steps_text = ""
+        i = 0
+        for at, kind, t_s in [*events, (t.size, "", math.nan)]:
+            if at > i:  # the kernels take C-contiguous blocks
+                seg = np.empty((self.n_out, at - i))
+                type(self).run_kernel(self._state, self._prm, t[i:at],
+                                      np.ascontiguousarray(x[:, i:at]), seg)  # fmt: skip
+                out[:, i:at] = seg
+                i = at
+            if kind:
+                self._on_step(kind, t_s)
+        return self._trace(t, out)
+
+    def _on_step(self, kind: str, t_s: float) -> None:
+        """A throttle step starts (disarm, forget mu0) or ends (re-arm ``settle_s`` later); a
+        step starting after the arming window, or over before it, changes nothing."""
+        if kind == "start":
+            self._step_ignored = t_s >= self._stop_s
+            if self._step_ignored:
+                return
+            self._step_start_s = t_s
+            self._init_state()  # a fresh state, as a new firing: mu0 is learnt again
+            self._prm[b.R_START] = math.inf
+            return
+        if self._step_ignored:
+            return
+        if t_s <= self._start_s:
+            self._prm[b.R_START] = self._start_s
+            return
+        self._prm[b.R_START] = max(self._start_s, t_s + self.settings.general.settle_s)
+        self._steps.append(f"{self._step_start_s:.2f}-{t_s:.2f} s")
 
     def _info(self) -> dict[str, float | str]:
         r = self.relation_settings
         info: dict[str, float | str] = {
             "constant": r.constant, "sigma": r.sigma, "sigma_lr": r.sigma_lr,
             "wander": r.wander, "delta": r.delta, "lambda": r.lambda_}  # fmt: skip
-        if self._steps_text:
-            info["throttle_steps"] = self._steps_text
+        if self._steps:
+            info["throttle_steps"] = ", ".join(self._steps)
         return info
