@@ -34,6 +34,7 @@ Dropouts are not flags: they are reported as gaps with their length.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -396,64 +397,159 @@ def _evaluate(
     return tuple(verdicts)
 
 
+class Isolator:
+    """Isolation of one test fed block by block (:meth:`push` the traces of consecutive
+    blocks, then :meth:`finish`): the verdicts are evaluated once per run of identical flags,
+    when the run starts, so a live monitor knows a verdict as soon as its flags are up. The
+    whole test in one block is :func:`isolate`; any split into blocks gives the same
+    :class:`TestVerdict`."""
+
+    def __init__(self) -> None:
+        self.verdict = TestVerdict()
+        self._available: list[str] | None = None
+        self._keys: list[str] = []
+        self._dropout: list[str] = []  # channels of the dropout checks, in trace order
+        self._spike_order: list[str] = []
+        self._column: dict[str, int] | None = None  # the current run's flags (nonzero only)
+        self._open: tuple[float, tuple[Verdict, ...]] | None = None  # span still running
+        self._previous: dict[str, Verdict] = {}
+        self._gap_open: dict[str, float] = {}
+        self._gaps: dict[str, list[tuple[float, float]]] = {}
+        self._spikes: dict[str, int] = {}
+        self._t_first = math.nan
+        self._t_last = math.nan
+
+    @property
+    def current(self) -> tuple[Verdict, ...]:
+        """The verdicts in force at the last sample pushed."""
+        return self._open[1] if self._open is not None else ()
+
+    def _start(self, traces: Sequence[Trace]) -> None:
+        self._available = [tr.key for tr in traces]
+        for tr in traces:
+            name = tr.diagnoser
+            if name in SIGNED or name in COMPONENT_DIAGNOSERS:
+                self._keys.append(tr.key)
+            elif name in ("stuck", "range"):
+                self._keys += [f"{name}/{branch_channel(tr.section, s)}" for s in BRANCH_SIGNALS
+                               if f"flag.{s}" in tr.extra]  # fmt: skip
+            elif name == "dropout":
+                self._dropout += [branch_channel(tr.section, s) for s in BRANCH_SIGNALS]
+            elif name == "spike":
+                self._spike_order += [branch_channel(tr.section, s) for s in BRANCH_SIGNALS]
+
+    def _rows(self, traces: Sequence[Trace]) -> np.ndarray:
+        rows: list[np.ndarray] = []
+        for tr in traces:
+            name = tr.diagnoser
+            if name in SIGNED:
+                rows.append(_signs(tr))
+            elif name in COMPONENT_DIAGNOSERS:
+                rows.append(tr.flag.astype(np.int8))
+            elif name in ("stuck", "range"):
+                rows += [tr.extra[f"flag.{s}"].astype(np.int8) for s in BRANCH_SIGNALS
+                         if f"flag.{s}" in tr.extra]  # fmt: skip
+        n = traces[0].t.size
+        return np.vstack(rows) if rows else np.zeros((0, n), np.int8)
+
+    def _lost(self, traces: Sequence[Trace], t: np.ndarray) -> None:
+        """Dropout gaps (open ones carried to the next block) and spike counts."""
+        for tr in traces:
+            if tr.diagnoser == "dropout":
+                for s in BRANCH_SIGNALS:
+                    self._gap_runs(branch_channel(tr.section, s), t, tr.extra[f"flag.{s}"])
+            elif tr.diagnoser == "spike":
+                for s in BRANCH_SIGNALS:
+                    n = int(np.count_nonzero(tr.extra[f"flag.{s}"]))
+                    if n:
+                        ch = branch_channel(tr.section, s)
+                        self._spikes[ch] = self._spikes.get(ch, 0) + n
+
+    def _gap_runs(self, ch: str, t: np.ndarray, lost: np.ndarray) -> None:
+        lost = np.asarray(lost, dtype=bool)
+        was = ch in self._gap_open
+        if not lost.any() and not was:
+            return
+        edges = np.diff(np.concatenate(([int(was)], lost.astype(np.int8))))
+        for i in np.flatnonzero(edges):
+            if edges[i] > 0:
+                self._gap_open[ch] = float(t[i])
+            else:
+                start = self._gap_open.pop(ch)
+                self._gaps.setdefault(ch, []).append((start, float(t[i]) - start))
+
+    def _close(self, stop_s: float) -> None:
+        if self._open is not None:
+            start, verdicts = self._open
+            self.verdict.spans.append(VerdictSpan(start, stop_s, verdicts))
+            self._open = None
+
+    def push(self, traces: Sequence[Trace]) -> list[tuple[float, tuple[Verdict, ...]]]:
+        """The traces of the next block (every diagnoser and check, the same keys each
+        block); returns the verdict changes of the block: ``(time, verdicts in force)``."""
+        changes: list[tuple[float, tuple[Verdict, ...]]] = []
+        if not traces or traces[0].t.size == 0:
+            return changes
+        if self._available is None:
+            self._start(traces)
+        t = traces[0].t
+        if math.isnan(self._t_first):
+            self._t_first = float(t[0])
+        self._lost(traces, t)
+        m = self._rows(traces)
+        if m.shape[0]:
+            step = np.any(m[:, 1:] != m[:, :-1], axis=0)
+            starts = np.concatenate(([0], np.flatnonzero(step) + 1))
+            assert self._available is not None
+            for i0 in starts:
+                col = m[:, i0]
+                column = {k: int(v) for k, v in zip(self._keys, col, strict=True) if v}
+                if column == self._column:
+                    continue  # the run goes on from the previous block
+                self._column = column
+                t0 = float(t[i0])
+                if not column:
+                    if self._open is not None:
+                        self._close(t0)
+                        changes.append((t0, ()))
+                    continue
+                verdicts = _evaluate(column, self._available, self._previous)
+                for v in verdicts:
+                    if v.kind in ("L2", "L3"):
+                        self._previous[v.where] = v
+                    elif v.kind == "bias/drift":
+                        self._previous[v.where.split(".")[0]] = v
+                if self._open is not None and self._open[1] == verdicts:
+                    continue
+                self._close(t0)
+                self._open = (t0, verdicts)
+                changes.append((t0, verdicts))
+        self._t_last = float(t[-1])
+        return changes
+
+    def finish(self, dt_s: float) -> TestVerdict:
+        """The test's verdict: open spans and gaps end ``dt_s`` after the last sample."""
+        end = self._t_last + dt_s
+        self._close(end)
+        for ch, start in self._gap_open.items():
+            self._gaps.setdefault(ch, []).append((start, end - start))
+        self._gap_open = {}
+        self.verdict.gaps = {ch: self._gaps[ch] for ch in self._dropout if ch in self._gaps}
+        self.verdict.spikes = {ch: self._spikes[ch] for ch in self._spike_order
+                               if ch in self._spikes}  # fmt: skip
+        return self.verdict
+
+
+def median_step(t: np.ndarray) -> float:
+    """The median sample interval of a test [s] (0 for fewer than two samples)."""
+    return float(np.median(np.diff(t))) if t.size > 1 else 0.0
+
+
 def isolate(traces: Sequence[Trace]) -> TestVerdict:
     """The verdicts of one test from all its traces (diagnosers and sensor checks)."""
-    from workbench.diag.sensor.dropout import gaps
-
-    out = TestVerdict()
-    if not traces:
-        return out
-    t = traces[0].t
-    rows: dict[str, np.ndarray] = {}
-    for tr in traces:
-        name = tr.diagnoser
-        if name in SIGNED:
-            rows[tr.key] = _signs(tr)
-        elif name in COMPONENT_DIAGNOSERS:
-            rows[tr.key] = tr.flag.astype(np.int8)
-        elif name in ("stuck", "range"):
-            for sig in BRANCH_SIGNALS:
-                f = tr.extra.get(f"flag.{sig}")
-                if f is not None and f.any():
-                    rows[f"{name}/{branch_channel(tr.section, sig)}"] = f.astype(np.int8)
-        elif name == "dropout":
-            for sig in BRANCH_SIGNALS:
-                g = gaps(t, tr.extra[f"flag.{sig}"])
-                if g:
-                    out.gaps[branch_channel(tr.section, sig)] = g
-        elif name == "spike":
-            for sig in BRANCH_SIGNALS:
-                n = int(np.count_nonzero(tr.extra[f"flag.{sig}"]))
-                if n:
-                    out.spikes[branch_channel(tr.section, sig)] = n
-    available = [tr.key for tr in traces]
-    rows = {k: v for k, v in rows.items() if v.any()}
-    if not rows:
-        return out
-    keys = list(rows)
-    m = np.vstack([rows[k] for k in keys])
-    change = np.flatnonzero(np.any(m[:, 1:] != m[:, :-1], axis=0)) + 1
-    starts = np.concatenate(([0], change))
-    stops = np.concatenate((change, [t.size]))
-    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    previous: dict[str, Verdict] = {}
-    for i0, i1 in zip(starts, stops, strict=True):
-        col = m[:, i0]
-        if not col.any():
-            continue
-        column = {k: int(v) for k, v in zip(keys, col, strict=True) if v}
-        verdicts = _evaluate(column, available, previous)
-        for v in verdicts:
-            if v.kind in ("L2", "L3"):
-                previous[v.where] = v
-            elif v.kind == "bias/drift":
-                previous[v.where.split(".")[0]] = v
-        t1 = float(t[i1]) if i1 < t.size else float(t[-1]) + dt
-        if out.spans and out.spans[-1].verdicts == verdicts and out.spans[-1].stop_s == t[i0]:
-            out.spans[-1] = VerdictSpan(out.spans[-1].start_s, t1, verdicts)
-        else:
-            out.spans.append(VerdictSpan(float(t[i0]), t1, verdicts))
-    return out
+    iso = Isolator()
+    iso.push(traces)
+    return iso.finish(median_step(traces[0].t) if traces else 0.0)
 
 
 def true_class(fault: Any) -> str:
