@@ -35,9 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from workbench.diag import calibrate, run_diagnosers
+from workbench.diag import calibrate
 from workbench.diag.isolation import COMPONENT_DIAGNOSERS, true_class, verdict_class
-from workbench.diag.sensor import SENSOR_CHECKS, calibrate_sensors, sensor_pass
+from workbench.diag.pipeline import Pipeline
+from workbench.diag.sensor import SENSOR_CHECKS, calibrate_sensors
 from workbench.evaluate.check import score_run
 from workbench.evaluate.metrics import alarm_events
 from workbench.record import Fault, TestRecord
@@ -132,9 +133,8 @@ def calibrated(n: int, duration_s: float, rate_hz: float) -> tuple[Any, Any]:
 
 
 def run_one(record: TestRecord, settings: Any, sensor: Any) -> tuple[list, Any]:
-    traces = run_diagnosers(record, settings, workers=1)
-    checks, verdict = sensor_pass(record, settings, sensor, traces)
-    return [*traces, *checks], verdict
+    analysis = Pipeline(settings, sensor, workers=1).analyse(record)
+    return analysis.traces, analysis.verdict
 
 
 def sensor_false_alarms(traces: Sequence[Any], start_s: float, where: Counter | None = None) -> int:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from workbench.campaign import CampaignInfo, TestEntry, write_campaign_toml
 from workbench.diag.base import Status, Trace
+from workbench.diag.pipeline import Analysis
 from workbench.io import write_test_file
 from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord
 
@@ -128,3 +130,9 @@ def write_campaign(folder: Path, n_tests: int = 2, *, n: int = 4000, ext: str = 
         folder / "campaign.toml",
     )
     return folder
+
+
+def fake_analyse(record: TestRecord, run: Any) -> Analysis:
+    """The analysis a replay writes: :func:`fake_diagnose` under the run's settings (a
+    threshold scale), no sensor checks."""
+    return Analysis(record.meta.test_id, record, fake_diagnose(record, run.settings))

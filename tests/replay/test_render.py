@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from replay_helpers import fake_diagnose, write_campaign
+from replay_helpers import fake_analyse, write_campaign
 
 from workbench.replay.run import SettingsRun, open_source, write_replay
 
@@ -28,7 +28,7 @@ def test_render_replay_saves_a_picture(tmp_path: Path) -> None:
     camp = write_campaign(tmp_path / "camp", n_tests=2)
     rrd = tmp_path / "camp.rrd"
     write_replay(
-        rrd, open_source(camp), [SettingsRun("A", "a.toml", 1.0)], fake_diagnose, active="T02/V2"
+        rrd, open_source(camp), [SettingsRun("A", "a.toml", 1.0)], fake_analyse, active="T02/V2"
     )
     png = tmp_path / "shot.png"
     # the viewer installed with this interpreter (the venv's bin/, activated or not)

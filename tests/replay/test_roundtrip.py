@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from replay_helpers import fake_diagnose, write_campaign
+from replay_helpers import fake_analyse, fake_diagnose, write_campaign
 
 from workbench.replay import layout, logger, readback
 from workbench.replay.run import SettingsRun, open_source, write_replay
@@ -25,7 +25,7 @@ def written(tmp_path_factory: pytest.TempPathFactory):
         SettingsRun("B", "b.toml", 3.0, "hashB", "k = 3"),
     ]
     out = root / "camp.rrd"
-    result = write_replay(out, source, runs, fake_diagnose, units="si")
+    result = write_replay(out, source, runs, fake_analyse, units="si")
     records = {tid: load() for tid, load, _ in source.tests}
     return out, result, records, readback.read_rrd(out)
 
@@ -178,10 +178,10 @@ def test_open_tab_choices(tmp_path: Path) -> None:
     runs = [SettingsRun("A", "a.toml", 1.0)]
     for tab in ("overview", "T01", "T02/V1", "T02/combustion"):
         out = tmp_path / f"{tab.replace('/', '_')}.rrd"
-        write_replay(out, source, runs, fake_diagnose, active=tab)
+        write_replay(out, source, runs, fake_analyse, active=tab)
         assert readback.has_blueprint(out)
     with pytest.raises(WorkbenchError, match="no tab 'V9'"):
-        write_replay(tmp_path / "bad.rrd", source, runs, fake_diagnose, active="T02/V9")
+        write_replay(tmp_path / "bad.rrd", source, runs, fake_analyse, active="T02/V9")
     assert not (tmp_path / "bad.rrd").exists()
 
 
@@ -190,10 +190,10 @@ def test_a_failure_midway_leaves_the_old_file_and_no_temporary(tmp_path: Path) -
     out = tmp_path / "keep.rrd"
     out.write_bytes(b"previous recording")
 
-    def broken(record, settings, sections):  # type: ignore[no-untyped-def]
+    def broken(record, run):  # type: ignore[no-untyped-def]
         if record.meta.test_id == "T02":
             raise RuntimeError("diagnoser crashed")
-        return fake_diagnose(record, settings, sections)
+        return fake_analyse(record, run)
 
     with pytest.raises(RuntimeError, match="crashed"):
         write_replay(out, open_source(camp), [SettingsRun("A", "a", 1.0)], broken)

@@ -45,10 +45,10 @@ def calibrate(
     import workbench
     from workbench.campaign import open_campaign
     from workbench.diag.calibrate import calibrate as calibrate_records
-    from workbench.diag.calibrate import calibrate_campaign
     from workbench.diag.capability import capability, capability_lines, redline_notes
     from workbench.diag.sensor import calibrate_sensors
     from workbench.diag.settings import default_settings, save_settings, settings_hash
+    from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite
     from workbench.sources import calibrated_label
 
@@ -62,10 +62,13 @@ def calibrate(
         base = base.with_general(target_false_alarms=target)
     from workbench.cli import progress
 
-    with progress.work("calibrating on the nominal tests"):
-        settings, ids = calibrate_campaign(campaign, base=base)
     c = open_campaign(campaign)
-    records = [c.load(i) for i in ids]
+    ids = [e.id for e in c.entries if e.nominal is True]
+    if not ids:
+        raise WorkbenchError(campaign, "no test marked nominal = true to calibrate on")
+    with progress.work("calibrating on the nominal tests"):
+        records = [c.load(i) for i in ids]  # read once: calibration, sensors, capability
+        settings = calibrate_records(records, base=base, reference=c.info.reference)
     with progress.work("the sensor checks on the nominal tests"):
         settings = settings.with_sensor(calibrate_sensors(records, settings))
 

@@ -40,7 +40,7 @@ def check(
     annotated fault, 1 otherwise."""
     from workbench.errors import WorkbenchError
     from workbench.evaluate.check import check as run_check
-    from workbench.evaluate.check import format_report, write_check_rrd
+    from workbench.evaluate.check import format_report
     from workbench.io.atomic import refuse_overwrite
 
     check_workers(workers)
@@ -51,11 +51,10 @@ def check(
         refuse_overwrite(rrd, force)
     from workbench.cli import progress, tables
 
-    with progress.work("loading, calibrating CURRENT") as report_progress:
-        report = run_check(campaign, settings, against, workers=workers, scheduler=scheduler)
-        if rrd is not None:
-            report_progress.phase(f"writing {rrd}")
-            write_check_rrd(campaign, report, rrd)
+    with progress.work("loading, calibrating CURRENT"):
+        report = run_check(
+            campaign, settings, against, workers=workers, scheduler=scheduler, rrd=rrd
+        )
     if fmt == "table":
         typer.echo(format_report(report))
     else:

@@ -180,6 +180,10 @@ class Diagnoser(ABC, Generic[S]):
     #: reads which diagnosers must agree on a verdict off this (empty: not used there).
     sees: ClassVar[frozenset[str]] = frozenset()
 
+    #: Whether :meth:`run` computes the per-test facts (``info``); a stream turns it off and
+    #: has :meth:`summarise` compute them once over the whole test.
+    facts: bool = True
+
     def __init__(self, section: str, settings: S, general: General | None = None) -> None:
         self.section = section
         self.settings = settings
@@ -231,4 +235,11 @@ class Diagnoser(ABC, Generic[S]):
 
     @abstractmethod
     def run(self, record: TestRecord) -> Trace:
-        """The whole test in one call; same numbers as calling :meth:`update` on each sample."""
+        """The whole test in one call, or the next block of it (from the current state); same
+        numbers as calling :meth:`update` on each sample."""
+
+    def summarise(self, trace: Trace, record: TestRecord) -> Trace:
+        """``trace`` (the blocks of a streamed test joined) with its per-test facts (``info``)
+        computed over the whole ``record``, as :meth:`run` on the whole test gives them.
+        Default: the facts do not depend on the samples."""
+        return trace

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from workbench.diag.output import summary_rows, traces_columns
-from workbench.diag.run import missing_inputs, needs_text, run_diagnosers
+from workbench.diag.pipeline import Pipeline, missing_inputs, needs_text
 from workbench.diag.settings import Settings, settings_hash
 from workbench.errors import WorkbenchError
 
@@ -37,30 +37,26 @@ class DiagnoseResult:
 
 
 def diagnose_source(source: Source, run: SettingsRun) -> DiagnoseResult:
-    """Run every diagnoser on every test of ``source`` (a campaign folder or a test file,
+    """Run the analysis pipeline (:mod:`workbench.diag.pipeline`: every diagnoser, sensor
+    check and the isolation) on every test of ``source`` (a campaign folder or a test file,
     see :func:`workbench.sources.open_source`) with the settings of ``run``."""
-    from workbench.diag.sensor import sensor_pass, sensor_settings_of
+    from workbench.diag.sensor import sensor_settings_of
 
     settings: Settings = run.settings
     result = DiagnoseResult(settings, run.source, run.digest or settings_hash(settings))
-    campaign = source.campaign
-    sensor = sensor_settings_of(campaign, settings)
-    records = [(t.id, t.file, t.load) for t in source.tests]
-    for test_id, file, load in records:
-        record = load()
-        test_id = record.meta.test_id or test_id
-        traces = run_diagnosers(record, settings)
-        if not traces:
+    pipeline = Pipeline(settings, sensor_settings_of(source.campaign, settings))
+    for test in source.tests:
+        record = test.load()
+        analysis = pipeline.analyse(record, record.meta.test_id or test.id)
+        if not analysis.ran:
             raise WorkbenchError(
-                file,
+                test.file,
                 "no diagnoser can run: no branch has the channels they need "
                 f"({needs_text(settings.diagnosers)}); "
                 "check the names or the campaign's [tags] mapping",
             )
-        result.skipped.append((test_id, missing_inputs(record, settings=settings)))
-        checks, verdict = sensor_pass(record, settings, sensor, traces)
-        traces = [*traces, *checks]
-        result.verdicts.append((test_id, verdict))
-        result.summaries.append((test_id, summary_rows(traces)))
-        result.tables.append(traces_columns(test_id, traces))
+        result.skipped.append((analysis.test_id, missing_inputs(record, settings=settings)))
+        result.verdicts.append((analysis.test_id, analysis.verdict))
+        result.summaries.append((analysis.test_id, summary_rows(analysis.traces)))
+        result.tables.append(traces_columns(analysis.test_id, analysis.traces))
     return result

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import fields
+from dataclasses import fields, replace
 from typing import ClassVar, TypeVar
 
 import numpy as np
@@ -136,7 +136,8 @@ class KernelDiagnoser(Diagnoser[C]):
         inputs = [record[c] if c in record else absent for c in self.channels]
         type(self).run_kernel(self._state, self._prm, record.t, *inputs, out)
         trace = self._trace(record.t, out)
-        trace.info = {**trace.info, **self.reference_info()}
+        if self.facts:
+            trace.info = {**trace.info, **self.reference_info()}
         return trace
 
     def reference_info(self) -> dict[str, float | str]:
@@ -179,7 +180,8 @@ class KernelDiagnoser(Diagnoser[C]):
             "between_test_outside": 1.0 if abs(z) > limit else 0.0,
         }
 
-    def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
+    def _facts(self, t: np.ndarray, status: np.ndarray) -> dict[str, float | str]:
+        """The per-test facts of a run over times ``t`` with sample statuses ``status``."""
         s, g = self.settings, self.general
         # mean rate [Hz] (a median over 150 000 intervals per trace would cost more than PI)
         rate = (t.size - 1) / float(t[-1] - t[0]) if t.size > 1 and t[-1] > t[0] else g.rate_hz
@@ -188,9 +190,17 @@ class KernelDiagnoser(Diagnoser[C]):
         armed_s = armed_seconds(t, g)
         info["armed_s"] = armed_s
         info["expected_false_alarms"] = s.expected_false_alarms(rate, armed_s)
-        status = out[k.OUT_STATUS].astype(np.int8)
         info["n_missing"] = float(np.count_nonzero(status == Status.MISSING))
         info["n_no_root"] = float(np.count_nonzero(status == Status.NO_ROOT))
+        return info
+
+    def summarise(self, trace: Trace, record: TestRecord) -> Trace:
+        info = {**self._facts(trace.t, trace.status), **self.reference_info()}
+        return replace(trace, info=info)
+
+    def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
+        status = out[k.OUT_STATUS].astype(np.int8)
+        info = self._facts(t, status) if self.facts else {}
         measured = (
             branch_channel(self.section, self.measured_signal) if self.measured_signal else None
         )

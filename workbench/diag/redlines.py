@@ -357,12 +357,7 @@ class Redline(Diagnoser[RedlineSettings]):
             self._state, self._prm, self._lo, self._hi, record.t, z, rows, trips, flag, status
         )
         nan = np.full(n, np.nan)
-        info: dict[str, float | str] = {
-            f.name: float(getattr(self.settings, f.name)) for f in fields(self.settings)
-        }
-        info["armed_s"] = armed_seconds(record.t, self.general)
-        raw = x if s.lag_s == 0.0 else op.regressor_series(record, self.section, self._ref, 0.0)
-        info["operating_point"] = self.range_note(record.t, raw)
+        info = self._facts(record, x if s.lag_s == 0.0 else None) if self.facts else {}
         return Trace(
             diagnoser=self.name,
             section=self.section,
@@ -380,6 +375,23 @@ class Redline(Diagnoser[RedlineSettings]):
             extra={f"trip.{s}": trips[j] for j, s in enumerate(self.signals)},
             info=info,
         )
+
+    def _facts(
+        self, record: TestRecord, raw: Mapping[str, np.ndarray] | None = None
+    ) -> dict[str, float | str]:
+        """The per-test facts: the settings, the armed time and where the operating point ran
+        (``raw``: the measured operating point when already computed)."""
+        s = self.settings
+        info: dict[str, float | str] = {f.name: float(getattr(s, f.name)) for f in fields(s)}
+        info["armed_s"] = armed_seconds(record.t, self.general)
+        if raw is None:
+            hold = self._mr_hold_s if s.lag_s == 0.0 else math.inf
+            raw = op.regressor_series(record, self.section, self._ref, 0.0, hold_mr_from_s=hold)
+        info["operating_point"] = self.range_note(record.t, raw)
+        return info
+
+    def summarise(self, trace: Trace, record: TestRecord) -> Trace:
+        return replace(trace, info=self._facts(record))
 
     def range_note(self, t: np.ndarray, x: Mapping[str, np.ndarray]) -> str:
         """One line: whether the armed operating point ``x`` (as measured, not lagged) stays in

@@ -283,18 +283,16 @@ def _check_job(
     job: tuple[str, str, tuple[tuple[SettingsRun, Any], ...]],
 ) -> dict[str, RunOutcome]:
     """One test under every setting (runs on a worker: loads the file itself)."""
-    from workbench import diag
-    from workbench.diag.sensor import sensor_pass
+    from workbench.diag.pipeline import Pipeline
 
     root, test_id, runs = job
     record = open_campaign(root).load(test_id)
-    out = {}
-    for r, sensor in runs:
-        traces = diag.run_diagnosers(record, r.settings)
-        checks, verdict = sensor_pass(record, r.settings, sensor, traces)
-        out[r.label] = score_run([*traces, *checks], verdict, record.meta.faults,
-                                 record.meta.nominal)  # fmt: skip
-    return out
+    return {r.label: _score(Pipeline(r.settings, sensor).analyse(record)) for r, sensor in runs}
+
+
+def _score(analysis: Any) -> RunOutcome:
+    meta = analysis.record.meta
+    return score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal)
 
 
 def check_campaign(
@@ -304,19 +302,52 @@ def check_campaign(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    rrd: Path | None = None,
 ) -> CheckReport:
-    """Re-run every test of ``campaign`` under ``new`` and ``current``."""
+    """Re-run every test of ``campaign`` under ``new`` and ``current``; with ``rrd``, the
+    same analyses are also written side by side into that recording (NEW as ``A``, CURRENT
+    as ``B``), in this process, each test analysed once."""
     from workbench.diag.sensor import sensor_settings_of
 
     root = str(campaign.root.resolve())
     runs = tuple((s, sensor_settings_of(campaign, s.settings)) for s in (new, current))
-    jobs = [(root, e.id, runs) for e in campaign.entries]
-    outcomes = run_jobs(_check_job, jobs, workers=workers, scheduler=scheduler)
+    if rrd is None:
+        jobs = [(root, e.id, runs) for e in campaign.entries]
+        outcomes = run_jobs(_check_job, jobs, workers=workers, scheduler=scheduler)
+    else:
+        outcomes = _check_and_record(campaign, runs, rrd)
     tests = []
     for e, res in zip(campaign.entries, outcomes, strict=True):
         meta = e.meta(campaign.name)
         tests.append(TestCheck(e.id, e.nominal, meta.faults, dict(res)))
     return CheckReport(campaign.name, new, current, tests)
+
+
+def _check_and_record(
+    campaign: Campaign, runs: tuple[tuple[SettingsRun, Any], ...], output: Path
+) -> list[dict[str, RunOutcome]]:
+    """Every test's analyses under both settings, scored and written by the replay engine
+    (:func:`workbench.replay.run.write_replay`) as they are made."""
+    from dataclasses import replace
+
+    from workbench.diag.pipeline import Analysis, Pipeline
+    from workbench.record import TestRecord
+    from workbench.replay.run import open_source, write_replay
+
+    shown = [replace(s, label=label, source=f"{s.label}: {s.source}")
+             for label, (s, _) in zip(("A", "B"), runs, strict=True)]  # fmt: skip
+    pipelines = {label.label: (s.label, Pipeline(s.settings, sensor))
+                 for label, (s, sensor) in zip(shown, runs, strict=True)}  # fmt: skip
+    scored: dict[str, dict[str, RunOutcome]] = {}
+
+    def analyse(record: TestRecord, run: SettingsRun) -> Analysis:
+        label, pipeline = pipelines[run.label]
+        analysis = pipeline.analyse(record)
+        scored.setdefault(record.meta.test_id, {})[label] = _score(analysis)
+        return analysis
+
+    write_replay(output, open_source(campaign.root), shown, analyse)
+    return [scored[e.id] for e in campaign.entries]
 
 
 # --- text report -----------------------------------------------------------------------------
@@ -412,8 +443,10 @@ def check(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    rrd: Path | None = None,
 ) -> CheckReport:
-    """The library side of ``workbench check``: open, resolve both settings, run."""
+    """The library side of ``workbench check``: open, resolve both settings, run (and write
+    the recording ``rrd``)."""
     from workbench.sources import settings_from_file, settings_of_source
 
     campaign = open_campaign(campaign_dir)
@@ -422,20 +455,4 @@ def check(
     new = settings_from_file("NEW", new_settings)
     current = (settings_from_file("CURRENT", against) if against is not None
                else settings_of_source("CURRENT", campaign))  # fmt: skip
-    return check_campaign(campaign, new, current, workers=workers, scheduler=scheduler)
-
-
-def write_check_rrd(campaign_dir: str | Path, report: CheckReport, output: Path) -> Path:
-    """Both settings side by side in one recording (NEW as ``A``, CURRENT as ``B``), written
-    by the replay engine (:func:`workbench.replay.run.write_replay`)."""
-    from dataclasses import replace
-
-    from workbench.replay import settings as replay_settings
-    from workbench.replay.run import open_source, write_replay
-
-    runs = [
-        replace(s, label=label, source=f"{s.label}: {s.source}")
-        for label, s in (("A", report.new), ("B", report.current))
-    ]
-    write_replay(output, open_source(campaign_dir), runs, replay_settings.diagnose)
-    return output
+    return check_campaign(campaign, new, current, workers=workers, scheduler=scheduler, rrd=rrd)

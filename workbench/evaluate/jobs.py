@@ -31,7 +31,6 @@ from workbench.evaluate.metrics import (
 )
 from workbench.evaluate.report import (
     ANY_SECTION,
-    DIAGNOSERS,
     NOMINAL_CLASS,
     VERDICT_ROWS,
     scored_section,
@@ -79,27 +78,6 @@ class JobOutput:
     tradeoff: list[dict[str, Any]]
     cpu_s: float = 0.0  # CPU time the job took in its process [s] (not part of the results)
     errors: tuple[str, ...] = ()  # diagnosers that raised on this test (not scored)
-
-
-def _diagnose(record: TestRecord, settings: Any) -> tuple[list[Any], list[str]]:
-    """Every diagnoser's traces; when one raises (a degenerate calibration, e.g. a zero noise
-    sigma on held samples), the others still run and the failure is reported, not scored."""
-    from workbench.channels import SECTIONS
-    from workbench.diag import run_diagnosers
-
-    try:
-        return run_diagnosers(record, settings), []
-    except ArithmeticError:
-        pass
-    traces: list[Any] = []
-    errors: list[str] = []
-    for name in DIAGNOSERS:
-        for section in SECTIONS:
-            try:
-                traces += run_diagnosers(record, settings, sections=[section], diagnosers=[name])
-            except ArithmeticError as e:
-                errors.append(f"{name}/{section}: {type(e).__name__}: {e}")
-    return traces, errors
 
 
 def simulate_job(job: Job) -> TestRecord:
@@ -185,23 +163,20 @@ def score_traces(
 VERDICT = VERDICT_ROWS
 
 
-def verdict_row(
-    record: TestRecord, traces: Sequence[Any], job: Job, setting: str, settings: Any,
-    sensor: Any = None,
-) -> dict[str, Any]:  # fmt: skip
-    """The isolation row of one test under one setting: the sensor checks and the isolation of
-    every flag (:func:`workbench.diag.sensor.sensor_pass`), scored as ``check`` scores them
+def verdict_row(analysis: Any, job: Job, setting: str) -> dict[str, Any]:
+    """The isolation row of one test under one setting: the analysis's sensor checks and
+    verdict (:class:`workbench.diag.pipeline.Analysis`), scored as ``check`` scores them
     (:func:`workbench.evaluate.check.score_run`: a detection only on the faulted branch or
     channel). ``true_class`` and ``verdict`` are the isolation matrix's row and column (the
     verdict held longest after the onset); ``flagged`` = detected, ``isolated`` = the verdict
     names the class and place; on a nominal run ``fa_firing`` counts the sensor checks' alarm
     events (dropouts excepted) in the steady state."""
     from workbench.diag.isolation import true_class, verdict_class
-    from workbench.diag.sensor import SENSOR_CHECKS, default_sensor_settings, sensor_pass
+    from workbench.diag.sensor import SENSOR_CHECKS
     from workbench.evaluate.check import score_run
 
-    sensor = default_sensor_settings(settings) if sensor is None else sensor
-    checks, verdict = sensor_pass(record, settings, sensor, traces)
+    record, traces = analysis.record, analysis.diagnosers
+    checks, verdict = analysis.checks, analysis.verdict
     t = record.t
     fault = job.fault
     steady = _steady_window(job.config)
@@ -287,8 +262,9 @@ def _tradeoff_rows(
 
 
 def run_job(inp: JobInput) -> JobOutput:
-    """Simulate, check the truth, diagnose under every setting and score (one Dask task)."""
-    from workbench.diag import run_diagnosers
+    """Simulate, check the truth, analyse under every setting and score (one Dask task)."""
+    from workbench.diag.pipeline import Pipeline
+    from workbench.diag.sensor import default_sensor_settings
 
     errors: list[str] = []
     cpu0_s = time.process_time()
@@ -305,11 +281,13 @@ def run_job(inp: JobInput) -> JobOutput:
     rows: list[dict[str, Any]] = []
     tradeoff: list[dict[str, Any]] = []
     for name, settings in inp.settings.items():
-        traces, failed = _diagnose(record, settings)
-        errors += [f"{job.config.profile} {job.test_id} ({name}) {e}" for e in failed]
-        rows += score_traces(traces, record.t, job, windows, name)
         sensor = (inp.sensor or {}).get(name)
-        rows.append(verdict_row(record, traces, job, name, settings, sensor))
+        sensor = default_sensor_settings(settings) if sensor is None else sensor
+        analysis = Pipeline(settings, sensor).analyse(record)
+        traces = analysis.diagnosers
+        errors += [f"{job.config.profile} {job.test_id} ({name}) {e}" for e in analysis.errors]
+        rows += score_traces(traces, record.t, job, windows, name)
+        rows.append(verdict_row(analysis, job, name))
         if name != inp.tradeoff_setting or not inp.threshold_scales:
             continue
         # Re-deciding on the recorded sums is exact when it reproduces the kernel's own flags;
@@ -318,8 +296,8 @@ def run_job(inp: JobInput) -> JobOutput:
                     if _has_cusum(tr))  # fmt: skip
         for scale in inp.threshold_scales:
             scaled = (_scaled_traces(traces, scale) if exact else
-                      [tr for tr in run_diagnosers(record, scaled_settings(settings, scale))
-                       if _has_cusum(tr)])  # fmt: skip
+                      [tr for tr in Pipeline(scaled_settings(settings, scale)).analyse(record)
+                       .diagnosers if _has_cusum(tr)])  # fmt: skip
             tradeoff += _tradeoff_rows(scaled, record.t, job, windows, scale)
     return JobOutput(rows, tradeoff, time.process_time() - cpu0_s, tuple(errors))
 

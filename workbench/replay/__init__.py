@@ -3,7 +3,7 @@
 Public API (imported lazily, so that ``import workbench`` does not load Rerun)::
 
     result = replay(path, settings_files=(), output=None, force=False)   # the command
-    write_replay(output, source, runs, diagnose)                         # the writer
+    write_replay(output, source, runs, analyse)                          # the writer
     read_rrd(path), read_properties(path)                                # read-back
 
 See ``docs/replay.md`` for the entity layout, timelines and blueprint.

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,12 +27,16 @@ from workbench.replay import blueprint as bp
 from workbench.replay import layout, logger, properties, sensor_lanes
 from workbench.replay.display import UnitMode, Units
 from workbench.replay.ranges import operating_range, steady_window
-from workbench.replay.sensor_lanes import SensorPass
 from workbench.sources import SettingsRun
 from workbench.vocabulary import alarm_events, fault_text, nominal_text
 
+if TYPE_CHECKING:
+    from workbench.diag.pipeline import Analysis
+
 __all__ = [
     "APPLICATION_ID",
+    "Analyse",
+    "analyser",
     "SettingsRun",
     "TraceSummary",
     "TestAlarms",
@@ -47,8 +51,8 @@ __all__ = [
 #: Blueprints bind to the application id: keep it fixed.
 APPLICATION_ID = "mascotte_workbench"
 
-#: ``diagnose(record, settings, sections)``: every diagnoser's trace on each of ``sections``.
-Diagnose = Callable[[TestRecord, Any, Sequence[str]], Sequence[Trace]]
+#: ``analyse(record, run)``: the test's analysis under one settings run.
+Analyse = Callable[[TestRecord, SettingsRun], "Analysis"]
 
 
 @dataclass(frozen=True)
@@ -261,18 +265,18 @@ def write_replay(
     output: Path,
     source: ReplaySource,
     runs: Sequence[SettingsRun],
-    diagnose: Diagnose,
+    analyse: Analyse,
     *,
     precision: logger.Precision = "float32",
     progress: Callable[[Iterator[int], int], Iterator[int]] | None = None,
     active: str | None = None,
     units: UnitMode = "display",
-    sensor: SensorPass | None = None,
 ) -> ReplayResult:
     """Log every test of ``source`` with every settings run into ``output`` (atomically), in
-    display units (bar, °C, kg/s, c in % of its reference) or ``units="si"``. ``sensor`` runs
-    the sensor checks and the isolation of each test (lanes of
-    :mod:`workbench.replay.sensor_lanes`); None leaves them out."""
+    display units (bar, °C, kg/s, c in % of its reference) or ``units="si"``. ``analyse``
+    gives each test's analysis under each run (:meth:`workbench.diag.pipeline.Pipeline.analyse`;
+    the replay computes nothing itself); its sensor checks and verdicts, when it has them,
+    become the lanes of :mod:`workbench.replay.sensor_lanes`."""
     import rerun as rr
 
     shown = Units(units)
@@ -314,11 +318,10 @@ def write_replay(
                 extra_test: list[str] = []
                 extra_branch: dict[str, list[str]] = {}
                 for r in runs:
-                    traces: list[Trace] = []
+                    analysis = analyse(record, r)
+                    traces: list[Trace] = list(analysis.diagnosers)
                     for section in _sections_of(record):
-                        # one branch at a time: Rerun encodes and compresses a branch's chunks in
-                        # its own threads while the next branch is diagnosed
-                        mine = list(diagnose(record, r.settings, [section]))
+                        mine = [tr for tr in traces if tr.section == section]
                         entities += logger.log_section(
                             rec,
                             mine,
@@ -338,15 +341,13 @@ def write_replay(
                                     tag[r.label] and f"{r.label} {r.name}",
                                 )
                             )
-                        traces += mine
                     by_label[r.label] = traces
-                    if sensor is not None:
-                        checks, verdict = sensor(record, r.settings, traces)
+                    if analysis.verdict is not None:
                         logged, test_lane, branch_lanes = sensor_lanes.log_sensor_lanes(
                             rec,
                             record,
-                            checks,
-                            verdict,
+                            analysis.checks,
+                            analysis.verdict,
                             _sections_of(record),
                             r.label,
                             tag[r.label] and f"{r.label} {r.name}",
@@ -358,7 +359,7 @@ def write_replay(
                             # the test's verdict in every tab: a fault elsewhere shows too
                             more = [test_lane, *lanes] if test_lane else list(lanes)
                             extra_branch.setdefault(sec, []).extend(more)
-                        summary.verdicts[r.label] = verdict.lines()
+                        summary.verdicts[r.label] = analysis.verdict.lines()
                     entities.append(logger.log_events(rec, traces, record.meta.test_id, r.label))
                     entities.append(
                         logger.log_alarm_lane(
@@ -411,7 +412,6 @@ def replay(
     units: UnitMode = "display",
 ) -> ReplayResult:
     """The whole command: open, resolve settings, refuse to clobber, write."""
-    from workbench.replay import settings as wsettings
     from workbench.sources import settings_runs
 
     if len(settings_files) > 2:
@@ -429,10 +429,28 @@ def replay(
         out,
         source,
         runs,
-        wsettings.diagnose,
+        analyser(source.campaign, runs),
         precision=precision,
         progress=progress,
         active=active,
         units=units,
-        sensor=sensor_lanes.sensor_runner(source.campaign),
     )
+
+
+def analyser(campaign: Campaign | None, runs: Sequence[SettingsRun]) -> Analyse:
+    """The analysis of a replay: for each settings run, the pipeline with its sensor checks
+    (the settings' ``[sensor]`` tables, else calibrated on ``campaign``'s nominal tests, else
+    the a-priori ones)."""
+    from workbench.diag.pipeline import Pipeline
+    from workbench.diag.sensor import sensor_settings_of
+
+    pipelines: dict[str, Pipeline] = {}
+
+    def analyse(record: TestRecord, run: SettingsRun) -> Analysis:
+        if run.label not in pipelines:  # on first use: after the output is checked
+            pipelines[run.label] = Pipeline(
+                run.settings, sensor_settings_of(campaign, run.settings)
+            )
+        return pipelines[run.label].analyse(record)
+
+    return analyse

@@ -17,9 +17,9 @@ nominal branch keeps its tab short. The branch lanes join the tab's flags view t
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,12 +31,9 @@ from workbench.replay import layout, logger
 if TYPE_CHECKING:
     import rerun as rr
 
-    from workbench.campaign import Campaign
     from workbench.diag.isolation import TestVerdict
 
 __all__ = [
-    "SensorPass",
-    "sensor_runner",
     "verdict_path",
     "branch_verdict_path",
     "sensor_path",
@@ -48,8 +45,6 @@ __all__ = [
     "with_lanes",
 ]
 
-#: ``sensor_pass(record, settings, traces)``: the sensor checks' traces and the test's verdict.
-SensorPass = Callable[[TestRecord, Any, Sequence[Trace]], tuple[list[Trace], "TestVerdict"]]
 
 _NONE = "none"
 _OK = "ok"
@@ -73,23 +68,6 @@ def sensor_path(test_id: str, label: str, section: str) -> str:
 
 def gaps_path(test_id: str, label: str, section: str) -> str:
     return f"{layout.section_diag_path(test_id, label, section)}/gaps"
-
-
-def sensor_runner(campaign: Campaign | None) -> SensorPass:
-    """The sensor pass of a replay, once per settings run: the settings' ``[sensor]`` tables
-    when they carry them, else the checks calibrated on ``campaign``'s nominal tests, else the
-    a-priori sensor settings."""
-    from workbench.diag.sensor import sensor_pass, sensor_settings_of
-
-    cache: dict[int, Any] = {}
-
-    def run(record: TestRecord, settings: Any, traces: Sequence[Trace]) -> tuple[list[Trace], Any]:
-        key = id(settings)
-        if key not in cache:
-            cache[key] = sensor_settings_of(campaign, settings)
-        return sensor_pass(record, settings, cache[key], traces)
-
-    return run
 
 
 def with_lanes(

@@ -9,6 +9,8 @@ Public API::
 
     sensor = calibrate_sensors(nominal_records, settings)   # or default_sensor_settings
     traces = run_sensor_checks(record, settings, sensor)    # list[Trace]
+    # every command runs them through the pipeline (workbench.diag.pipeline), after the
+    # diagnosers and before the isolation
     SENSOR_CHECKS                                           # name -> class
 
 The check modules sit below the diagnoser registry (which lists them), the calibration and
@@ -19,7 +21,7 @@ settings.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +29,6 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from workbench.campaign import Campaign
     from workbench.diag.base import Trace
-    from workbench.diag.isolation import TestVerdict
     from workbench.diag.sensor.base import SensorCheck
     from workbench.diag.sensor.calibrate import calibrate_sensors, default_sensor_settings
     from workbench.diag.sensor.dropout import gaps
@@ -53,7 +54,6 @@ __all__ = [
     "default_sensor_settings",
     "gaps",
     "run_sensor_checks",
-    "sensor_pass",
     "sensor_settings_for",
     "sensor_settings_of",
 ]
@@ -139,14 +139,3 @@ def sensor_settings_of(campaign: Campaign | None, settings: Settings) -> SensorS
     print(f"sensor checks: calibrated on {len(ids)} nominal test(s) of {campaign.name} "
           "(the settings carry no [sensor] tables)", file=sys.stderr)  # fmt: skip
     return calibrate_sensors([campaign.load(i) for i in ids], settings)
-
-
-def sensor_pass(
-    record: TestRecord, settings: Settings, sensor: SensorSettings, traces: Sequence[Trace]
-) -> tuple[list[Trace], TestVerdict]:
-    """The sensor checks of ``record`` and the isolation of all flags (the diagnosers'
-    ``traces`` and the checks'): ``(check traces, verdict)``."""
-    from workbench.diag.isolation import isolate
-
-    checks = run_sensor_checks(record, settings, sensor)
-    return checks, isolate([*traces, *checks])

@@ -7,6 +7,8 @@ raises or clears a component flag: the diagnosers skip a missing sample (``Statu
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numba import njit
 
@@ -77,12 +79,16 @@ class DropoutCheck(ChannelCheck):
 
     def run(self, record: TestRecord) -> Trace:
         self._prm = np.array([1.0 if c in record else 0.0 for c in self.channels])
-        tr = super().run(record)
+        trace = super().run(record)
+        return self.summarise(trace, record) if self.facts else trace
+
+    def summarise(self, trace: Trace, record: TestRecord) -> Trace:
+        """The gaps of each channel over the whole test: count, lost time, longest [s]."""
         info: dict[str, float | str] = {}
         for s in self.signals:
-            g = gaps(tr.t, tr.extra[f"flag.{s}"])
+            g = gaps(trace.t, trace.extra[f"flag.{s}"])
             if g:
                 info[f"gaps.{s}"] = float(len(g))
                 info[f"gap_s.{s}"] = float(sum(d for _, d in g))
                 info[f"longest_gap_s.{s}"] = float(max(d for _, d in g))
-        return Trace(**{**tr.__dict__, "info": info})
+        return replace(trace, info=info)

@@ -1,0 +1,117 @@
+"""The analysis pipeline: the whole test in one call equals the same test streamed block by
+block (every diagnoser, every sensor check, the per-test facts, the verdicts), the stages
+are the registries', and what cannot run is stated."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from workbench.diag import calibrate
+from workbench.diag.base import Trace
+from workbench.diag.pipeline import STAGES, Pipeline
+from workbench.diag.registry import SENSOR_REGISTRY, default_names
+from workbench.diag.sensor import calibrate_sensors
+from workbench.record import Fault, OperatingPoint, TestRecord
+from workbench.sim import SimSpec, simulate
+from workbench.sim.profile import ThrottleStep
+
+RATE = 200.0
+_ARRAYS = [f.name for f in fields(Trace) if f.name not in ("extra", "info")]
+
+
+@pytest.fixture(scope="module")
+def tuned() -> tuple[Pipeline, TestRecord, TestRecord]:
+    """A pipeline calibrated on two nominal tests; a test with an L3 leak and a stuck
+    sensor, and a nominal test with a throttle step (which re-arms the relations)."""
+    nominal = [simulate(SimSpec(f"N{i}", 24.0, RATE, seed=40 + i)).record for i in range(2)]
+    settings = calibrate(nominal)
+    pipeline = Pipeline(settings, calibrate_sensors(nominal, settings))
+    faults = (Fault("L3", "V2", 12.0, 0.01, 0.5), Fault("stuck", "V1", 6.0, channel="V1.P2"))
+    faulty = simulate(SimSpec("F1", 24.0, RATE, seed=50, faults=faults)).record
+    throttle = ThrottleStep(12.0, OperatingPoint(36.0, 4.5))
+    throttled = simulate(SimSpec("S1", 24.0, RATE, seed=51, throttle=throttle)).record
+    return pipeline, faulty, throttled
+
+
+def _same(a: Trace, b: Trace) -> None:
+    assert a.key == b.key
+    for name in _ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        if isinstance(x, np.ndarray):
+            assert np.array_equal(x, y, equal_nan=True), (a.key, name)
+        else:
+            assert x == y or (x != x and y != y), (a.key, name)
+    assert a.extra.keys() == b.extra.keys()
+    for k in a.extra:
+        assert np.array_equal(a.extra[k], b.extra[k], equal_nan=True), (a.key, k)
+    assert a.info.keys() == b.info.keys(), a.key
+    for k, v in a.info.items():
+        assert v == b.info[k] or (v != v and b.info[k] != b.info[k]), (a.key, k)
+
+
+@pytest.mark.parametrize("which", ["faulty", "throttled"])
+@pytest.mark.parametrize("block", [5, 37, 1000])
+def test_streaming_equals_batch_for_the_whole_pipeline(tuned, which: str, block: int) -> None:
+    pipeline, faulty, throttled = tuned
+    rec = faulty if which == "faulty" else throttled
+    if block == 5:  # small blocks over a stretch that holds the onsets and the step
+        rec = rec.slice_time(float(rec.t[0]), 14.0)
+    batch = pipeline.analyse(rec)
+    stream = pipeline.stream(rec.channels, end_s=float(rec.t[-1]), meta=rec)
+    changes = []
+    for i in range(0, rec.n_samples, block):
+        changes += stream.push(rec.t[i : i + block], rec.data[:, i : i + block]).changes
+    streamed = stream.finish()
+    assert [t.key for t in batch.traces] == [t.key for t in streamed.traces]
+    for a, b in zip(batch.traces, streamed.traces, strict=True):
+        _same(a, b)
+    assert batch.verdict is not None and streamed.verdict is not None
+    assert batch.verdict.spans == streamed.verdict.spans
+    assert batch.verdict.gaps == streamed.verdict.gaps
+    assert batch.verdict.spikes == streamed.verdict.spikes
+    # the changes announced live are the spans' starts
+    starts = [c[0] for c in changes if c[1]]
+    assert starts == [s.start_s for s in streamed.verdict.spans]
+
+
+def test_the_faulty_test_is_flagged_and_isolated(tuned) -> None:
+    pipeline, faulty, _ = tuned
+    a = pipeline.analyse(faulty)
+    assert a.ran and not a.not_run
+    assert a.verdict is not None
+    texts = " ".join(s.text for s in a.verdict.spans)
+    assert "V1.P2 stuck" in texts
+    assert "L3 leak, V2" in texts
+
+
+def test_the_throttle_step_re_arms_the_relations_at_the_new_point(tuned) -> None:
+    pipeline, _, throttled = tuned
+    a = pipeline.analyse(throttled)
+    steps = {tr.info.get("throttle_steps") for tr in a.checks if tr.diagnoser == "orifice"}
+    assert len(steps) == 1 and next(iter(steps))  # one step, seen alike by every relation
+    assert not any(tr.flag.any() for tr in a.checks if tr.diagnoser == "orifice")
+
+
+def test_every_registered_diagnoser_and_check_runs_or_says_why(tuned) -> None:
+    pipeline, faulty, _ = tuned
+    assert STAGES[0] == "read" and STAGES[-1] == "isolation"
+    keep = [c for c in faulty.channels if c != "V2.T_wall"]
+    rec = TestRecord(faulty.t, np.vstack([faulty[c] for c in keep]), keep, faulty.meta)
+    a = pipeline.analyse(rec)
+    ran = {tr.key for tr in a.traces}
+    for name in (*default_names(), *SENSOR_REGISTRY):
+        for sec in ("M", "V1", "V2", "V3", "T"):
+            key = f"{name}/{sec}"
+            assert (key in ran) != (key in a.not_run), key
+    assert a.not_run["KF-T/V2"] == "missing V2.T_wall"
+    assert a.not_run["wall/V2"] == "missing V2.T_wall"
+    assert "KF-T/V1" in ran  # the other branches still run
+
+
+def test_no_sensor_settings_runs_the_diagnosers_alone(tuned) -> None:
+    pipeline, faulty, _ = tuned
+    a = Pipeline(pipeline.settings).analyse(faulty)
+    assert a.diagnosers and not a.checks and a.verdict is None

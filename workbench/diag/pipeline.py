@@ -1,0 +1,375 @@
+"""The analysis pipeline: one ordered list of stages that every command runs, on a whole test
+(:meth:`Pipeline.analyse`) or block by block as samples arrive (:meth:`Pipeline.stream`),
+with the same numbers either way.
+
+Stages, in order (:data:`STAGES`):
+
+1. **read**: the source's loader (tags, units, alignment on ignition) gives a
+   :class:`~workbench.record.TestRecord`, or the live feed gives blocks of samples;
+2. **diagnosers**: every diagnoser of :data:`~workbench.diag.registry.REGISTRY` the settings
+   enable, on every branch whose channels are present;
+3. **sensor checks**: every check of :data:`~workbench.diag.registry.SENSOR_REGISTRY` on
+   every branch it can run on (the relations share one throttle-step detector);
+4. **isolation**: the verdicts from every flag (:class:`~workbench.diag.isolation.Isolator`).
+
+What could not run is stated, never dropped: :attr:`Analysis.not_run` maps each
+``"<diagnoser>/<branch>"`` to why (``missing V2.T_wall``, or the error of a degenerate
+calibration). A stage added later (screening of the samples, the rebuilding of a failed
+sensor) is one more entry here, and every command, batch and live, gets it.
+
+Both forms drive the same objects: :meth:`Pipeline.analyse` is the stream fed the whole test
+as one block, so a stream fed any split of the test gives the same traces, the same
+per-test facts (``info``) and the same verdicts; ``tests/diag/test_pipeline.py`` checks it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Container, Iterable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from workbench.channels import SECTIONS, branch_channel
+from workbench.diag.base import Diagnoser, Trace
+from workbench.diag.isolation import Isolator, TestVerdict, Verdict, median_step
+from workbench.diag.registry import REGISTRY, SENSOR_REGISTRY, default_names
+from workbench.errors import WorkbenchError
+from workbench.record import TestRecord
+
+if TYPE_CHECKING:
+    from workbench.diag.sensor.settings import SensorSettings
+    from workbench.diag.settings import Settings
+
+__all__ = [
+    "STAGES",
+    "Analysis",
+    "BlockResult",
+    "Pipeline",
+    "Stream",
+    "missing_inputs",
+    "needs_text",
+]
+
+#: Blocks of at least this many samples run their diagnosers and checks in threads.
+THREADS_FROM_SAMPLES = 20_000
+
+#: The stages of an analysis, in the order they run (module docstring).
+STAGES: tuple[str, ...] = ("read", "diagnosers", "sensor checks", "isolation")
+
+
+@dataclass
+class Analysis:
+    """One test through the pipeline: the diagnosers' and the sensor checks' traces, the
+    isolation verdicts (``None`` when the pipeline runs no sensor checks), and what did not
+    run on which branch and why."""
+
+    test_id: str
+    record: TestRecord
+    diagnosers: list[Trace]
+    checks: list[Trace] = field(default_factory=list)
+    verdict: TestVerdict | None = None
+    not_run: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def traces(self) -> list[Trace]:
+        """Every trace: the diagnosers', then the sensor checks'."""
+        return [*self.diagnosers, *self.checks]
+
+    @property
+    def ran(self) -> bool:
+        """True when at least one diagnoser ran (a test nothing ran on has no alarm count)."""
+        return bool(self.diagnosers)
+
+    @property
+    def errors(self) -> list[str]:
+        """``"<key>: <error>"`` of the diagnosers that raised on this test (not scored)."""
+        return [f"{k}: {why.removeprefix('failed: ')}" for k, why in self.not_run.items()
+                if why.startswith("failed")]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class BlockResult:
+    """What one block of samples gave: every trace over the block, and the verdict changes
+    (``(test time [s], verdicts in force)``, empty tuple: nothing in force)."""
+
+    traces: list[Trace]
+    changes: list[tuple[float, tuple[Verdict, ...]]]
+
+
+@dataclass(frozen=True)
+class Pipeline:
+    """The stages with their settings. ``sensor`` None: the diagnosers only (no sensor
+    checks, no isolation: calibration and threshold sweeps). ``workers``: threads for the
+    batch form (default one per core; the compiled kernels release the GIL)."""
+
+    settings: Settings
+    sensor: SensorSettings | None = None
+    sections: tuple[str, ...] | None = None
+    diagnosers: tuple[str, ...] | None = None
+    workers: int | None = None
+    #: re-raise a diagnoser's error instead of stating it in ``not_run``
+    strict: bool = False
+
+    def analyse(self, record: TestRecord, test_id: str | None = None) -> Analysis:
+        """The whole test in one block."""
+        end = float(record.t[-1]) if record.n_samples else None
+        stream = self.stream(record.channels, end_s=end, test_id=test_id, meta=record)
+        stream.push_record(record)
+        return stream.finish()
+
+    def stream(
+        self,
+        channels: Sequence[str],
+        *,
+        end_s: float | None = None,
+        test_id: str | None = None,
+        meta: TestRecord | None = None,
+    ) -> Stream:
+        """A stream over ``channels``: :meth:`Stream.push` blocks of samples in time order.
+        ``end_s``: the test's last sample time when known (an archived test: the arming
+        window ends ``end_margin_s`` before it, as in :meth:`analyse`)."""
+        return Stream(self, tuple(channels), end_s, test_id, meta)
+
+
+def unknown_diagnoser(name: str) -> WorkbenchError:
+    return WorkbenchError(None, f"unknown diagnoser {name!r} (known: {', '.join(REGISTRY)})")
+
+
+def _requested(
+    sections: Iterable[str] | None, diagnosers: Iterable[str] | None, settings: Settings | None
+) -> tuple[list[str], list[str]]:
+    if diagnosers is not None:
+        names = list(diagnosers)
+    else:
+        names = list(settings.diagnosers if settings is not None else default_names())
+    secs = list(SECTIONS) if sections is None else list(sections)
+    for name in names:
+        if name not in REGISTRY:
+            raise unknown_diagnoser(name)
+    for sec in secs:
+        if sec not in SECTIONS:
+            raise WorkbenchError(None, f"unknown section {sec!r} (known: {', '.join(SECTIONS)})")
+    return names, secs
+
+
+def needs_text(names: Iterable[str] | None = None) -> str:
+    """The channels each diagnoser needs, for messages: ``"PI: <branch>.Q, .P1, .P2; ..."``."""
+    chosen = default_names() if names is None else tuple(names)
+    parts = [
+        f"{n}: {branch_channel('<branch>', REGISTRY[n].signals[0])}"
+        + "".join(f", .{sig}" for sig in REGISTRY[n].signals[1:])
+        for n in chosen
+    ]
+    return "; ".join(parts)
+
+
+def missing_inputs(
+    record: Container[str],
+    sections: Iterable[str] | None = None,
+    diagnosers: Iterable[str] | None = None,
+    settings: Settings | None = None,
+) -> dict[str, tuple[str, ...]]:
+    """``"<diagnoser>/<section>"`` -> the channels it needs that ``record`` lacks: the
+    diagnosers :func:`run_diagnosers` skips on this record (default: the diagnosers
+    ``settings`` enables, or the default set)."""
+    names, secs = _requested(sections, diagnosers, settings)
+    out = {}
+    for name in names:
+        for sec in secs:
+            lacking = REGISTRY[name].lacking(sec, record)
+            if lacking:
+                out[f"{name}/{sec}"] = lacking
+    return out
+
+
+def _build(
+    pipeline: Pipeline, channels: Sequence[str], end_s: float | None
+) -> tuple[list[Diagnoser[Any]], list[Diagnoser[Any]], dict[str, str]]:
+    """The diagnosers and the sensor checks that can run on ``channels``, and why the
+    others cannot."""
+    settings = pipeline.settings
+    present = frozenset(channels)
+    general = settings.general if end_s is None else settings.general.for_record(end_s)
+    names, secs = _requested(pipeline.sections, pipeline.diagnosers, settings)
+    not_run: dict[str, str] = {}
+    for key, lacking in missing_inputs(present, secs, names, settings).items():
+        not_run[key] = "missing " + ", ".join(lacking)
+    diags: list[Diagnoser[Any]] = [
+        REGISTRY[n](s, settings.get(n, s), general)
+        for n in names
+        for s in secs
+        if f"{n}/{s}" not in not_run
+    ]
+    checks: list[Diagnoser[Any]] = []
+    if pipeline.sensor is not None:
+        for name, cls in SENSOR_REGISTRY.items():
+            for sec in secs if pipeline.sections is not None else SECTIONS:
+                check = cls(sec, pipeline.sensor, general)
+                if check.available(present):  # type: ignore[attr-defined]
+                    checks.append(check)
+                else:
+                    lacking = cls.lacking(sec, present)
+                    not_run[f"{name}/{sec}"] = "missing " + ", ".join(lacking)
+    return diags, checks, not_run
+
+
+class Stream:
+    """One test through the pipeline, block by block (:meth:`Pipeline.stream`)."""
+
+    def __init__(
+        self,
+        pipeline: Pipeline,
+        channels: tuple[str, ...],
+        end_s: float | None,
+        test_id: str | None,
+        meta: TestRecord | None,
+    ) -> None:
+        from workbench.diag.sensor.relation import PC_CHANNEL, RelationCheck, ThrottleDetector
+
+        self.pipeline = pipeline
+        self.channels = channels
+        self._meta = meta.meta if meta is not None else None
+        self.test_id = test_id or (self._meta.test_id if self._meta is not None else "")
+        self._diags, self._checks, self.not_run = _build(pipeline, channels, end_s)
+        for unit in (*self._diags, *self._checks):
+            unit.facts = False  # computed once over the whole test by finish()
+        self._relations = [c for c in self._checks if isinstance(c, RelationCheck)]
+        self._pc = PC_CHANNEL if PC_CHANNEL in channels else None
+        step_pa = pipeline.sensor.general.throttle_step_pa if pipeline.sensor else 0.0
+        self._throttle = ThrottleDetector(step_pa)
+        self._isolator = Isolator() if pipeline.sensor is not None else None
+        self._blocks: list[TestRecord] = []
+        self._diag_blocks: list[list[Trace]] = [[] for _ in self._diags]
+        self._check_blocks: list[list[Trace]] = [[] for _ in self._checks]
+        self._failed: dict[int, str] = {}
+
+    @property
+    def verdicts(self) -> tuple[Verdict, ...]:
+        """The verdicts in force at the last sample pushed."""
+        return self._isolator.current if self._isolator is not None else ()
+
+    def push(self, t: np.ndarray, values: Mapping[str, np.ndarray] | np.ndarray) -> BlockResult:
+        """The next block: test times [s] and, per channel, its SI samples (NaN: missing), as a
+        mapping or as an array of rows in the stream's channel order."""
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        if isinstance(values, np.ndarray):
+            data = values
+        else:
+            nan = np.full(t.size, np.nan)
+            data = (
+                np.vstack([values.get(c, nan) for c in self.channels])
+                if self.channels
+                else (np.zeros((0, t.size)))
+            )
+        return self.push_record(TestRecord(t, data, self.channels, self._meta))
+
+    def push_record(self, block: TestRecord) -> BlockResult:
+        """The next block as a record over the stream's channels."""
+        from workbench.diag.sensor.relation import RelationCheck
+
+        self._blocks.append(block)
+        diag_traces = self._run_all(self._diags, block, self._diag_blocks, 0, _run)
+        events = self._throttle.push(block.t, block[self._pc] if self._pc else None)
+
+        def check_run(check: Diagnoser[Any], rec: TestRecord) -> Trace:
+            if isinstance(check, RelationCheck):
+                return check.run_block(rec, events)
+            return check.run(rec)
+
+        offset = len(self._diags)
+        check_traces = self._run_all(self._checks, block, self._check_blocks, offset, check_run)
+        traces = [*diag_traces, *check_traces]
+        changes = self._isolator.push(traces) if self._isolator is not None else []
+        return BlockResult(traces, changes)
+
+    def _run_all(
+        self,
+        units: Sequence[Diagnoser[Any]],
+        block: TestRecord,
+        store: list[list[Trace]],
+        offset: int,
+        run: Callable[[Diagnoser[Any], TestRecord], Trace],
+    ) -> list[Trace]:
+        """Every unit on the block (in threads when the block is long enough to repay them:
+        the compiled kernels release the GIL); a unit that raised (a degenerate calibration,
+        e.g. a zero noise sigma) is left out from then on, with why."""
+        alive = [(j, u) for j, u in enumerate(units) if offset + j not in self._failed]
+        workers = self.pipeline.workers
+        if workers is None:
+            workers = (os.cpu_count() or 1) if block.n_samples >= THREADS_FROM_SAMPLES else 1
+
+        def one(job: tuple[int, Diagnoser[Any]]) -> Trace | None:
+            j, unit = job
+            try:
+                return run(unit, block)
+            except ArithmeticError as e:
+                if self.pipeline.strict:
+                    raise
+                self._failed[offset + j] = f"failed: {type(e).__name__}: {e}"
+                return None
+
+        if workers > 1 and len(alive) > 1:
+            with ThreadPoolExecutor(max_workers=min(workers, len(alive))) as pool:
+                results = list(pool.map(one, alive))
+        else:
+            results = [one(job) for job in alive]
+        out = []
+        for (j, _), tr in zip(alive, results, strict=True):
+            if tr is not None:
+                store[j].append(tr)
+                out.append(tr)
+        return out
+
+    def finish(self) -> Analysis:
+        """The test's analysis: the blocks' traces joined, the per-test facts of each trace
+        computed over the whole test, the verdicts closed."""
+        record = _joined(self._blocks, self.channels, self._meta)
+        not_run = dict(self.not_run)
+        diags = []
+        for j, unit in enumerate(self._diags):
+            if j in self._failed:
+                not_run[f"{unit.name}/{unit.section}"] = self._failed[j]
+            elif self._diag_blocks[j]:
+                diags.append(unit.summarise(_concat(self._diag_blocks[j]), record))
+        checks = []
+        for j, unit in enumerate(self._checks):
+            if len(self._diags) + j in self._failed:
+                not_run[f"{unit.name}/{unit.section}"] = self._failed[len(self._diags) + j]
+            elif self._check_blocks[j]:
+                checks.append(unit.summarise(_concat(self._check_blocks[j]), record))
+        verdict = None
+        if self._isolator is not None:
+            verdict = self._isolator.finish(median_step(record.t))
+        test_id = self.test_id or record.meta.test_id
+        return Analysis(test_id, record, diags, checks, verdict, not_run)
+
+
+def _joined(blocks: Sequence[TestRecord], channels: tuple[str, ...], meta: Any) -> TestRecord:
+    if len(blocks) == 1:
+        return blocks[0]
+    if not blocks:
+        return TestRecord(np.empty(0), np.zeros((len(channels), 0)), channels, meta)
+    t = np.concatenate([b.t for b in blocks])
+    data = np.concatenate([b.data for b in blocks], axis=1)
+    return TestRecord(t, data, channels, blocks[0].meta)
+
+
+def _concat(blocks: Sequence[Trace]) -> Trace:
+    """One trace from the traces of consecutive blocks (the last block's ``info``)."""
+    if len(blocks) == 1:
+        return blocks[0]
+    last = blocks[-1]
+    arrays: dict[str, Any] = {
+        name: np.concatenate([getattr(b, name) for b in blocks])
+        for name in ("t", "estimate", "variance", "residual", "normalised", "s1", "s2", "flag",
+                     "status")
+    }  # fmt: skip
+    extra = {k: np.concatenate([b.extra[k] for b in blocks]) for k in last.extra}
+    return replace(last, **arrays, extra=extra)
+
+
+def _run(unit: Diagnoser[Any], block: TestRecord) -> Trace:
+    return unit.run(block)
