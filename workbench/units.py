@@ -20,8 +20,10 @@ Display units (:data:`DISPLAY_UNITS`, :func:`to_display`): what people read on a
 pressures, °C for temperatures, g/s for mass flows; plots and tables can use them on top of the
 SI values the library computes with.
 
-pint is imported on first use only (it costs about half a second), so the command line starts
-fast.
+pint is imported, and its registry built (once per process), only when a unit must be parsed:
+together they cost about a second. A channel already in its SI unit, written as the workbench writes
+it (``Pa``, ``K``, ``kg/s``, ``s``, ``1`` or ``-``, see :data:`SI_SPELLINGS`), needs no conversion
+and never reaches pint; the display units are fixed factors (:func:`to_display`).
 """
 
 from __future__ import annotations
@@ -101,7 +103,29 @@ _DIMENSIONS = {
     "s": "time",
     "1": "dimensionless",
 }
+#: The contract's SI units as the workbench writes them (``workbench.channels.si_unit``) -> the
+#: SI unit they are (``-`` and the empty unit are dimensionless, like ``1``). Values in one of
+#: them on a channel of that SI unit are already SI: they are taken as they are, without pint.
+SI_SPELLINGS: dict[str, str] = {
+    "Pa": "Pa",
+    "K": "K",
+    "kg/s": "kg/s",
+    "s": "s",
+    "1": "1",
+    "-": "1",
+    "": "1",
+}
 _GAUGE = re.compile(r"^\s*(?P<unit>.+?)\s*(?:\(g\)|\s+gauge|(?<=[a-zA-Z])g)\s*$")
+
+
+def _already_si(unit: str, si: str | None) -> str | None:
+    """The SI unit ``unit`` is when it is one of :data:`SI_SPELLINGS` and ``si`` (the channel's
+    SI unit; ``None``: any) is that unit, i.e. when values in ``unit`` need no conversion; else
+    ``None`` (pint decides)."""
+    own = SI_SPELLINGS.get(unit.strip())
+    if own is None or (si is not None and SI_SPELLINGS.get(si) != own):
+        return None
+    return own
 
 
 @lru_cache(maxsize=1)
@@ -145,6 +169,8 @@ def _dimension_text(unit: Any) -> str:
 def affine(unit: str, si: str, conversion: Conversion = DEFAULT_CONVERSION) -> tuple[float, float]:
     """``(scale, offset)`` with ``si_value = value * scale + offset``; raises ``ValueError``
     with the reason when ``unit`` is unknown or cannot become ``si``."""
+    if _already_si(unit, si) is not None:
+        return 1.0, 0.0
     parsed = _parse(unit)
     if parsed is None:
         raise ValueError(f"unknown unit {unit!r}")
@@ -185,6 +211,8 @@ def check_unit(
     ``si`` is the channel's SI unit, or ``None`` for a channel outside the contract (then any
     known unit is accepted).
     """
+    if _already_si(unit, si) is not None:
+        return
     if _parse(unit) is None:
         raise WorkbenchError(
             path, f"unknown unit {unit!r} for channel {channel!r} (not a unit pint knows)"
@@ -199,6 +227,9 @@ def check_unit(
 def si_of(unit: str) -> str | None:
     """The SI unit of a known ``unit`` among the contract's SI units (``Pa``, ``K``, ``kg/s``,
     ``s``, ``1``), or ``None`` for another dimension."""
+    own = _already_si(unit, None)
+    if own is not None:
+        return own
     parsed = _parse(unit)
     if parsed is None:
         return None
@@ -224,6 +255,8 @@ def to_si(
     For a channel outside the contract (``si`` is ``None``) the values are converted to the
     base SI unit of ``unit``'s dimension when it is one of the contract's, else left as they are.
     """
+    if _already_si(unit, si) is not None:
+        return np.asarray(values, dtype=np.float64)
     check_unit(unit, si, channel=channel, path=path, conversion=conversion)
     target = si if si is not None else si_of(unit)
     values = np.asarray(values, dtype=np.float64)
@@ -241,6 +274,15 @@ def to_si(
 DISPLAY_UNITS: dict[str, str] = {"Pa": "bar", "K": "degC", "kg/s": "g/s", "s": "s", "1": "1"}
 #: Text of a display unit on axes and tables.
 _DISPLAY_LABEL = {"degC": "°C"}
+#: SI unit -> ``(scale, offset)`` onto its display unit, ``display = si * scale + offset``: exact
+#: definitions (1 bar = 1e5 Pa, 0 °C = 273.15 K, 1 g = 1e-3 kg), the values pint gives
+#: (``tests/io/test_units.py`` checks them against it), written out so that showing a value
+#: needs no pint.
+_DISPLAY_AFFINE: dict[str, tuple[float, float]] = {
+    "Pa": (1e-05, 0.0),
+    "K": (1.0, -273.15),
+    "kg/s": (1000.0, 0.0),
+}
 
 
 def display_unit(si: str | None) -> str:
@@ -257,12 +299,5 @@ def to_display(si: str | None, values: np.ndarray) -> tuple[np.ndarray, str]:
     values = np.asarray(values, dtype=np.float64)
     if si is None or si not in DISPLAY_UNITS or DISPLAY_UNITS[si] == si:
         return values, display_unit(si)
-    scale, offset = _display_affine(si)
+    scale, offset = _DISPLAY_AFFINE[si]
     return values * scale + offset, display_unit(si)
-
-
-@lru_cache(maxsize=16)
-def _display_affine(si: str) -> tuple[float, float]:
-    ureg = _registry()
-    pair = ureg.Quantity(np.array([0.0, 1.0]), ureg.Unit(si)).to(DISPLAY_UNITS[si]).magnitude
-    return float(pair[1] - pair[0]), float(pair[0])
