@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import inspect
 import signal
+import sys
 from collections.abc import Callable
 from typing import Annotated, Any
 
@@ -54,6 +55,43 @@ def _usage_error(e: Exception) -> bool:
     return isinstance(e, UsageError) and not isinstance(e, NoArgsIsHelpError)
 
 
+class _AfterImport:
+    """A meta-path finder that runs ``then()`` as soon as module ``name`` has been imported,
+    by whichever module imports it first, and then steps out of ``sys.meta_path``."""
+
+    def __init__(self, name: str, then: Callable[[], None]) -> None:
+        self.name = name
+        self.then = then
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> Any:
+        if fullname != self.name:
+            return None
+        sys.meta_path.remove(self)
+        from importlib.util import find_spec
+
+        spec = find_spec(fullname)  # the finders after this one (the module's own)
+        loader = spec.loader if spec is not None else None
+        if loader is None or not hasattr(loader, "exec_module"):
+            return spec
+        exec_module, then = loader.exec_module, self.then
+
+        def exec_then(module: Any) -> None:
+            exec_module(module)
+            then()
+
+        loader.exec_module = exec_then  # type: ignore[method-assign]
+        return spec
+
+
+def _quiet_library_handlers() -> None:
+    """:func:`signals.quiet_library_handlers` now if pyarrow is loaded, else right after it is
+    imported: a command that never uses pyarrow (``info`` on MCAP files) does not import it."""
+    if "pyarrow" in sys.modules:
+        signals.quiet_library_handlers()
+    elif not any(isinstance(f, _AfterImport) for f in sys.meta_path):
+        sys.meta_path.insert(0, _AfterImport("pyarrow", signals.quiet_library_handlers))
+
+
 class _WorkbenchGroup(TyperGroup):
     """Turns input and usage errors into one line and exit code 2, signals into one line and
     exit code 128 + N (also under ``CliRunner``)."""
@@ -74,7 +112,7 @@ class _WorkbenchGroup(TyperGroup):
         progress.start_clock()
         try:
             if "--help" not in [*getattr(ctx, "_protected_args", ()), *ctx.args]:
-                signals.quiet_library_handlers()
+                _quiet_library_handlers()
             return super().invoke(ctx)
         except WorkbenchError as e:
             typer.echo(f"workbench: error: {e}", err=True)
@@ -106,13 +144,9 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
-        from importlib.metadata import PackageNotFoundError, version
+        from workbench import __version__  # the package's version (pyproject reads it there)
 
-        try:
-            number = version("workbench")
-        except PackageNotFoundError:  # pragma: no cover - run from a source tree
-            number = "unknown"
-        typer.echo(f"workbench {number}")
+        typer.echo(f"workbench {__version__}")
         raise typer.Exit(0)
 
 
