@@ -27,12 +27,8 @@ import contextlib
 import contextvars
 import ctypes
 import errno
-import hashlib
 import os
 import re
-import secrets
-import shutil
-import tempfile
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,6 +90,9 @@ def _force(force: bool | None) -> bool:
 
 def lock_file(folder: str | Path) -> Path:
     """The lock file guarding ``folder`` (in the system's temporary folder)."""
+    import hashlib
+    import tempfile
+
     key = hashlib.sha256(os.fsencode(Path(folder).resolve())).hexdigest()[:24]
     return Path(tempfile.gettempdir()) / "workbench-locks" / f"{key}.lock"
 
@@ -200,7 +199,7 @@ def refuse_overwrite_in(folder: str | Path, patterns: Sequence[str], force: bool
 def temp_path(target: Path) -> Path:
     """``.<name>.<pid>.<random>.wbtmp`` beside ``target``."""
     folder = target.parent if str(target.parent) else Path(".")
-    return folder / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{TMP_SUFFIX}"
+    return folder / f".{target.name}.{os.getpid()}.{os.urandom(4).hex()}{TMP_SUFFIX}"
 
 
 def _alive(pid: int) -> bool:
@@ -227,6 +226,8 @@ def remove_stale_temporaries(folder: str | Path) -> list[Path]:
         p = Path(folder) / name
         with contextlib.suppress(OSError):
             if p.is_dir() and not p.is_symlink():
+                import shutil
+
                 shutil.rmtree(p)
             else:
                 p.unlink()
@@ -237,6 +238,8 @@ def remove_stale_temporaries(folder: str | Path) -> list[Path]:
 def _remove(p: Path) -> None:
     with contextlib.suppress(FileNotFoundError):
         if p.is_dir() and not p.is_symlink():
+            import shutil
+
             shutil.rmtree(p)
         else:
             p.unlink()
