@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from workbench.cli.options import Format, check_format
+
+if TYPE_CHECKING:
+    from workbench.replay.describe import RrdDescription
 
 
 def info(
@@ -27,16 +30,20 @@ def info(
     from rich.console import Console
 
     from workbench.cli.info_view import campaign_view, rrd_view, test_view
-    from workbench.info import describe
-    from workbench.replay.describe import RrdDescription, describe_rrd
+    from workbench.info import Description, describe
 
     check_format(fmt)
     required = tuple(require or ())
+
+    def read(path: Path) -> Description | RrdDescription:
+        if path.suffix.lower() != ".rrd":
+            return describe(path, required=required)
+        from workbench.replay.describe import describe_rrd  # only for recordings
+
+        return describe_rrd(path)
+
     # everything is read before anything is shown: a bad path is one line, exit 2
-    found = [
-        describe_rrd(p) if p.suffix.lower() == ".rrd" else describe(p, required=required)
-        for p in paths
-    ]
+    found = [read(p) for p in paths]
     if fmt != "table":
         from workbench.cli import tables
 
@@ -46,7 +53,7 @@ def info(
     for k, d in enumerate(found):
         if k:
             console.print()
-        if isinstance(d, RrdDescription):
+        if not isinstance(d, Description):
             rrd_view(console, d)
         elif d.campaign is not None:
             campaign_view(console, d)

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.table import Table
 
 from workbench.info import Description
 from workbench.io.summary import ChannelSummary, TestSummary, describe_fault, merge_channels
-from workbench.replay.describe import RrdDescription
 from workbench.units import to_display
+
+if TYPE_CHECKING:
+    from workbench.replay.describe import RrdDescription
 
 
 def _nominal(value: bool | None) -> str:
