@@ -123,6 +123,11 @@ class TestRecord:
                 raise ValueError(f"state {name!r} has {values.size} samples, not {self.t.size}")
 
     # --- access -------------------------------------------------------------------------
+    @property
+    def index(self) -> Mapping[str, int]:
+        """Channel name -> its row in :attr:`data` (read-only use)."""
+        return self._index
+
     def __getitem__(self, channel: str) -> np.ndarray:
         """Samples of ``channel`` (SI units, NaN where missing); a read-only view."""
         row = self.data[self._index[channel]]

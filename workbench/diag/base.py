@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Container, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import IntEnum
 from functools import cached_property
 from typing import Any, ClassVar, Generic, NamedTuple, TypeVar
@@ -30,7 +30,7 @@ from workbench.channels import branch_channel
 from workbench.diag.settings_base import General
 from workbench.record import TestRecord
 
-__all__ = ["Status", "Step", "Trace", "Diagnoser", "NominalBranch"]
+__all__ = ["Status", "Step", "Trace", "Flags", "Diagnoser", "NominalBranch", "concat_traces"]
 
 S = TypeVar("S")
 
@@ -129,6 +129,37 @@ class Trace:
             status=Status(int(self.status[i])),
             extra={k: float(v[i]) for k, v in self.extra.items()},
         )
+
+
+class Flags(NamedTuple):
+    """The flags of one diagnoser over one block, as the isolation reads them (the fields of
+    :class:`Trace` it uses; a :class:`Trace` has them too)."""
+
+    diagnoser: str
+    section: str
+    t: np.ndarray
+    flag: np.ndarray
+    s1: np.ndarray
+    threshold: float
+    extra: Mapping[str, np.ndarray]
+
+    @property
+    def key(self) -> str:
+        return f"{self.diagnoser}/{self.section}"
+
+
+#: The per-sample fields of a :class:`Trace` (joined along time by :func:`concat_traces`).
+_SERIES = ("t", "estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status")
+
+
+def concat_traces(blocks: Sequence[Trace]) -> Trace:
+    """One trace from the traces of consecutive blocks (the last block's ``info``)."""
+    if len(blocks) == 1:
+        return blocks[0]
+    last = blocks[-1]
+    arrays: dict[str, Any] = {k: np.concatenate([getattr(b, k) for b in blocks]) for k in _SERIES}
+    extra = {k: np.concatenate([b.extra[k] for b in blocks]) for k in last.extra}
+    return replace(last, **arrays, extra=extra)
 
 
 @dataclass(frozen=True)
@@ -237,6 +268,23 @@ class Diagnoser(ABC, Generic[S]):
     def run(self, record: TestRecord) -> Trace:
         """The whole test in one call, or the next block of it (from the current state); same
         numbers as calling :meth:`update` on each sample."""
+
+    # --- block by block (the pipeline's stream) -------------------------------------------
+    def advance(self, block: TestRecord) -> Any:
+        """The next block of a test (from the current state): an output that
+        :meth:`flags_of` reads and :meth:`joined` turns into the test's trace. Default: the
+        block's :class:`Trace` (the kernel-backed classes return their raw output rows,
+        which costs less per block)."""
+        return self.run(block)
+
+    def flags_of(self, out: Any, t: np.ndarray) -> Flags:
+        """What the isolation reads of one block's output (see :class:`Flags`)."""
+        tr: Trace = out
+        return Flags(self.name, self.section, tr.t, tr.flag, tr.s1, tr.threshold, tr.extra)
+
+    def joined(self, t: np.ndarray, outs: Sequence[Any], record: TestRecord) -> Trace:
+        """The trace of a whole test from its blocks' outputs, with its per-test facts."""
+        return self.summarise(concat_traces(outs), record)
 
     def summarise(self, trace: Trace, record: TestRecord) -> Trace:
         """``trace`` (the blocks of a streamed test joined) with its per-test facts (``info``)

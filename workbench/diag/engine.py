@@ -9,15 +9,16 @@ which calls the same step: the numbers are identical either way.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import fields, replace
+from types import MappingProxyType
 from typing import ClassVar, TypeVar
 
 import numpy as np
 
 from workbench.channels import branch_channel
 from workbench.diag import kernels as k
-from workbench.diag.base import SAMPLE_FIELDS, Diagnoser, Status, Step, Trace
+from workbench.diag.base import SAMPLE_FIELDS, Diagnoser, Flags, Status, Step, Trace
 from workbench.diag.settings_base import CusumSettings, General, ReferenceSettings
 from workbench.diag.slots import Layout
 from workbench.errors import WorkbenchError
@@ -31,6 +32,25 @@ C = TypeVar("C", bound=CusumSettings)
 if k.OUT.indices(*SAMPLE_FIELDS[:6]) != tuple(range(6)):
     raise ImportError("kernel output row and Step disagree on the field order")
 _FLAG, _STATUS_AT, _X1, _X1VAR = k.OUT_FLAG, k.OUT_STATUS, k.OUT_X1, k.OUT_X1VAR
+
+
+_NO_EXTRA: Mapping[str, np.ndarray] = MappingProxyType({})
+
+
+_ROWS: dict[tuple[tuple[str, ...], tuple[str, ...]], list[int]] = {}
+
+
+def channel_rows(block: TestRecord, channels: tuple[str, ...]) -> list[int]:
+    """The rows of ``channels`` in ``block.data`` (-1: absent); remembered per channel layout,
+    so that the blocks of a stream look them up once."""
+    key = (block.channels, channels)
+    rows = _ROWS.get(key)
+    if rows is None:
+        if len(_ROWS) > 4096:
+            _ROWS.clear()
+        index = block.index
+        rows = _ROWS[key] = [index.get(c, -1) for c in channels]
+    return rows
 
 
 def make_step(row: list[float], threshold: float, extra: dict[str, float] | None = None) -> Step:
@@ -131,14 +151,28 @@ class KernelDiagnoser(Diagnoser[C]):
             raise WorkbenchError(
                 None, f"{self.name}/{self.section}: the test has no channel {', '.join(missing)}"
             )
-        out = np.empty((k.N_OUT, record.n_samples))
-        absent = np.full(record.n_samples, np.nan)
-        inputs = [record[c] if c in record else absent for c in self.channels]
-        type(self).run_kernel(self._state, self._prm, record.t, *inputs, out)
-        trace = self._trace(record.t, out)
+        trace = self._trace(record.t, self.advance(record))
         if self.facts:
             trace.info = {**trace.info, **self.reference_info()}
         return trace
+
+    def advance(self, block: TestRecord) -> np.ndarray:
+        """The kernel's output rows over the next block (``OUT_*`` of :mod:`kernels`)."""
+        rows = channel_rows(block, self.channels)
+        data = block.data
+        out = np.empty((k.N_OUT, block.n_samples))
+        absent = np.full(block.n_samples, np.nan) if -1 in rows else data[0]
+        inputs = [data[i] if i >= 0 else absent for i in rows]
+        type(self).run_kernel(self._state, self._prm, block.t, *inputs, out)
+        return out
+
+    def flags_of(self, out: np.ndarray, t: np.ndarray) -> Flags:
+        return Flags(self.name, self.section, t, out[_FLAG] > 0.5, out[k.OUT_S1], self.threshold,
+                     _NO_EXTRA)  # fmt: skip
+
+    def joined(self, t: np.ndarray, outs: Sequence[np.ndarray], record: TestRecord) -> Trace:
+        out = outs[0] if len(outs) == 1 else np.concatenate(outs, axis=1)
+        return self.summarise(self._trace(t, out), record)
 
     def reference_info(self) -> dict[str, float | str]:
         """The test's own reference as identified so far and the between-test check against

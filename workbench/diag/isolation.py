@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
-from workbench.diag.base import Trace
+from workbench.diag.base import Flags, Trace
 from workbench.diag.registry import REGISTRY
 
 __all__ = [
@@ -234,7 +234,7 @@ class TestVerdict:
         return out
 
 
-def _signs(tr: Trace) -> np.ndarray:
+def _signs(tr: Trace | Flags) -> np.ndarray:
     """+1 / -1 where a relation's CUSUM flags on its upper / lower sum, else 0."""
     up = tr.flag & (tr.s1 > tr.threshold)
     down = tr.flag & ~up
@@ -424,7 +424,7 @@ class Isolator:
         """The verdicts in force at the last sample pushed."""
         return self._open[1] if self._open is not None else ()
 
-    def _start(self, traces: Sequence[Trace]) -> None:
+    def _start(self, traces: Sequence[Trace | Flags]) -> None:
         self._available = [tr.key for tr in traces]
         for tr in traces:
             name = tr.diagnoser
@@ -438,7 +438,7 @@ class Isolator:
             elif name == "spike":
                 self._spike_order += [branch_channel(tr.section, s) for s in BRANCH_SIGNALS]
 
-    def _rows(self, traces: Sequence[Trace]) -> np.ndarray:
+    def _rows(self, traces: Sequence[Trace | Flags]) -> np.ndarray:
         rows: list[np.ndarray] = []
         for tr in traces:
             name = tr.diagnoser
@@ -452,7 +452,7 @@ class Isolator:
         n = traces[0].t.size
         return np.vstack(rows) if rows else np.zeros((0, n), np.int8)
 
-    def _lost(self, traces: Sequence[Trace], t: np.ndarray) -> None:
+    def _lost(self, traces: Sequence[Trace | Flags], t: np.ndarray) -> None:
         """Dropout gaps (open ones carried to the next block) and spike counts."""
         for tr in traces:
             if tr.diagnoser == "dropout":
@@ -484,7 +484,7 @@ class Isolator:
             self.verdict.spans.append(VerdictSpan(start, stop_s, verdicts))
             self._open = None
 
-    def push(self, traces: Sequence[Trace]) -> list[tuple[float, tuple[Verdict, ...]]]:
+    def push(self, traces: Sequence[Trace | Flags]) -> list[tuple[float, tuple[Verdict, ...]]]:
         """The traces of the next block (every diagnoser and check, the same keys each
         block); returns the verdict changes of the block: ``(time, verdicts in force)``."""
         changes: list[tuple[float, tuple[Verdict, ...]]] = []

@@ -801,3 +801,64 @@ def redline_run(
         state[1 + j] = time_out
     if n:
         state[0] = t[n - 1]
+
+
+#: Columns of a redline's line table (one row per channel, see ``redlines._line_table``).
+RZ_LO, RZ_HI, RZ_BAND, RZ_Y0, RZ_BETWEEN, RZ_VARIES, RZ_NTERMS = range(7)
+#: The leverage block: h_0, h_pc_pc, h_pc_mr, h_mr_mr, pc_ref, mr_ref.
+RL_H0, RL_HPP, RL_HPM, RL_HMM, RL_PC, RL_MR = range(6)
+
+
+@njit(cache=True, nogil=True)
+def redline_z(
+    v: np.ndarray,
+    rows: np.ndarray,
+    x: np.ndarray,
+    lines: np.ndarray,
+    terms: np.ndarray,
+    lev: np.ndarray,
+    z: np.ndarray,
+) -> None:
+    """Normalised deviation of every channel of a redline (``redlines._z``, the same
+    arithmetic in the same order): ``z = (v - y_hat) / half``, ``y_hat = y0 + sum b (x -
+    x_ref)`` over the line's terms, ``half = band + between sqrt(1 + h)``, ``h = h_0 + d' H
+    d`` for a line whose model has Pc or MR (``h_0`` else); 0 where not finite or without a
+    band; +-inf outside the absolute limits; NaN where ``v`` is. ``rows[j]``: the row of
+    channel ``j`` in ``v`` (-1: absent, z left NaN); ``x``: rows Pc, MR, P1, T_in."""
+    for j in range(lines.shape[0]):
+        r = rows[j]
+        if r < 0:
+            for i in range(z.shape[1]):
+                z[j, i] = np.nan
+            continue
+        lo, hi, band = lines[j, RZ_LO], lines[j, RZ_HI], lines[j, RZ_BAND]
+        y0, between = lines[j, RZ_Y0], lines[j, RZ_BETWEEN]
+        varies, nterms = lines[j, RZ_VARIES] > 0.5, int(lines[j, RZ_NTERMS])
+        for i in range(z.shape[1]):
+            vi = v[r, i]
+            if np.isnan(vi):
+                z[j, i] = np.nan
+                continue
+            zi = 0.0
+            if not np.isinf(band):
+                y = y0
+                for k in range(nterms):
+                    y = y + terms[j, k, 1] * (x[int(terms[j, k, 0]), i] - terms[j, k, 2])
+                if between == 0.0:
+                    half = band
+                else:
+                    h = lev[RL_H0]
+                    if varies:
+                        dp = x[0, i] - lev[RL_PC]
+                        dm = x[1, i] - lev[RL_MR]
+                        h = (lev[RL_H0] + lev[RL_HPP] * dp * dp + 2.0 * lev[RL_HPM] * dp * dm
+                             + lev[RL_HMM] * dm * dm)  # fmt: skip
+                    half = band + between * math.sqrt(1.0 + h)
+                zi = (vi - y) / half
+                if not np.isfinite(zi):
+                    zi = 0.0
+            if vi < lo:
+                zi = -np.inf
+            elif vi > hi:
+                zi = np.inf
+            z[j, i] = zi

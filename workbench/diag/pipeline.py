@@ -25,15 +25,15 @@ per-test facts (``info``) and the same verdicts; ``tests/diag/test_pipeline.py``
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Container, Iterable, Mapping, Sequence
+from collections.abc import Container, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from workbench.channels import SECTIONS, branch_channel
-from workbench.diag.base import Diagnoser, Trace
+from workbench.diag.base import Diagnoser, Flags, Trace
 from workbench.diag.isolation import Isolator, TestVerdict, Verdict, median_step
 from workbench.diag.registry import REGISTRY, SENSOR_REGISTRY, default_names
 from workbench.errors import WorkbenchError
@@ -92,10 +92,10 @@ class Analysis:
 
 @dataclass(frozen=True)
 class BlockResult:
-    """What one block of samples gave: every trace over the block, and the verdict changes
-    (``(test time [s], verdicts in force)``, empty tuple: nothing in force)."""
+    """What one block of samples gave: every unit's flags over the block, and the verdict
+    changes (``(test time [s], verdicts in force)``, empty tuple: nothing in force)."""
 
-    traces: list[Trace]
+    flags: list[Flags]
     changes: list[tuple[float, tuple[Verdict, ...]]]
 
 
@@ -227,23 +227,24 @@ class Stream:
         test_id: str | None,
         meta: TestRecord | None,
     ) -> None:
-        from workbench.diag.sensor.relation import PC_CHANNEL, RelationCheck, ThrottleDetector
+        from workbench.diag.sensor.relation import RelationCheck, ThrottleDetector
 
         self.pipeline = pipeline
         self.channels = channels
         self._meta = meta.meta if meta is not None else None
         self.test_id = test_id or (self._meta.test_id if self._meta is not None else "")
-        self._diags, self._checks, self.not_run = _build(pipeline, channels, end_s)
-        for unit in (*self._diags, *self._checks):
-            unit.facts = False  # computed once over the whole test by finish()
-        self._relations = [c for c in self._checks if isinstance(c, RelationCheck)]
-        self._pc = PC_CHANNEL if PC_CHANNEL in channels else None
+        diags, checks, self.not_run = _build(pipeline, channels, end_s)
+        self._units: list[Diagnoser[Any]] = [*diags, *checks]
+        self._n_diags = len(diags)
         step_pa = pipeline.sensor.general.throttle_step_pa if pipeline.sensor else 0.0
-        self._throttle = ThrottleDetector(step_pa)
+        throttle = ThrottleDetector(step_pa)  # one for every relation
+        for unit in self._units:
+            unit.facts = False  # computed once over the whole test by finish()
+            if isinstance(unit, RelationCheck):
+                unit.share(throttle)
         self._isolator = Isolator() if pipeline.sensor is not None else None
         self._blocks: list[TestRecord] = []
-        self._diag_blocks: list[list[Trace]] = [[] for _ in self._diags]
-        self._check_blocks: list[list[Trace]] = [[] for _ in self._checks]
+        self._outs: list[list[Any]] = [[] for _ in self._units]
         self._failed: dict[int, str] = {}
 
     @property
@@ -257,94 +258,76 @@ class Stream:
         t = np.ascontiguousarray(t, dtype=np.float64)
         if isinstance(values, np.ndarray):
             data = values
-        else:
+        elif self.channels:
             nan = np.full(t.size, np.nan)
-            data = (
-                np.vstack([values.get(c, nan) for c in self.channels])
-                if self.channels
-                else (np.zeros((0, t.size)))
-            )
+            data = np.vstack([values.get(c, nan) for c in self.channels])
+        else:
+            data = np.zeros((0, t.size))
         return self.push_record(TestRecord(t, data, self.channels, self._meta))
 
     def push_record(self, block: TestRecord) -> BlockResult:
-        """The next block as a record over the stream's channels."""
-        from workbench.diag.sensor.relation import RelationCheck
-
+        """The next block as a record over the stream's channels: every unit (diagnosers,
+        then checks) advances, then the isolation reads their flags."""
         self._blocks.append(block)
-        diag_traces = self._run_all(self._diags, block, self._diag_blocks, 0, _run)
-        events = self._throttle.push(block.t, block[self._pc] if self._pc else None)
-
-        def check_run(check: Diagnoser[Any], rec: TestRecord) -> Trace:
-            if isinstance(check, RelationCheck):
-                return check.run_block(rec, events)
-            return check.run(rec)
-
-        offset = len(self._diags)
-        check_traces = self._run_all(self._checks, block, self._check_blocks, offset, check_run)
-        traces = [*diag_traces, *check_traces]
-        changes = self._isolator.push(traces) if self._isolator is not None else []
-        return BlockResult(traces, changes)
-
-    def _run_all(
-        self,
-        units: Sequence[Diagnoser[Any]],
-        block: TestRecord,
-        store: list[list[Trace]],
-        offset: int,
-        run: Callable[[Diagnoser[Any], TestRecord], Trace],
-    ) -> list[Trace]:
-        """Every unit on the block (in threads when the block is long enough to repay them:
-        the compiled kernels release the GIL); a unit that raised (a degenerate calibration,
-        e.g. a zero noise sigma) is left out from then on, with why."""
-        alive = [(j, u) for j, u in enumerate(units) if offset + j not in self._failed]
+        alive = [(j, u) for j, u in enumerate(self._units) if j not in self._failed]
         workers = self.pipeline.workers
         if workers is None:
             workers = (os.cpu_count() or 1) if block.n_samples >= THREADS_FROM_SAMPLES else 1
 
-        def one(job: tuple[int, Diagnoser[Any]]) -> Trace | None:
+        def one(job: tuple[int, Diagnoser[Any]]) -> Any:
             j, unit = job
             try:
-                return run(unit, block)
+                return unit.advance(block)
             except ArithmeticError as e:
                 if self.pipeline.strict:
                     raise
-                self._failed[offset + j] = f"failed: {type(e).__name__}: {e}"
+                self._failed[j] = f"failed: {type(e).__name__}: {e}"
                 return None
 
         if workers > 1 and len(alive) > 1:
+            # the compiled kernels release the GIL; the relations share the throttle
+            # detector, which the first of them feeds: run it before the threads start
+            block_events(self._units, block)
             with ThreadPoolExecutor(max_workers=min(workers, len(alive))) as pool:
                 results = list(pool.map(one, alive))
         else:
             results = [one(job) for job in alive]
-        out = []
-        for (j, _), tr in zip(alive, results, strict=True):
-            if tr is not None:
-                store[j].append(tr)
-                out.append(tr)
-        return out
+        flags = []
+        for (j, unit), out in zip(alive, results, strict=True):
+            if out is not None:
+                self._outs[j].append(out)
+                flags.append(unit.flags_of(out, block.t))
+        changes = self._isolator.push(flags) if self._isolator is not None else []
+        return BlockResult(flags, changes)
 
     def finish(self) -> Analysis:
-        """The test's analysis: the blocks' traces joined, the per-test facts of each trace
-        computed over the whole test, the verdicts closed."""
+        """The test's analysis: the blocks' outputs joined into traces, the per-test facts of
+        each computed over the whole test, the verdicts closed."""
         record = _joined(self._blocks, self.channels, self._meta)
         not_run = dict(self.not_run)
-        diags = []
-        for j, unit in enumerate(self._diags):
+        diags: list[Trace] = []
+        checks: list[Trace] = []
+        for j, unit in enumerate(self._units):
             if j in self._failed:
                 not_run[f"{unit.name}/{unit.section}"] = self._failed[j]
-            elif self._diag_blocks[j]:
-                diags.append(unit.summarise(_concat(self._diag_blocks[j]), record))
-        checks = []
-        for j, unit in enumerate(self._checks):
-            if len(self._diags) + j in self._failed:
-                not_run[f"{unit.name}/{unit.section}"] = self._failed[len(self._diags) + j]
-            elif self._check_blocks[j]:
-                checks.append(unit.summarise(_concat(self._check_blocks[j]), record))
+            elif self._outs[j]:
+                tr = unit.joined(record.t, self._outs[j], record)
+                (diags if j < self._n_diags else checks).append(tr)
         verdict = None
         if self._isolator is not None:
             verdict = self._isolator.finish(median_step(record.t))
         test_id = self.test_id or record.meta.test_id
         return Analysis(test_id, record, diags, checks, verdict, not_run)
+
+
+def block_events(units: Sequence[Diagnoser[Any]], block: TestRecord) -> None:
+    """Feed the relations' shared throttle detector with ``block`` (once)."""
+    from workbench.diag.sensor.relation import RelationCheck
+
+    for unit in units:
+        if isinstance(unit, RelationCheck):
+            unit.throttle_events(block)
+            return
 
 
 def _joined(blocks: Sequence[TestRecord], channels: tuple[str, ...], meta: Any) -> TestRecord:
@@ -355,21 +338,3 @@ def _joined(blocks: Sequence[TestRecord], channels: tuple[str, ...], meta: Any) 
     t = np.concatenate([b.t for b in blocks])
     data = np.concatenate([b.data for b in blocks], axis=1)
     return TestRecord(t, data, channels, blocks[0].meta)
-
-
-def _concat(blocks: Sequence[Trace]) -> Trace:
-    """One trace from the traces of consecutive blocks (the last block's ``info``)."""
-    if len(blocks) == 1:
-        return blocks[0]
-    last = blocks[-1]
-    arrays: dict[str, Any] = {
-        name: np.concatenate([getattr(b, name) for b in blocks])
-        for name in ("t", "estimate", "variance", "residual", "normalised", "s1", "s2", "flag",
-                     "status")
-    }  # fmt: skip
-    extra = {k: np.concatenate([b.extra[k] for b in blocks]) for k in last.extra}
-    return replace(last, **arrays, extra=extra)
-
-
-def _run(unit: Diagnoser[Any], block: TestRecord) -> Trace:
-    return unit.run(block)

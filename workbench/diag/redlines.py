@@ -17,7 +17,7 @@ calibrated range says so in ``Trace.info["operating_point"]``.
 from __future__ import annotations
 
 import math
-from collections.abc import Container, Mapping
+from collections.abc import Container, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 from typing import ClassVar, NamedTuple
 
@@ -27,7 +27,7 @@ from scipy.special import stdtrit
 from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag import kernels as k
 from workbench.diag import oppoint as op
-from workbench.diag.base import Diagnoser, NominalBranch, Step, Trace
+from workbench.diag.base import Diagnoser, Flags, NominalBranch, Step, Trace
 from workbench.diag.engine import armed_seconds, make_step
 from workbench.diag.settings_base import General, Range, num
 from workbench.record import TestRecord
@@ -229,6 +229,25 @@ def _line(s: RedlineSettings, signal: str) -> _Line:
     return _Line(lo, hi, s.band(signal), y0, terms, s.between(signal), varies)
 
 
+#: The rows of the regressors in the compiled z kernel (``kernels.redline_z``).
+_REGRESSOR_ROWS = ("Pc", "MR", "P1", "T_in")
+
+
+def _line_table(
+    s: RedlineSettings, lines: Sequence[_Line]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The lines as the compiled z kernel reads them: one row per channel (``RZ_*``), its
+    ``(regressor row, slope, reference)`` terms, and the leverage block (``RL_*``)."""
+    table = np.zeros((len(lines), 7))
+    terms = np.zeros((len(lines), max((len(li.terms) for li in lines), default=0) or 1, 3))
+    for j, li in enumerate(lines):
+        table[j] = (li.lo, li.hi, li.band, li.y0, li.between, float(li.varies), len(li.terms))
+        for m, (r, b, r0) in enumerate(li.terms):
+            terms[j, m] = (_REGRESSOR_ROWS.index(r), b, r0)
+    lev = np.array([s.h_0, s.h_pc_pc, s.h_pc_mr, s.h_mr_mr, s.pc_ref, s.mr_ref])
+    return table, terms, lev
+
+
 #: MR is held this many lags ``lag_s`` after the redlines arm (see ``regressor_series``).
 MR_HOLD_LAGS = 3.0
 
@@ -281,6 +300,7 @@ class Redline(Diagnoser[RedlineSettings]):
         self._ref = settings.reference()
         self._lag = [0.0, 0.0, math.nan, math.nan]  # filtered Pc, MR; their last times
         self._lines = tuple(_line(settings, sig) for sig in self.signals)
+        self._table, self._terms, self._lev = _line_table(settings, self._lines)
         # MR is held from arming plus three lags (its low-pass has settled to 95 %) on
         self._mr_hold_s = float(self._prm[1]) + MR_HOLD_LAGS * settings.lag_s
         self.reset()
@@ -338,30 +358,63 @@ class Redline(Diagnoser[RedlineSettings]):
         return make_step([nan, nan, nan, nan, 0.0, 0.0, flag, status], 0.0, trips)
 
     def run(self, record: TestRecord) -> Trace:
-        n = record.n_samples
+        trace = self._trace(record.t, self.advance(record))
+        if self.facts:
+            raw = self._raw if self.settings.lag_s == 0.0 else None
+            trace.info = self._facts(record, raw)
+        return trace
+
+    def advance(self, block: TestRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The next block: each channel's trip flags, the flag and the status."""
+        n = block.n_samples
         s = self.settings
         # the lagged operating point continues from the state an update() loop would leave
         x = op.regressor_series(
-            record, self.section, self._ref, s.lag_s, self._lag, hold_mr_from_s=self._mr_hold_s
+            block, self.section, self._ref, s.lag_s, self._lag, hold_mr_from_s=self._mr_hold_s
         )
-        z = np.full((len(self.signals), n), np.nan)
-        rows = np.full(len(self.signals), -1, np.int64)
-        for j, (sig, c) in enumerate(zip(self.signals, self.channels, strict=True)):
-            if c in record:
-                z[j] = _z(s, sig, np.asarray(record[c], np.float64), x)
-                rows[j] = j
+        self._raw = x
+        index = block.index
+        vrows = np.array([index.get(c, -1) for c in self.channels], np.int64)
+        xs = np.vstack([x[r] for r in _REGRESSOR_ROWS])
+        z = np.empty((len(self.signals), n))
+        k.redline_z(block.data, vrows, xs, self._table, self._terms, self._lev, z)
+        rows = np.where(vrows >= 0, np.arange(len(self.signals)), -1)
         trips = np.empty((len(self.signals), n), np.bool_)
         flag = np.empty(n, np.bool_)
         status = np.empty(n, np.int8)
         k.redline_run(
-            self._state, self._prm, self._lo, self._hi, record.t, z, rows, trips, flag, status
+            self._state, self._prm, self._lo, self._hi, block.t, z, rows, trips, flag, status
         )
+        return trips, flag, status
+
+    def flags_of(self, out: tuple[np.ndarray, np.ndarray, np.ndarray], t: np.ndarray) -> Flags:
+        return Flags(self.name, self.section, t, out[1], out[1], 0.0, {})
+
+    def joined(
+        self,
+        t: np.ndarray,
+        outs: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+        record: TestRecord,
+    ) -> Trace:
+        if len(outs) == 1:
+            out = outs[0]
+        else:
+            trips = np.concatenate([o[0] for o in outs], axis=1)
+            out = (
+                trips,
+                np.concatenate([o[1] for o in outs]),
+                np.concatenate([o[2] for o in outs]),
+            )
+        return self.summarise(self._trace(t, out), record)
+
+    def _trace(self, t: np.ndarray, out: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Trace:
+        trips, flag, status = out
+        n = t.size
         nan = np.full(n, np.nan)
-        info = self._facts(record, x if s.lag_s == 0.0 else None) if self.facts else {}
         return Trace(
             diagnoser=self.name,
             section=self.section,
-            t=record.t,
+            t=t,
             estimate=nan,
             variance=nan.copy(),
             residual=nan.copy(),
@@ -373,7 +426,6 @@ class Redline(Diagnoser[RedlineSettings]):
             status=status,
             measured_channel=None,
             extra={f"trip.{s}": trips[j] for j, s in enumerate(self.signals)},
-            info=info,
         )
 
     def _facts(

@@ -16,15 +16,16 @@ checks add one flag row per channel (``OUT_CH0 + j``).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Container, Mapping
+from collections.abc import Callable, Container, Mapping, Sequence
 from typing import Any, ClassVar, cast
 
 import numpy as np
 from numba import njit
 
 from workbench.channels import SECTIONS, branch_channel
-from workbench.diag.base import Diagnoser, Status, Step, Trace
+from workbench.diag.base import Diagnoser, Flags, Status, Step, Trace
 from workbench.diag.cusum import cusum_update
+from workbench.diag.engine import channel_rows
 from workbench.diag.kfp import KFP
 from workbench.diag.kft import KFT
 from workbench.diag.sensor.settings import SensorSettings
@@ -151,6 +152,7 @@ class SensorCheck(Diagnoser[SensorSettings]):
     ) -> None:
         super().__init__(section, settings, general)
         self.threshold = 0.0
+        self._flag_names = tuple(f"flag.{s}" for s in self.signals)
         self._setup()
         self._state = np.zeros(self.n_state)
         self._x = np.zeros(len(self.channels))
@@ -213,14 +215,35 @@ class SensorCheck(Diagnoser[SensorSettings]):
 
     def run(self, record: TestRecord) -> Trace:
         """The whole test (from the current state; :meth:`reset` first for a fresh run)."""
-        n = record.n_samples
-        x = np.full((len(self.channels), n), np.nan)
-        for j, c in enumerate(self.channels):
-            if c in record:
-                x[j] = record[c]
-        out = np.empty((self.n_out, n))
-        type(self).run_kernel(self._state, self._prm, record.t, x, out)
-        return self._trace(record.t, out)
+        return self._trace(record.t, self.advance(record))
+
+    def inputs_of(self, block: TestRecord) -> np.ndarray:
+        """The check's channels over ``block``, one row each in kernel order (NaN: absent)."""
+        rows = channel_rows(block, self.channels)
+        if -1 not in rows:
+            return block.data[rows]
+        x = np.full((len(self.channels), block.n_samples), np.nan)
+        for j, i in enumerate(rows):
+            if i >= 0:
+                x[j] = block.data[i]
+        return x
+
+    def advance(self, block: TestRecord) -> np.ndarray:
+        """The kernel's output rows over the next block (``OUT_*``)."""
+        out = np.empty((self.n_out, block.n_samples))
+        type(self).run_kernel(self._state, self._prm, block.t, self.inputs_of(block), out)
+        return out
+
+    def flags_of(self, out: np.ndarray, t: np.ndarray) -> Flags:
+        extra = (
+            dict(zip(self._flag_names, out[OUT_CH0:] > 0.5, strict=True)) if self.signals else {}
+        )
+        return Flags(self.name, self.section, t, out[OUT_FLAG] > 0.5, out[OUT_S1],
+                     self.threshold, extra)  # fmt: skip
+
+    def joined(self, t: np.ndarray, outs: Sequence[np.ndarray], record: TestRecord) -> Trace:
+        out = outs[0] if len(outs) == 1 else np.concatenate(outs, axis=1)
+        return self.summarise(self._trace(t, out), record)
 
     def _info(self) -> dict[str, float | str]:
         return {}

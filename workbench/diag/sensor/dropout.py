@@ -77,8 +77,11 @@ class DropoutCheck(ChannelCheck):
         self._prm = np.ones(len(self.channels))
         self.n_state = 1
 
+    def advance(self, block: TestRecord) -> np.ndarray:
+        self._prm = np.array([1.0 if c in block else 0.0 for c in self.channels])
+        return super().advance(block)
+
     def run(self, record: TestRecord) -> Trace:
-        self._prm = np.array([1.0 if c in record else 0.0 for c in self.channels])
         trace = super().run(record)
         return self.summarise(trace, record) if self.facts else trace
 

@@ -11,12 +11,10 @@ a fresh mu0 at the new operating point. The streaming :meth:`update` does not se
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
-from workbench.diag.base import Trace
 from workbench.diag.sensor import base as b
 from workbench.diag.sensor.settings import SensorSettings
 from workbench.record import TestRecord
@@ -39,6 +37,16 @@ class ThrottleDetector:
         self._pc = np.empty(0)
         self._in_step = False
         self._last_s = math.nan  # time of the last sample of the current step
+        self._block: TestRecord | None = None
+        self._events: list[tuple[int, str, float]] = []
+
+    def events(self, block: TestRecord) -> list[tuple[int, str, float]]:
+        """:meth:`push` of the block's chamber pressure, once per block however many
+        relations ask."""
+        if block is not self._block:
+            pc = block[PC_CHANNEL] if PC_CHANNEL in block else None
+            self._block, self._events = block, self.push(block.t, pc)
+        return self._events
 
     def push(self, t: np.ndarray, pc: np.ndarray | None) -> list[tuple[int, str, float]]:
         """Events of this block, in order: ``(index in the block, "start" | "end", time)``;
@@ -52,14 +60,19 @@ class ThrottleDetector:
         ok = np.isfinite(pp)
         c = np.concatenate(([0.0], np.cumsum(np.where(ok, pp, 0.0))))
         n = np.concatenate(([0], np.cumsum(ok)))
-        lo = np.searchsorted(tt, tt - self.window_s, side="right")
-        idx = np.arange(tt.size)
-        cnt = n[idx + 1] - n[lo]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mean = np.where(cnt > 0, (c[idx + 1] - c[lo]) / np.maximum(cnt, 1), np.nan)
+
+        def mean(idx: np.ndarray) -> np.ndarray:
+            """The ``window_s`` mean ending at each sample ``idx`` (NaN: none finite)."""
+            lo = np.searchsorted(tt, tt[idx] - self.window_s, side="right")
+            cnt = n[idx + 1] - n[lo]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                return np.where(cnt > 0, (c[idx + 1] - c[lo]) / np.maximum(cnt, 1), np.nan)
+
         j = np.searchsorted(tt, tt[h:] - self.lag_s, side="right") - 1
         with np.errstate(invalid="ignore"):
-            change = (j >= 0) & (np.abs(mean[h:] - mean[np.maximum(j, 0)]) > self.step_pa)
+            change = (j >= 0) & (
+                np.abs(mean(np.arange(h, tt.size)) - mean(np.maximum(j, 0))) > self.step_pa
+            )
         events: list[tuple[int, str, float]] = []
         edges = np.flatnonzero(np.diff(np.concatenate(([self._in_step], change)).astype(np.int8)))
         for i in edges:
@@ -74,7 +87,9 @@ class ThrottleDetector:
         # keep what the next samples' windows reach: from the window of the oldest sample a
         # later lag can land on
         oldest = int(np.searchsorted(tt, tt[-1] - self.lag_s, side="right")) - 1
-        keep = int(lo[oldest]) if oldest >= 0 else 0
+        keep = 0
+        if oldest >= 0:
+            keep = int(np.searchsorted(tt, tt[oldest] - self.window_s, side="right"))
         self._t, self._pc = tt[keep:], pp[keep:]
         return events
 
@@ -139,25 +154,25 @@ class RelationCheck(b.SensorCheck):
         self._steps: list[str] = []
         self._step_start_s = math.nan
 
-    def run(self, record: TestRecord) -> Trace:
-        """The test (or the next block of one) from the current state, disarmed from each
-        throttle step's start, re-armed ``settle_s`` after its end with a fresh mu0 (module
-        docstring); the steps come from the check's own :class:`ThrottleDetector`."""
-        pc = record[PC_CHANNEL] if PC_CHANNEL in record else None
-        return self.run_block(record, self._detector.push(record.t, pc))
+    def share(self, detector: ThrottleDetector) -> None:
+        """Read the throttle steps off ``detector`` (one for every relation of a stream)."""
+        self._detector = detector
 
-    def run_block(self, record: TestRecord, events: Sequence[tuple[int, str, float]]) -> Trace:
-        """:meth:`run` with the throttle events of this block given (one detector shared by
-        every relation of a pipeline)."""
-        t = record.t
-        x = np.full((len(self.channels), t.size), np.nan)
-        for j, c in enumerate(self.channels):
-            if c in record:
-                x[j] = record[c]
-        out = np.empty((self.n_out, t.size))
+    def throttle_events(self, block: TestRecord) -> list[tuple[int, str, float]]:
+        """The throttle steps' events in ``block`` (its detector's, computed once a block)."""
+        return self._detector.events(block)
+
+    def advance(self, block: TestRecord) -> np.ndarray:
+        """The next block from the current state, disarmed from each throttle step's start,
+        re-armed ``settle_s`` after its end with a fresh mu0 (module docstring)."""
+        t = block.t
+        x = self.inputs_of(block)
+        events = self._detector.events(block)
         if not events:
+            out = np.empty((self.n_out, t.size))
             type(self).run_kernel(self._state, self._prm, t, x, out)
-            return self._trace(t, out)
+            return out
+        out = np.empty((self.n_out, t.size))
         i = 0
         for at, kind, t_s in [*events, (t.size, "", math.nan)]:
             if at > i:  # the kernels take C-contiguous blocks
@@ -168,7 +183,7 @@ class RelationCheck(b.SensorCheck):
                 i = at
             if kind:
                 self._on_step(kind, t_s)
-        return self._trace(t, out)
+        return out
 
     def _on_step(self, kind: str, t_s: float) -> None:
         """A throttle step starts (disarm, forget mu0) or ends (re-arm ``settle_s`` later); a
