@@ -30,7 +30,16 @@ from workbench.channels import branch_channel
 from workbench.diag.settings_base import General
 from workbench.record import TestRecord
 
-__all__ = ["Status", "Step", "Trace", "Flags", "Diagnoser", "NominalBranch", "concat_traces"]
+__all__ = [
+    "Status",
+    "Step",
+    "Trace",
+    "Flags",
+    "Diagnoser",
+    "NominalBranch",
+    "concat_traces",
+    "constant_series",
+]
 
 S = TypeVar("S")
 
@@ -147,6 +156,22 @@ class Flags(NamedTuple):
     def key(self) -> str:
         return f"{self.diagnoser}/{self.section}"
 
+
+def constant_series(n: int, value: float) -> np.ndarray:
+    """A read-only series of ``n`` samples all equal to ``value`` (NaN for a series a
+    diagnoser does not have), shared by the traces that need one: a test's 75 traces would
+    otherwise hold some 150 copies of the same NaN series."""
+    key = (n, value if value == value else "nan")
+    x = _CONSTANTS.get(key)
+    if x is None:
+        if len(_CONSTANTS) > 64:
+            _CONSTANTS.clear()
+        x = _CONSTANTS[key] = np.full(n, value)
+        x.flags.writeable = False
+    return x
+
+
+_CONSTANTS: dict[tuple[int, float | str], np.ndarray] = {}
 
 #: The per-sample fields of a :class:`Trace` (joined along time by :func:`concat_traces`).
 _SERIES = ("t", "estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status")

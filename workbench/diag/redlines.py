@@ -22,12 +22,11 @@ from dataclasses import dataclass, fields, replace
 from typing import ClassVar, NamedTuple
 
 import numpy as np
-from scipy.special import stdtrit
 
 from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag import kernels as k
 from workbench.diag import oppoint as op
-from workbench.diag.base import Diagnoser, Flags, NominalBranch, Step, Trace
+from workbench.diag.base import Diagnoser, Flags, NominalBranch, Step, Trace, constant_series
 from workbench.diag.engine import armed_seconds, make_step
 from workbench.diag.settings_base import General, Range, num
 from workbench.record import TestRecord
@@ -410,17 +409,17 @@ class Redline(Diagnoser[RedlineSettings]):
     def _trace(self, t: np.ndarray, out: tuple[np.ndarray, np.ndarray, np.ndarray]) -> Trace:
         trips, flag, status = out
         n = t.size
-        nan = np.full(n, np.nan)
+        nan, zero = constant_series(n, np.nan), constant_series(n, 0.0)
         return Trace(
             diagnoser=self.name,
             section=self.section,
             t=t,
             estimate=nan,
-            variance=nan.copy(),
-            residual=nan.copy(),
-            normalised=nan.copy(),
-            s1=np.zeros(n),
-            s2=np.zeros(n),
+            variance=nan,
+            residual=nan,
+            normalised=nan,
+            s1=zero,
+            s2=zero,
             threshold=0.0,
             flag=flag,
             status=status,
@@ -533,6 +532,8 @@ def calibrate_bands(
             ch = branch_channel(sec, sig)
             v = np.asarray(w[ch], np.float64) if ch in w else np.full(w.n_samples, np.nan)
             y_blocks[sig].append(op.block_means(v, n_block))
+    from scipy.special import stdtrit  # the Student-t quantile (scipy: 0.3-0.9 s to import)
+
     notes: list[str] = []
     settle = 0.0
     kept_between: set[str] = set()

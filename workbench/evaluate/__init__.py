@@ -12,21 +12,36 @@ Modules: ``metrics`` (pure functions), ``scenarios`` (the matrix), ``jobs`` (one
 ``cluster`` (serial / LocalCluster / ``--scheduler``), ``report``, ``run``, ``check``, ``sweep``.
 """
 
-from workbench.evaluate.check import CheckReport, check
-from workbench.evaluate.metrics import (
-    Windows,
-    alarm_events,
-    detection_delay,
-    false_detection_rate,
-    flag_share,
-    good_detection_rate,
-    lead_time,
-    paper_windows,
-    sanity_check,
-)
-from workbench.evaluate.run import BenchmarkResult, run_benchmark, write_benchmark
-from workbench.evaluate.scenarios import BenchConfig, Cell, full_matrix, parse_cells
-from workbench.evaluate.sweep import run_sweep
+from __future__ import annotations
+
+from typing import Any
+
+#: Public name -> the module defining it (imported on first use: ``workbench.evaluate.cluster``
+#: is imported by every command's progress display, which must not pay for pandas).
+_HOMES: dict[str, str] = {
+    "CheckReport": "check",
+    "check": "check",
+    **{name: "metrics" for name in (
+        "Windows", "alarm_events", "detection_delay", "false_detection_rate", "flag_share",
+        "good_detection_rate", "lead_time", "paper_windows", "sanity_check")},
+    "BenchmarkResult": "run",
+    "run_benchmark": "run",
+    "write_benchmark": "run",
+    "BenchConfig": "scenarios",
+    "Cell": "scenarios",
+    "full_matrix": "scenarios",
+    "parse_cells": "scenarios",
+    "run_sweep": "sweep",
+}  # fmt: skip
+
+
+def __getattr__(name: str) -> Any:
+    import importlib
+
+    if name in _HOMES:
+        return getattr(importlib.import_module(f"workbench.evaluate.{_HOMES[name]}"), name)
+    raise AttributeError(f"module 'workbench.evaluate' has no attribute {name!r}")
+
 
 __all__ = [
     "BenchConfig",

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from workbench.channels import SECTIONS, branch_channel
-from workbench.diag.base import Diagnoser, Flags, Status, Step, Trace
+from workbench.diag.base import Diagnoser, Flags, Status, Step, Trace, constant_series
 from workbench.diag.cusum import cusum_update
 from workbench.diag.engine import channel_rows
 from workbench.diag.kfp import KFP
@@ -256,8 +256,8 @@ class SensorCheck(Diagnoser[SensorSettings]):
             diagnoser=self.name,
             section=self.section,
             t=t,
-            estimate=np.full(n, np.nan),
-            variance=np.full(n, np.nan),
+            estimate=constant_series(n, np.nan),
+            variance=constant_series(n, np.nan),
             residual=out[OUT_RES],
             normalised=out[OUT_NORM],
             s1=out[OUT_S1],
