@@ -40,16 +40,42 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return work
 
 
-def test_bash_examples_run(workdir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(workdir)
+def _commands() -> list[str]:
     commands = [line for b in _blocks("bash") for line in b.splitlines() if line.strip()]
     assert len(commands) >= 4
+    for line in commands:
+        assert shlex.split(line)[:2] == ["workbench", "replay"], line
+    return commands
+
+
+def _one_test(line: str) -> bool:
+    """Whether the command replays one test file (not a whole campaign folder)."""
+    return shlex.split(line)[2].endswith(".mcap")
+
+
+def _run(commands: list[str]) -> None:
     runner = CliRunner()
     for line in commands:
-        argv = shlex.split(line)
-        assert argv[:2] == ["workbench", "replay"], line
-        result = runner.invoke(app, argv[1:] + ["--force"])
+        result = runner.invoke(app, shlex.split(line)[1:] + ["--force"])
         assert result.exit_code == 0, (line, result.stderr)
+
+
+def test_one_test_bash_examples_run(workdir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The examples on one test file, in the default run (the whole-campaign ones: below, and
+    CI runs the first one as the README's main job)."""
+    monkeypatch.chdir(workdir)
+    (workdir / "recordings").mkdir(exist_ok=True)  # as the first, whole-campaign command does
+    one = [line for line in _commands() if _one_test(line)]
+    assert len(one) >= 2
+    _run(one)
+    assert (workdir / "recordings" / "t08_ab.rrd").is_file()
+    assert (workdir / "recordings" / "t11_si.rrd").is_file()
+
+
+@pytest.mark.slow  # replays the whole shipped campaign twice (about 30 s)
+def test_bash_examples_run(workdir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(workdir)
+    _run(_commands())
     assert (workdir / "recordings" / "campaign_2014.rrd").is_file()
     assert (workdir / "recordings" / "t08_ab.rrd").is_file()
 
@@ -57,7 +83,14 @@ def test_bash_examples_run(workdir: Path, monkeypatch: pytest.MonkeyPatch) -> No
 def test_python_example_runs(workdir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(workdir)
     if not (workdir / "recordings" / "campaign_2014.rrd").is_file():
-        CliRunner().invoke(app, ["replay", "campaigns/campaign_2014/"])
+        # the example reads T08 only: T08 replayed as part of its campaign (same entities and
+        # campaign properties) stands for the whole campaign's recording, at a tenth of the cost
+        (workdir / "recordings").mkdir(exist_ok=True)
+        result = CliRunner().invoke(
+            app, ["replay", "campaigns/campaign_2014/T08.mcap", "-o",
+                  "recordings/campaign_2014.rrd"],
+        )  # fmt: skip
+        assert result.exit_code == 0, result.output
     (code,) = _blocks("python")
     scope: dict[str, object] = {}
     exec(compile(code, str(DOC), "exec"), scope)
