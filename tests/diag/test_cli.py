@@ -38,9 +38,13 @@ def test_calibrate_then_diagnose(campaign, tmp_path):
     # refuses to overwrite without --force
     r = runner.invoke(app, ["calibrate", str(campaign), "-o", str(out)])
     assert r.exit_code == 2 and "already exists" in r.output
-    assert (
-        runner.invoke(app, ["calibrate", str(campaign), "-o", str(out), "--force"]).exit_code == 0
-    )
+    # --force replaces it (without the leave-one-out calibrations, which only print: the file
+    # is the same calibration, and the full command ran above)
+    out.write_text("# to be replaced\n")
+    r = runner.invoke(app, ["calibrate", str(campaign), "-o", str(out), "--force",
+                            "--in-sample-only"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert load_settings(out).get("PI", "V2").c_ref == s.get("PI", "V2").c_ref
 
     pq_out = tmp_path / "out.parquet"
     r = runner.invoke(
