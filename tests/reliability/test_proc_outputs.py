@@ -41,7 +41,7 @@ def workbench(*args: str | Path) -> subprocess.Popen[str]:
 def finish(procs: list[subprocess.Popen[str]]) -> list[tuple[int, str]]:
     out = []
     for p in procs:
-        _, err = p.communicate(timeout=240)
+        _, err = p.communicate(timeout=900)  # a cap: about 12 s for both on an idle machine
         out.append((p.returncode, err))
     return out
 

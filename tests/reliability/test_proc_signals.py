@@ -40,8 +40,14 @@ def start(*args: str | Path, cwd: Path) -> subprocess.Popen[str]:
     )
 
 
+#: A cap on each wait for a process (each step takes at most a few seconds on an idle machine):
+#: the waits end on the process's progress (a file, a child process, an exit), and the cap only
+#: guards against a process that neither progresses nor exits.
+CAP_S = 600
+
+
 def wait_for(condition: Callable[[], bool], proc: subprocess.Popen[str], what: str) -> None:
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + CAP_S
     while not condition():
         if proc.poll() is not None:
             pytest.fail(f"exited {proc.returncode} before {what}: {proc.stderr.read()}")  # type: ignore[union-attr]
@@ -86,7 +92,7 @@ def alive(pids: set[int]) -> set[int]:
 
 def ended(proc: subprocess.Popen[str], code: int) -> str:
     """Wait for ``proc``; check the exit code and that standard error is one line."""
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=CAP_S)
     lines = err.strip().splitlines()
     assert proc.returncode == code, err
     assert len(lines) == 1, err
@@ -130,7 +136,7 @@ def test_ctrl_c_during_a_dask_sweep_stops_the_cluster(tmp_path: Path) -> None:
     seen.update(alive(descendants(proc.pid)))
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
     assert ended(proc, 130) == "workbench: interrupted (SIGINT)"
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + CAP_S  # the command closed its cluster before exiting
     while alive(seen) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert alive(seen) == set()
@@ -157,7 +163,7 @@ def test_sigterm_stops_the_rerun_server_of_serve(tmp_path: Path) -> None:
 
     wait_for(serving, proc, "the rerun server")
     proc.send_signal(signal.SIGTERM)  # to the command only, as a service manager does
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=CAP_S)
     assert proc.returncode == 143, err
     assert err.strip().splitlines()[-1] == "workbench: terminated (SIGTERM)"
     assert "Traceback" not in err

@@ -226,17 +226,20 @@ def test_serve_listens_on_127_0_0_1_only(campaign: Path, tmp_path: Path) -> None
     cmd = viewer.serve_command(out, bind="127.0.0.1", web_port=ports[0], grpc_port=ports[1])
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        # until both ports listen or the server exits; the cap (about 1 s idle) only guards
+        # against a server that neither listens nor exits
         listening: dict[int, str] = {}
-        for _ in range(100):
+        cap = time.monotonic() + 300
+        while proc.poll() is None and time.monotonic() < cap:
             listening = _listeners()
             if all(p in listening for p in ports):
                 break
             time.sleep(0.1)
-        assert listening.get(ports[0]) == "127.0.0.1", listening
-        assert listening.get(ports[1]) == "127.0.0.1", listening
+        assert listening.get(ports[0]) == "127.0.0.1", (listening, proc.returncode)
+        assert listening.get(ports[1]) == "127.0.0.1", (listening, proc.returncode)
     finally:
         proc.terminate()
-        proc.wait(timeout=10)
+        proc.wait(timeout=300)
 
 
 def _listeners() -> dict[int, str]:

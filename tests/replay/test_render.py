@@ -53,7 +53,7 @@ def test_render_replay_saves_a_picture(tmp_path: Path) -> None:
         env=env,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=900,  # a cap above the tool's own wait for the recording (--load-timeout 300)
     )
     assert done.returncode == 0, done.stderr[-2000:]
     image = mpimg.imread(png)
