@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -13,12 +14,16 @@ import numpy as np
 import pytest
 
 from workbench.errors import WorkbenchError
+from workbench.evaluate import cluster as cluster_module
 from workbench.evaluate.cluster import (
+    FETCH_S,
+    NO_WORKER_S,
     WORKER_DEATHS,
     check_scheduler_address,
     default_workers,
-    local_cluster,
+    job_runner,
     run_jobs,
+    worth_a_cluster,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -52,10 +57,9 @@ def identity_job(item: object) -> object:
 
 
 @pytest.fixture(scope="module")
-def cluster_address() -> Iterator[str]:
-    """One real two-process cluster shared by the failure tests."""
-    with local_cluster(2) as cluster:
-        yield cluster.scheduler_address
+def cluster_address(dask_address: str) -> str:
+    """One real two-process cluster shared by the failure tests (the session's)."""
+    return dask_address
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity (Linux)")
@@ -153,6 +157,65 @@ def test_job_that_kills_its_worker_ends_with_an_error(cluster_address: str) -> N
     with pytest.raises(WorkbenchError, match=rf"job 2/3 crashing_job\(1\) killed its worker "
                        rf"process {WORKER_DEATHS} times"):  # fmt: skip
         run_jobs(crashing_job, [0, 1, 2], scheduler=cluster_address)
-    assert time.monotonic() - t0 < 60
+    # ended by the death count (about 2 s idle), not by any of run_jobs's deadlines expiring;
+    # not a fixed wall time, which a loaded machine can exceed (the workers restart meanwhile)
+    assert time.monotonic() - t0 < min(NO_WORKER_S, FETCH_S)
     # the cluster has recovered (fresh workers) and runs the next jobs
     assert run_jobs(failing_job, [0, 1], scheduler=cluster_address) == [0, 1]
+
+
+# ---------------------------------------------------------------- workers chosen by size
+
+
+def test_the_size_rule() -> None:
+    # 2 workers halve the work ahead; the saving must exceed DASK_WORTH x the start-up
+    start = cluster_module.CLUSTER_START_S
+    worth = cluster_module.DASK_WORTH
+    break_even = 2 * worth * start  # serial seconds ahead, no warm-up
+    assert not worth_a_cluster(0.9 * break_even, 0.0, 2)
+    assert worth_a_cluster(1.1 * break_even, 0.0, 2)
+    assert not worth_a_cluster(1.1 * break_even, start, 2)  # each worker's warm-up counts
+    assert worth_a_cluster(1.1 * break_even, -1.0, 2)  # a first job faster than the next
+    assert not worth_a_cluster(1e9, 0.0, 1)  # one core: a cluster cannot save anything
+
+
+@pytest.fixture
+def clusters_started(monkeypatch: pytest.MonkeyPatch, dask_address: str) -> Iterator[list[int]]:
+    """The local clusters ``workers=None`` starts, counted; the session's cluster stands in."""
+    started: list[int] = []
+
+    @contextlib.contextmanager
+    def fake_local_cluster(n_workers: int) -> Iterator[str]:
+        started.append(n_workers)
+        yield dask_address  # distributed.Client takes an address as well as a cluster
+
+    monkeypatch.setattr(cluster_module, "local_cluster", fake_local_cluster)
+    monkeypatch.setattr(cluster_module, "default_workers", lambda: 2)
+    yield started
+
+
+def test_by_default_short_work_runs_here(clusters_started: list[int]) -> None:
+    seeds = list(range(12))[::-1]
+    seen: list[tuple[int, int]] = []
+    out = run_jobs(seeded_job, seeds, progress=lambda d, n: seen.append((d, n)))
+    assert out == run_jobs(seeded_job, seeds, workers=0)
+    assert clusters_started == []  # milliseconds of work: no cluster
+    assert seen == [(k, 12) for k in range(13)]
+
+
+def test_by_default_long_work_moves_to_a_cluster(
+    clusters_started: list[int], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(cluster_module, "worth_a_cluster", lambda *args: True)  # any work
+    seeds = list(range(12))[::-1]
+    seen: list[tuple[int, int]] = []
+    with job_runner(progress=lambda d, n: seen.append((d, n))) as run:
+        assert run(seeded_job, seeds) == run_jobs(seeded_job, seeds, workers=0)
+        assert clusters_started == [2]  # two jobs timed here, the ten others on the cluster
+        assert run(seeded_job, [4, 5]) == run_jobs(seeded_job, [4, 5], workers=0)
+    assert clusters_started == [2]  # started once, kept for the block's later calls
+    done = [d for d, n in seen if n == 12]
+    assert done[0] == 0 and done[-1] == 12 and done == sorted(done)
+    # a job that fails on the cluster is named by its place in the whole list
+    with pytest.raises(WorkbenchError, match=r"job 3/4 failing_job\(2\) raised ValueError"):
+        run_jobs(failing_job, [0, 1, 2, 3])

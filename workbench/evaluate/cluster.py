@@ -5,8 +5,13 @@
 - ``scheduler="tcp://HOST:PORT"``: an existing Dask cluster (its workers must import
   ``workbench`` and the packages the jobs use);
 - otherwise ``workers=0``: serial, in this process (no Dask at all);
-- otherwise a :class:`distributed.LocalCluster` of ``workers`` single-threaded worker processes
-  (default: one per core of this machine), started for the call and closed after it.
+- otherwise ``workers=K`` (K >= 1): a :class:`distributed.LocalCluster` of ``K``
+  single-threaded worker processes, started for the call and closed after it;
+- otherwise (``workers=None``, the commands' default) chosen by size: the jobs start serially in
+  this process, each one timed; as soon as the serial work still ahead is estimated to be worth
+  more than :data:`DASK_WORTH` times the cost of starting a local cluster (one worker per core,
+  :func:`default_workers`), the remaining jobs go to that cluster; otherwise they all run here.
+  Few or short jobs therefore never pay the start-up of Dask (see :func:`worth_a_cluster`).
 
 Each job must be pure: the results are the same, in the same order, whichever way they run.
 
@@ -48,6 +53,7 @@ from workbench.errors import WorkbenchError
 
 __all__ = [
     "default_workers",
+    "worth_a_cluster",
     "check_scheduler_address",
     "local_cluster",
     "job_runner",
@@ -57,6 +63,8 @@ __all__ = [
     "WORKER_DEATHS",
     "NO_WORKER_S",
     "FETCH_S",
+    "CLUSTER_START_S",
+    "DASK_WORTH",
 ]
 
 T = TypeVar("T")
@@ -64,12 +72,24 @@ R = TypeVar("R")
 
 #: A job whose worker process dies this many times is an error (not retried forever).
 WORKER_DEATHS = 2
-#: Seconds the cluster may have no worker at all before the run is an error.
-NO_WORKER_S = 60.0
-#: Seconds to fetch one finished job's result from its worker.
-FETCH_S = 60.0
+#: Seconds the cluster may have no worker at all before the run is an error. A local worker
+#: that died is restarted by its nanny in 2-4 s on an idle 2-core machine, several times that
+#: on a loaded one: the deadline is for a cluster that has lost its workers for good.
+NO_WORKER_S = 300.0
+#: Seconds to fetch one finished job's result (or its error) from its worker: milliseconds
+#: when all is well; a cap for a worker that never answers, far above what load costs.
+FETCH_S = 300.0
 #: Seconds between two looks at the jobs' states (Ctrl-C is handled at least this often).
 _POLL_S = 0.5
+#: Seconds a local cluster costs before it runs the first job at full speed: starting the
+#: scheduler and the worker processes, and each worker importing the diagnosers and loading
+#: their compiled kernels (measured on the project's 2-core machine, docs/performance.md).
+CLUSTER_START_S = 6.0
+#: ``workers=None`` moves the jobs still ahead to a local cluster only when the time it saves is
+#: worth this many times what it costs (a margin for the estimate's noise).
+DASK_WORTH = 2.0
+#: Jobs timed in this process before the first decision (the first one carries one-time costs).
+_TIMED_JOBS = 2
 
 #: ``progress(done, total)``: jobs finished so far, out of ``total``.
 Progress = Callable[[int, int], None]
@@ -87,6 +107,21 @@ def default_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not on Linux
         return max(1, os.cpu_count() or 1)
+
+
+def worth_a_cluster(remaining_s: float, warm_up_s: float, n_workers: int) -> bool:
+    """Whether ``remaining_s`` seconds of serial work are worth a local cluster of ``n_workers``.
+
+    On the cluster the work takes ``remaining_s / n_workers`` after the start-up
+    (:data:`CLUSTER_START_S`, plus ``warm_up_s``: what the first job cost more than the next
+    ones, which every worker pays again); the cluster is worth it when the time saved is more
+    than :data:`DASK_WORTH` times that start-up. With 2 workers: serial work ahead above
+    ``2 * 2 * (6 s + warm-up)``, about 25 s.
+    """
+    if n_workers < 2:
+        return False
+    saved = remaining_s * (1.0 - 1.0 / n_workers)
+    return saved > DASK_WORTH * (CLUSTER_START_S + max(0.0, warm_up_s))
 
 
 def check_scheduler_address(address: str) -> str:
@@ -221,13 +256,16 @@ def _run_on_client(
     *,
     job_timeout_s: float | None = None,
     progress: Progress | None = None,
+    done: Sequence[R] = (),
 ) -> list[R]:
+    """``done`` are the results of the first jobs, already run here: the rest go to ``client``."""
     from distributed import wait
 
     report = _progress(progress)
     n = len(items)
+    first = len(done)
     payloads = []
-    for i, item in enumerate(items):
+    for i, item in enumerate(items[first:], start=first):
         try:
             payloads.append(_dumps_job(fn, item))
         except Exception as e:
@@ -236,10 +274,12 @@ def _run_on_client(
                 None, f"{name} cannot be sent to the workers ({type(e).__name__}: {e})"
             ) from None
     # pure=False: every item is its own task even if two items compare equal.
-    futures = client.map(_run_shipped, payloads, pure=False)
-    report(0, n)
-    results: dict[int, R] = {}
-    pending = set(range(n))
+    futures = dict(
+        zip(range(first, n), client.map(_run_shipped, payloads, pure=False), strict=True)
+    )
+    results: dict[int, R] = dict(enumerate(done))
+    report(len(results), n)
+    pending = set(range(first, n))
     start = last_worker = time.monotonic()
     try:
         while pending:
@@ -317,6 +357,54 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
         yield cluster
 
 
+class _BySize:
+    """The ``workers=None`` runner: serial in this process until the work ahead is worth a
+    local cluster (:func:`worth_a_cluster`), which is then started once and kept for the
+    block's later calls."""
+
+    def __init__(
+        self,
+        stack: contextlib.ExitStack,
+        n_workers: int,
+        job_timeout_s: float | None,
+        progress: Progress | None,
+    ) -> None:
+        self._stack = stack
+        self._n_workers = n_workers
+        self._job_timeout_s = job_timeout_s
+        self._progress = progress
+        self._client: Any = None
+
+    def _on_cluster(self, fn: Callable[[T], R], items: Sequence[T], done: Sequence[R]) -> list[R]:
+        if self._client is None:
+            from distributed import Client
+
+            cluster = self._stack.enter_context(local_cluster(self._n_workers))
+            self._client = self._stack.enter_context(Client(cluster))
+        return _run_on_client(self._client, fn, items, job_timeout_s=self._job_timeout_s,
+                              progress=self._progress, done=done)  # fmt: skip
+
+    def __call__(self, fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
+        if self._client is not None and items:
+            return self._on_cluster(fn, items, ())
+        report = _progress(self._progress)
+        n = len(items)
+        report(0, n)
+        results: list[R] = []
+        times: list[float] = []
+        for item in items:
+            if len(times) >= _TIMED_JOBS and self._n_workers >= 2:
+                typical = sorted(times[1:])[(len(times) - 1) // 2]  # median after the first
+                if worth_a_cluster((n - len(results)) * typical, times[0] - typical,
+                                   self._n_workers):  # fmt: skip
+                    return self._on_cluster(fn, items, results)
+            t0 = time.perf_counter()
+            results.append(fn(item))
+            times.append(time.perf_counter() - t0)
+            report(len(results), n)
+        return results
+
+
 @contextlib.contextmanager
 def job_runner(
     *,
@@ -327,7 +415,8 @@ def job_runner(
     progress: Progress | None = None,
 ) -> Iterator[Callable[[Callable[[T], R], Sequence[T]], list[R]]]:
     """A ``map(fn, items) -> list`` usable several times on one cluster (see the module
-    docstring); the cluster (if any) is closed when the block ends.
+    docstring); the cluster (if any) is closed when the block ends. With ``workers=None`` the
+    cluster is started only once a call's work is worth it, then kept for the later calls.
 
     ``timeout_s`` bounds the connection to ``scheduler`` [s]; ``job_timeout_s`` (optional) bounds
     each ``map`` call [s]; ``progress(done, total)`` is told of each finished job.
@@ -345,7 +434,11 @@ def job_runner(
                 client, fn, items, job_timeout_s=job_timeout_s, progress=progress
             )
         return
-    n_workers = default_workers() if workers is None else workers
+    if workers is None:
+        with contextlib.ExitStack() as stack:
+            yield _BySize(stack, default_workers(), job_timeout_s, progress)
+        return
+    n_workers = workers
     if n_workers < 0:
         raise WorkbenchError(None, f"--workers must be >= 0, got {n_workers}")
     if n_workers == 0:
