@@ -35,9 +35,10 @@ def test_an_enclosing_reporting_block_is_told_when_no_callback_is_given() -> Non
     assert seen == [(0, 2), (1, 2), (2, 2)]
 
 
-def test_dask_jobs_report_as_they_finish() -> None:
+def test_dask_jobs_report_as_they_finish(dask_address: str) -> None:
     seen: list[tuple[int, int]] = []
-    out = run_jobs(_square, [1, 2, 3], workers=1, progress=lambda d, n: seen.append((d, n)))
+    out = run_jobs(_square, [1, 2, 3], scheduler=dask_address,
+                   progress=lambda d, n: seen.append((d, n)))  # fmt: skip
     assert out == [1, 4, 9]
     assert seen[0] == (0, 3) and seen[-1] == (3, 3)
     assert [d for d, _ in seen] == sorted(d for d, _ in seen)
@@ -84,7 +85,8 @@ def _stderr_on_a_terminal(
     finally:
         monkeypatch.setattr(sys, "stderr", sys.__stderr__)
         terminal.close()
-        reader.join(timeout=10)
+        reader.join(timeout=300)  # ends as soon as the terminal is closed (a cap, not a wait)
+        assert not reader.is_alive()
         os.close(leader)
     return code, capsys.readouterr().out, b"".join(chunks).decode(errors="replace")
 

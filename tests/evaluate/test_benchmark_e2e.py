@@ -97,11 +97,11 @@ def test_trade_off_is_monotone(cli_out: Path) -> None:
         assert all(a >= b - 1e-9 for a, b in zip(gd, gd[1:], strict=False))
 
 
-def test_dask_local_cluster_equals_serial() -> None:
+def test_dask_local_cluster_equals_serial(dask_address: str) -> None:
     cells = parse_cells(["L3/slow/mid", "nominal"])
     kw = dict(cells=cells, seeds=1, config=SHORT, n_calibration=1, threshold_scales=(0.5, 1.0))
     serial = run_benchmark(workers=0, **kw)
-    dask = run_benchmark(workers=2, **kw)
+    dask = run_benchmark(scheduler=dask_address, **kw)  # a local cluster of 2 workers
     pd.testing.assert_frame_equal(serial.results, dask.results)
     pd.testing.assert_frame_equal(serial.tradeoff, dask.tradeoff)
     assert not math.isnan(serial.results.gd.max())

@@ -64,11 +64,13 @@ def test_blind_thresholds_leave_the_sensor_checks(
     assert "KF-P/V2" in lost.split("lost:")[1]
 
 
-def test_report_object_and_dask_equal_serial(small_campaign: Path, settings_files: dict) -> None:
+def test_report_object_and_dask_equal_serial(
+    small_campaign: Path, settings_files: dict, dask_address: str
+) -> None:
     serial = check(small_campaign, settings_files["calibrated"], settings_files["paper"],
                    workers=0)  # fmt: skip
     dask = check(small_campaign, settings_files["calibrated"], settings_files["paper"],
-                 workers=2)  # fmt: skip
+                 scheduler=dask_address)  # fmt: skip
     assert [t.runs for t in serial.tests] == [t.runs for t in dask.tests]
     a01 = next(t for t in serial.tests if t.test_id == "A01")
     delay, key = a01.runs["NEW"].detection(0)
