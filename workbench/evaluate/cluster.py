@@ -81,10 +81,11 @@ NO_WORKER_S = 300.0
 FETCH_S = 300.0
 #: Seconds between two looks at the jobs' states (Ctrl-C is handled at least this often).
 _POLL_S = 0.5
-#: Seconds a local cluster costs before it runs the first job at full speed: starting the
-#: scheduler and the worker processes, and each worker importing the diagnosers and loading
-#: their compiled kernels (measured on the project's 2-core machine, docs/performance.md).
-CLUSTER_START_S = 6.0
+#: Seconds a local cluster of two workers costs to start and to close (scheduler, worker
+#: processes), measured on the project's 2-core machine (docs/performance.md: 5.2 s + 2.4 s at
+#: load 4-5). Each worker's first job (imports, compiled kernels) comes on top: estimated from
+#: the jobs timed here (``warm_up_s`` of :func:`worth_a_cluster`).
+CLUSTER_START_S = 8.0
 #: ``workers=None`` moves the jobs still ahead to a local cluster only when the time it saves is
 #: worth this many times what it costs (a margin for the estimate's noise).
 DASK_WORTH = 2.0
@@ -116,7 +117,7 @@ def worth_a_cluster(remaining_s: float, warm_up_s: float, n_workers: int) -> boo
     (:data:`CLUSTER_START_S`, plus ``warm_up_s``: what the first job cost more than the next
     ones, which every worker pays again); the cluster is worth it when the time saved is more
     than :data:`DASK_WORTH` times that start-up. With 2 workers: serial work ahead above
-    ``2 * 2 * (6 s + warm-up)``, about 25 s.
+    ``2 * 2 * (8 s + warm-up)``, 40 s or more.
     """
     if n_workers < 2:
         return False
