@@ -61,7 +61,10 @@ def check_format(fmt: str) -> str:
 #: ``--workers K``: local Dask worker processes for commands that fan jobs out.
 Workers = Annotated[
     int | None,
-    typer.Option(help="Local Dask worker processes (default: one per core; 0: serial)."),
+    typer.Option(
+        help="Local Dask worker processes (default: by size, serial unless the jobs are worth "
+        "starting one per core; 0: serial)."
+    ),
 ]
 
 #: ``--scheduler tcp://HOST:PORT``: an existing Dask cluster instead of a local one.
