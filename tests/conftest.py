@@ -17,3 +17,12 @@ def dask_address() -> Iterator[str]:
 
     with local_cluster(2) as cluster:
         yield cluster.scheduler_address
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _kernels_compiled() -> None:
+    """The pipeline's kernels compiled before any test (a fresh clone compiles them once, about
+    half a minute, and commands then say so on stderr: compiled here, no test sees that)."""
+    from workbench.diag.warmup import ensure_compiled
+
+    ensure_compiled(lambda text: None)

@@ -90,7 +90,7 @@ def benchmark(
         spread_operating_point=spread_operating_point,
     ).validate()  # fmt: skip
     chosen = parse_cells(cells) if cells else None
-    with progress.work("calibrating on nominal runs"):
+    with progress.work("calibrating on nominal runs", kernels=True):
         result = run_benchmark(
             cells=chosen,
             seeds=seeds,

@@ -66,7 +66,7 @@ def calibrate(
     ids = [e.id for e in c.entries if e.nominal is True]
     if not ids:
         raise WorkbenchError(campaign, "no test marked nominal = true to calibrate on")
-    with progress.work("calibrating on the nominal tests"):
+    with progress.work("calibrating on the nominal tests", kernels=True):
         records = [c.load(i) for i in ids]  # read once: calibration, sensors, capability
         settings = calibrate_records(records, base=base, reference=c.info.reference)
     with progress.work("the sensor checks on the nominal tests"):

@@ -51,7 +51,7 @@ def check(
         refuse_overwrite(rrd, force)
     from workbench.cli import progress, tables
 
-    with progress.work("loading, calibrating CURRENT"):
+    with progress.work("loading, calibrating CURRENT", kernels=True):
         report = run_check(
             campaign, settings, against, workers=workers, scheduler=scheduler, rrd=rrd
         )

@@ -46,7 +46,7 @@ def diagnose(
 
         check_result_path(out)
         refuse_overwrite(out, force)
-    with progress.work("loading, calibrating, diagnosing") as report:
+    with progress.work("loading, calibrating, diagnosing", kernels=True) as report:
         source = open_source(path)
         run = settings_runs(source.campaign, [settings_file] if settings_file else [])[0]
         result = diagnose_source(source, run)

@@ -101,11 +101,27 @@ class Reporter:
         return wrap
 
 
+def compile_kernels() -> None:
+    """Compile the analysis pipeline's kernels if this install has not yet, and say so on
+    standard error (:func:`workbench.diag.warmup.ensure_compiled`; silent with ``--quiet``)."""
+    from workbench.diag.warmup import ensure_compiled
+
+    def say(text: str) -> None:
+        if not _quiet:
+            print(f"workbench: {text}", file=sys.stderr, flush=True)
+
+    ensure_compiled(say)
+
+
 @contextlib.contextmanager
-def work(label: str) -> Iterator[Reporter]:
+def work(label: str, *, kernels: bool = False) -> Iterator[Reporter]:
     """A progress display for the block, starting with the phase ``label``; Dask jobs run
-    inside it report to its ``jobs`` bar."""
+    inside it report to its ``jobs`` bar. ``kernels``: the block analyses tests (the first
+    run after an install compiles the kernels first, and says so)."""
     from workbench.evaluate.cluster import reporting
+
+    if kernels:
+        compile_kernels()
 
     if not enabled():
         with reporting(None):

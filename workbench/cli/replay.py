@@ -67,7 +67,7 @@ def replay(
         from workbench.errors import WorkbenchError
 
         raise WorkbenchError(None, f"--units {units}: choose display or si")
-    with progress.work("loading, calibrating on the nominal tests") as report:
+    with progress.work("loading, calibrating on the nominal tests", kernels=True) as report:
         result = run_replay(
             path,
             settings or (),

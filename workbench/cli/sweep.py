@@ -51,7 +51,7 @@ def sweep(
         for value in grid:
             in_range(value, name, 1e-6, 1e6)
     check_workers(workers)
-    with progress.work("loading, calibrating"):
+    with progress.work("loading, calibrating", kernels=True):
         summary, paths = run_sweep(
             campaign, settings, grid_l, grid_d, out, workers=workers, scheduler=scheduler
         )

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -289,7 +290,7 @@ def write_replay(
     entities: list[logger.LoggedEntity] = []
     views: list[bp.TestView] = []
     rec_id = source.name if not source.single_test else f"{source.name}_{source.single_test}"
-    with atomic_output(output) as tmp:
+    with atomic_output(output) as tmp, ThreadPoolExecutor(max_workers=1) as background:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=rec_id)
         rec.set_log_time_enabled(False)
         rec.save(tmp)
@@ -308,6 +309,9 @@ def write_replay(
             for k in progress(iter(order), len(order)) if progress else order:
                 test_id, load, file = source.tests[k]
                 record = _with_id(load(), test_id)
+                # the analyses run (their kernels release the GIL) while the measured
+                # channels are encoded
+                pending = [background.submit(analyse, record, r) for r in runs]
                 properties.log_test(rec, record, file)
                 entities += logger.log_record(rec, record, units=shown)
                 entities += logger.log_faults(rec, record, _sections_of(record))
@@ -317,8 +321,8 @@ def write_replay(
                 by_label: dict[str, Sequence[Trace]] = {}
                 extra_test: list[str] = []
                 extra_branch: dict[str, list[str]] = {}
-                for r in runs:
-                    analysis = analyse(record, r)
+                for r, job in zip(runs, pending, strict=True):
+                    analysis = job.result()
                     traces: list[Trace] = list(analysis.diagnosers)
                     for section in _sections_of(record):
                         mine = [tr for tr in traces if tr.section == section]
