@@ -150,11 +150,21 @@ class Flags(NamedTuple):
     flag: np.ndarray
     s1: np.ndarray
     threshold: float
-    extra: Mapping[str, np.ndarray]
+    #: the per-channel flags of a channel check, one row per signal of ``signals``
+    channel: np.ndarray | None = None
+    signals: tuple[str, ...] = ()
 
     @property
     def key(self) -> str:
         return f"{self.diagnoser}/{self.section}"
+
+    @classmethod
+    def of(cls, trace: Trace) -> Flags:
+        """A trace's flags (its ``flag.<signal>`` series as the per-channel rows)."""
+        signals = tuple(k[5:] for k in trace.extra if k.startswith("flag."))
+        channel = np.vstack([trace.extra[f"flag.{s}"] for s in signals]) if signals else None
+        return cls(trace.diagnoser, trace.section, trace.t, trace.flag, trace.s1,
+                   trace.threshold, channel, signals)  # fmt: skip
 
 
 def constant_series(n: int, value: float) -> np.ndarray:
@@ -304,8 +314,7 @@ class Diagnoser(ABC, Generic[S]):
 
     def flags_of(self, out: Any, t: np.ndarray) -> Flags:
         """What the isolation reads of one block's output (see :class:`Flags`)."""
-        tr: Trace = out
-        return Flags(self.name, self.section, tr.t, tr.flag, tr.s1, tr.threshold, tr.extra)
+        return Flags.of(out)
 
     def joined(self, t: np.ndarray, outs: Sequence[Any], record: TestRecord) -> Trace:
         """The trace of a whole test from its blocks' outputs, with its per-test facts."""

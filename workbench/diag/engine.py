@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import fields, replace
-from types import MappingProxyType
 from typing import ClassVar, TypeVar
 
 import numpy as np
@@ -32,9 +31,6 @@ C = TypeVar("C", bound=CusumSettings)
 if k.OUT.indices(*SAMPLE_FIELDS[:6]) != tuple(range(6)):
     raise ImportError("kernel output row and Step disagree on the field order")
 _FLAG, _STATUS_AT, _X1, _X1VAR = k.OUT_FLAG, k.OUT_STATUS, k.OUT_X1, k.OUT_X1VAR
-
-
-_NO_EXTRA: Mapping[str, np.ndarray] = MappingProxyType({})
 
 
 _ROWS: dict[tuple[tuple[str, ...], tuple[str, ...]], list[int]] = {}
@@ -167,8 +163,7 @@ class KernelDiagnoser(Diagnoser[C]):
         return out
 
     def flags_of(self, out: np.ndarray, t: np.ndarray) -> Flags:
-        return Flags(self.name, self.section, t, out[_FLAG] > 0.5, out[k.OUT_S1], self.threshold,
-                     _NO_EXTRA)  # fmt: skip
+        return Flags(self.name, self.section, t, out[_FLAG] > 0.5, out[k.OUT_S1], self.threshold)
 
     def joined(self, t: np.ndarray, outs: Sequence[np.ndarray], record: TestRecord) -> Trace:
         out = outs[0] if len(outs) == 1 else np.concatenate(outs, axis=1)

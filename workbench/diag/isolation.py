@@ -234,14 +234,6 @@ class TestVerdict:
         return out
 
 
-def _signs(tr: Trace | Flags) -> np.ndarray:
-    """+1 / -1 where a relation's CUSUM flags on its upper / lower sum, else 0."""
-    up = tr.flag & (tr.s1 > tr.threshold)
-    down = tr.flag & ~up
-    signs: np.ndarray = up.astype(np.int8) - down.astype(np.int8)
-    return signs
-
-
 def _score(kind: str, observed: Mapping[str, int], agree: int) -> tuple[float, int]:
     """(score, sign) of fault class ``kind`` against the observed residual signs."""
     sig = SIGNATURES[kind]
@@ -416,7 +408,6 @@ class Isolator:
         self._gap_open: dict[str, float] = {}
         self._gaps: dict[str, list[tuple[float, float]]] = {}
         self._spikes: dict[str, int] = {}
-        self._t_first = math.nan
         self._t_last = math.nan
 
     @property
@@ -424,52 +415,67 @@ class Isolator:
         """The verdicts in force at the last sample pushed."""
         return self._open[1] if self._open is not None else ()
 
-    def _start(self, traces: Sequence[Trace | Flags]) -> None:
-        self._available = [tr.key for tr in traces]
-        for tr in traces:
-            name = tr.diagnoser
-            if name in SIGNED or name in COMPONENT_DIAGNOSERS:
-                self._keys.append(tr.key)
-            elif name in ("stuck", "range"):
-                self._keys += [f"{name}/{branch_channel(tr.section, s)}" for s in BRANCH_SIGNALS
-                               if f"flag.{s}" in tr.extra]  # fmt: skip
-            elif name == "dropout":
-                self._dropout += [branch_channel(tr.section, s) for s in BRANCH_SIGNALS]
-            elif name == "spike":
-                self._spike_order += [branch_channel(tr.section, s) for s in BRANCH_SIGNALS]
-
-    def _rows(self, traces: Sequence[Trace | Flags]) -> np.ndarray:
-        rows: list[np.ndarray] = []
-        for tr in traces:
-            name = tr.diagnoser
+    def _start(self, units: Sequence[Flags]) -> None:
+        self._available = [u.key for u in units]
+        self._plan: list[tuple[int, int]] = []  # per unit: (how its rows are read, count)
+        for u in units:
+            name = u.diagnoser
             if name in SIGNED:
-                rows.append(_signs(tr))
+                self._plan.append((_SIGNED, 1))
+                self._keys.append(u.key)
             elif name in COMPONENT_DIAGNOSERS:
-                rows.append(tr.flag.astype(np.int8))
-            elif name in ("stuck", "range"):
-                rows += [tr.extra[f"flag.{s}"].astype(np.int8) for s in BRANCH_SIGNALS
-                         if f"flag.{s}" in tr.extra]  # fmt: skip
-        n = traces[0].t.size
-        return np.vstack(rows) if rows else np.zeros((0, n), np.int8)
+                self._plan.append((_FLAG, 1))
+                self._keys.append(u.key)
+            elif name in ("stuck", "range") and u.signals:
+                self._plan.append((_CHANNELS, len(u.signals)))
+                self._keys += [f"{name}/{branch_channel(u.section, s)}" for s in u.signals]
+            else:
+                self._plan.append((_NONE, 0))
+                if name == "dropout":
+                    self._dropout += [branch_channel(u.section, s) for s in BRANCH_SIGNALS
+                                      if s in u.signals]  # fmt: skip
+                elif name == "spike":
+                    self._spike_order += [branch_channel(u.section, s) for s in BRANCH_SIGNALS
+                                          if s in u.signals]  # fmt: skip
 
-    def _lost(self, traces: Sequence[Trace | Flags], t: np.ndarray) -> None:
+    def _rows(self, units: Sequence[Flags], n: int) -> np.ndarray:
+        """The block's flags, one int8 row per key: +1/-1 the sign of a signed residual's
+        alarm, 1 a raised flag."""
+        m = np.zeros((len(self._keys), n), np.int8)
+        r = 0
+        for u, (how, count) in zip(units, self._plan, strict=True):
+            if how == _SIGNED:
+                if u.flag.any():
+                    up = u.s1 > u.threshold
+                    m[r][u.flag & up] = 1
+                    m[r][u.flag & ~up] = -1
+            elif how == _FLAG:
+                m[r] = u.flag
+            elif how == _CHANNELS:
+                assert u.channel is not None
+                m[r : r + count] = u.channel
+            r += count
+        return m
+
+    def _lost(self, units: Sequence[Flags], t: np.ndarray) -> None:
         """Dropout gaps (open ones carried to the next block) and spike counts."""
-        for tr in traces:
-            if tr.diagnoser == "dropout":
-                for s in BRANCH_SIGNALS:
-                    self._gap_runs(branch_channel(tr.section, s), t, tr.extra[f"flag.{s}"])
-            elif tr.diagnoser == "spike":
-                for s in BRANCH_SIGNALS:
-                    n = int(np.count_nonzero(tr.extra[f"flag.{s}"]))
-                    if n:
-                        ch = branch_channel(tr.section, s)
-                        self._spikes[ch] = self._spikes.get(ch, 0) + n
+        for u in units:
+            if u.channel is None or u.diagnoser not in ("dropout", "spike"):
+                continue
+            if u.diagnoser == "spike":
+                if u.channel.any():
+                    for s, k in zip(u.signals, np.count_nonzero(u.channel, axis=1), strict=True):
+                        if k:
+                            ch = branch_channel(u.section, s)
+                            self._spikes[ch] = self._spikes.get(ch, 0) + int(k)
+                continue
+            for s, lost in zip(u.signals, u.channel, strict=True):
+                ch = branch_channel(u.section, s)
+                if lost.any() or ch in self._gap_open:
+                    self._gap_runs(ch, t, lost)
 
     def _gap_runs(self, ch: str, t: np.ndarray, lost: np.ndarray) -> None:
-        lost = np.asarray(lost, dtype=bool)
         was = ch in self._gap_open
-        if not lost.any() and not was:
-            return
         edges = np.diff(np.concatenate(([int(was)], lost.astype(np.int8))))
         for i in np.flatnonzero(edges):
             if edges[i] > 0:
@@ -490,13 +496,12 @@ class Isolator:
         changes: list[tuple[float, tuple[Verdict, ...]]] = []
         if not traces or traces[0].t.size == 0:
             return changes
+        units = [u if isinstance(u, Flags) else Flags.of(u) for u in traces]
         if self._available is None:
-            self._start(traces)
-        t = traces[0].t
-        if math.isnan(self._t_first):
-            self._t_first = float(t[0])
-        self._lost(traces, t)
-        m = self._rows(traces)
+            self._start(units)
+        t = units[0].t
+        self._lost(units, t)
+        m = self._rows(units, t.size)
         if m.shape[0]:
             step = np.any(m[:, 1:] != m[:, :-1], axis=0)
             starts = np.concatenate(([0], np.flatnonzero(step) + 1))
@@ -538,6 +543,10 @@ class Isolator:
         self.verdict.spikes = {ch: self._spikes[ch] for ch in self._spike_order
                                if ch in self._spikes}  # fmt: skip
         return self.verdict
+
+
+#: How the isolation reads a unit's flags (``Isolator._plan``).
+_NONE, _SIGNED, _FLAG, _CHANNELS = range(4)
 
 
 def median_step(t: np.ndarray) -> float:

@@ -387,7 +387,7 @@ class Redline(Diagnoser[RedlineSettings]):
         return trips, flag, status
 
     def flags_of(self, out: tuple[np.ndarray, np.ndarray, np.ndarray], t: np.ndarray) -> Flags:
-        return Flags(self.name, self.section, t, out[1], out[1], 0.0, {})
+        return Flags(self.name, self.section, t, out[1], out[1], 0.0)
 
     def joined(
         self,

@@ -152,7 +152,6 @@ class SensorCheck(Diagnoser[SensorSettings]):
     ) -> None:
         super().__init__(section, settings, general)
         self.threshold = 0.0
-        self._flag_names = tuple(f"flag.{s}" for s in self.signals)
         self._setup()
         self._state = np.zeros(self.n_state)
         self._x = np.zeros(len(self.channels))
@@ -235,11 +234,9 @@ class SensorCheck(Diagnoser[SensorSettings]):
         return out
 
     def flags_of(self, out: np.ndarray, t: np.ndarray) -> Flags:
-        extra = (
-            dict(zip(self._flag_names, out[OUT_CH0:] > 0.5, strict=True)) if self.signals else {}
-        )
+        channel = out[OUT_CH0:] > 0.5 if self.signals else None
         return Flags(self.name, self.section, t, out[OUT_FLAG] > 0.5, out[OUT_S1],
-                     self.threshold, extra)  # fmt: skip
+                     self.threshold, channel, self.signals)  # fmt: skip
 
     def joined(self, t: np.ndarray, outs: Sequence[np.ndarray], record: TestRecord) -> Trace:
         out = outs[0] if len(outs) == 1 else np.concatenate(outs, axis=1)
