@@ -7,7 +7,11 @@ test time ``t = k / rate_hz - ignition_s`` (negative before ignition).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
+from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,7 +58,15 @@ from workbench.sim.profile import (
 from workbench.sim.sensors import apply_sensor_fault, first_order_lag, lag_tau_s, noise_sigma
 from workbench.sim.water import N_BRANCH_AUX, pack_branch
 
-__all__ = ["SimSpec", "SimResult", "simulate", "INTERNAL_SIGNALS", "truth_channels"]
+__all__ = [
+    "SimSpec",
+    "SimResult",
+    "simulate",
+    "INTERNAL_SIGNALS",
+    "truth_channels",
+    "reuse_truth",
+    "clear_truth_cache",
+]
 
 #: internal (unmeasured) signals of :attr:`SimResult.internal`, per branch
 INTERNAL_SIGNALS: tuple[str, ...] = ("q_orifice", "q_leak", "q_out", "heat_water_W", "heat_gas_W")
@@ -219,22 +231,75 @@ def integrate_truth(
     Newton solves that did not converge, Newton iterations in all). ``bench`` holds the true
     parameters (already varied for a realistic test); ``var`` the supply and inlet variation."""
     bp = np.stack([pack_branch(b, bench) for b in bench.branches])
-    n = spec.n_samples
+    g = _globals(spec, bench, var)
+    faults = fault_table(spec.faults, spec.ignition_s)
+    n, dt_s, n_sub = spec.n_samples, 1.0 / spec.rate_hz, spec.substeps
+    tol, max_newton = spec.newton_tol, 30
+    key: tuple[object, ...] | None = None
+    if _REUSE.depth > 0:
+        # the kernel's inputs, exactly: the kernel is a pure function of them
+        key = (bp.shape, bp.tobytes(), g.tobytes(), faults.shape, faults.tobytes(), n, dt_s,
+               n_sub, tol, max_newton)  # fmt: skip
+        with _CACHE_LOCK:
+            hit = _TRUTH_CACHE.get(key)
+            if hit is not None:
+                _TRUTH_CACHE.move_to_end(key)
+        if hit is not None:
+            return hit[0].copy(), hit[1].copy(), hit[2], hit[3]
     truth = np.empty((len(truth_channels()), n))
     aux = np.empty((len(SECTIONS) * N_BRANCH_AUX + len(_COMBUSTION_INTERNAL), n))
-    failures, iterations = run_kernel(
-        bp,
-        _globals(spec, bench, var),
-        fault_table(spec.faults, spec.ignition_s),
-        n,
-        1.0 / spec.rate_hz,
-        spec.substeps,
-        spec.newton_tol,
-        30,
-        truth,
-        aux,
-    )
-    return truth, aux, int(failures), int(iterations)
+    failures, iterations = run_kernel(bp, g, faults, n, dt_s, n_sub, tol, max_newton, truth, aux)
+    out = (truth, aux, int(failures), int(iterations))
+    if key is not None and truth.nbytes + aux.nbytes <= TRUTH_CACHE_BYTES:
+        with _CACHE_LOCK:
+            _TRUTH_CACHE[key] = out
+            _TRUTH_CACHE.move_to_end(key)
+            while sum(v[0].nbytes + v[1].nbytes for v in _TRUTH_CACHE.values()) > (
+                TRUTH_CACHE_BYTES
+            ):
+                _TRUTH_CACHE.popitem(last=False)
+        return truth.copy(), aux.copy(), out[2], out[3]
+    return out
+
+
+#: Bytes of integrated truth kept for :func:`reuse_truth` (the least recently used goes first;
+#: one 32 s test at 1 kHz is about 16 MB).
+TRUTH_CACHE_BYTES = 128 * 2**20
+
+
+class _Reuse(threading.local):
+    depth = 0  # > 0 inside reuse_truth() (per thread)
+
+
+_REUSE = _Reuse()
+_CACHE_LOCK = threading.Lock()
+_TRUTH_CACHE: OrderedDict[tuple[object, ...], tuple[np.ndarray, np.ndarray, int, int]] = (
+    OrderedDict()
+)
+
+
+@contextlib.contextmanager
+def reuse_truth() -> Iterator[None]:
+    """Within the block, :func:`integrate_truth` (and so :func:`simulate`) returns a copy of
+    the stored result of an earlier call with the same kernel inputs instead of integrating
+    again: the kernel is a pure function of its inputs (bench, operating point, sequence,
+    component faults, time base), and the seed only enters the sensor noise, added after it.
+    An ideal-profile benchmark integrates the same few truths for every seed (one per cell;
+    sensor faults and nominal runs share one). The stored results (at most
+    :data:`TRUTH_CACHE_BYTES`) outlive the block, for the next job of the same worker;
+    :func:`clear_truth_cache` drops them. Outputs are bit for bit those of a fresh
+    integration."""
+    _REUSE.depth += 1
+    try:
+        yield
+    finally:
+        _REUSE.depth -= 1
+
+
+def clear_truth_cache() -> None:
+    """Drop every truth stored by :func:`reuse_truth`."""
+    with _CACHE_LOCK:
+        _TRUTH_CACHE.clear()
 
 
 def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
