@@ -13,10 +13,16 @@ Each simulation profile (``ideal``, ``realistic``, ``realistic-held``) runs the 
 A realistic profile is calibrated **leave-one-out**: the pool of nominal runs is the
 calibration runs and the nominal cell's runs; each of them is scored with settings calibrated
 on the others (out of sample), and the faulty runs with settings calibrated on the whole pool.
+
+Work done once instead of once per job (the results are the same bit for bit): the sensor
+checks' a-priori settings of each setting (``JobInput.sensor``), and, within each worker
+process, the simulator's noise-free truth of each cell (:func:`workbench.sim.simulator.
+reuse_truth`: in the ideal profile it does not depend on the seed).
 """
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -27,7 +33,7 @@ import pandas as pd
 
 from workbench.errors import WorkbenchError
 from workbench.evaluate.cluster import default_workers, job_runner
-from workbench.evaluate.jobs import JobInput, run_job, simulate_nominal
+from workbench.evaluate.jobs import JobInput, JobOutput, run_job, simulate_nominal
 from workbench.evaluate.report import RESULT_COLUMNS, TRADEOFF_COLUMNS, results_frame, write_report
 from workbench.evaluate.scenarios import (
     MR_RANGE,
@@ -40,6 +46,7 @@ from workbench.evaluate.scenarios import (
     full_matrix,
     make_jobs,
 )
+from workbench.record import TestRecord
 
 __all__ = ["DEFAULT_SCALES", "BenchmarkResult", "run_benchmark", "paper_setting"]
 
@@ -61,6 +68,39 @@ def paper_setting(settings: Any) -> Any:
     return settings.with_cusum(lambda_=2.0, delta_sigma=1.0, persist_s=0.0)
 
 
+def run_job_reusing_truth(inp: JobInput) -> JobOutput:
+    """:func:`~workbench.evaluate.jobs.run_job`, the simulator's truth reused between the jobs
+    of this process (:func:`workbench.sim.simulator.reuse_truth`; the same outputs)."""
+    from workbench.sim.simulator import reuse_truth
+
+    with reuse_truth():
+        return run_job(inp)
+
+
+def simulate_nominal_reusing_truth(job: Job) -> TestRecord:
+    """:func:`~workbench.evaluate.jobs.simulate_nominal`, the truth reused likewise."""
+    from workbench.sim.simulator import reuse_truth
+
+    with reuse_truth():
+        return simulate_nominal(job)
+
+
+def _sensor_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """Setting name -> the sensor checks' a-priori settings the job would derive from it
+    (``default_sensor_settings``, as :func:`~workbench.evaluate.jobs.verdict_row` does when
+    a job carries none), computed once for all the jobs that share the setting."""
+    from workbench.diag.sensor.calibrate import default_sensor_settings
+
+    return {name: default_sensor_settings(s) for name, s in settings.items()}
+
+
+def _inputs(
+    jobs: Sequence[Job], settings: dict[str, Any], scales: tuple[float, ...], tradeoff: str
+) -> list[JobInput]:
+    sensor = _sensor_settings(settings)
+    return [JobInput(j, settings, scales, tradeoff, sensor=sensor) for j in jobs]
+
+
 def _leave_one_out_inputs(
     run: Callable[..., Any],
     jobs: Sequence[Job],
@@ -80,18 +120,20 @@ def _leave_one_out_inputs(
     pool = list(calibration_jobs(n_calibration, config)) + nominal
     if len(pool) < 2:
         raise WorkbenchError(None, "leave-one-out calibration needs at least 2 nominal runs")
-    scored = list(run(simulate_nominal, pool))
+    scored = list(run(simulate_nominal_reusing_truth, pool))
     records = scored
     if twin is not None:
         twins = [replace(j, config=replace(j.config, profile=twin)) for j in pool]
-        records = list(run(simulate_nominal, twins))
+        records = list(run(simulate_nominal_reusing_truth, twins))
     whole = diag.calibrate(records)
-    inputs = [JobInput(j, {"paper": paper_setting(whole), "calibrated": whole}, scales)
-              for j in jobs if not j.cell.is_nominal]  # fmt: skip
+    faulty = [j for j in jobs if not j.cell.is_nominal]
+    inputs = _inputs(faulty, {"paper": paper_setting(whole), "calibrated": whole}, scales,
+                     "calibrated")  # fmt: skip
     for k, job in enumerate(pool):
         rest = diag.calibrate(records[:k] + records[k + 1 :])
         settings = {"paper": paper_setting(rest), "calibrated": rest}
-        inputs.append(JobInput(job, settings, scales, record=scored[k]))
+        inputs.append(JobInput(job, settings, scales, record=scored[k],
+                               sensor=_sensor_settings(settings)))  # fmt: skip
     source = (f"leave-one-out over {len(pool)} nominal runs ({n_calibration} calibration runs "
               f"and {len(nominal)} of the nominal cell); faulty runs: calibrated on all of "
               "them")  # fmt: skip
@@ -116,6 +158,7 @@ def run_benchmark(
     and return the tables (rows carry their ``profile``)."""
     from workbench import diag
     from workbench.sim.profile import IDEAL, REALISTIC, REALISTIC_HELD, check_profile
+    from workbench.sim.simulator import clear_truth_cache
 
     start = time.perf_counter()
     config = (config or BenchConfig()).validate()
@@ -126,23 +169,25 @@ def run_benchmark(
     outputs = []
     setting_info: dict[str, str] = {}
     n_tests = 0
-    with job_runner(workers=workers, scheduler=scheduler) as run:
+    with contextlib.ExitStack() as stack:
+        stack.callback(clear_truth_cache)  # the truths a serial run kept in this process
+        run = stack.enter_context(job_runner(workers=workers, scheduler=scheduler))
         for profile in profiles:
             pconfig = replace(config, profile=profile)
             jobs = make_jobs(cells, seeds, pconfig)
             if settings_file is not None:
                 base = diag.load_settings(Path(settings_file))
                 base_name, base_source = "custom", str(settings_file)
-                inputs = [JobInput(j, {"paper": paper_setting(base), base_name: base}, scales,
-                                   base_name) for j in jobs]  # fmt: skip
+                inputs = _inputs(jobs, {"paper": paper_setting(base), base_name: base}, scales,
+                                 base_name)  # fmt: skip
             elif profile == IDEAL:
                 cal = calibration_jobs(n_calibration, pconfig)
-                base = diag.calibrate(run(simulate_nominal, cal))
+                base = diag.calibrate(run(simulate_nominal_reusing_truth, cal))
                 base_name = "calibrated"
                 base_source = (f"calibrated on {len(cal)} nominal runs, seeds "
                                f"{cal[0].seed}..{cal[-1].seed}")  # fmt: skip
                 settings = {"paper": paper_setting(base), base_name: base}
-                inputs = [JobInput(j, settings, scales, base_name) for j in jobs]
+                inputs = _inputs(jobs, settings, scales, base_name)
             else:
                 base_name = "calibrated"
                 try:
@@ -164,7 +209,7 @@ def run_benchmark(
             setting_info[f"setting '{base_name}', profile {profile}"] = (
                 f"{base_source} [{diag.settings_hash(base)}]"
             )
-            outputs += run(run_job, inputs)
+            outputs += run(run_job_reusing_truth, inputs)
     rows = [r for o in outputs for r in o.rows]
     trade = [r for o in outputs for r in o.tradeoff]
     wall_s = time.perf_counter() - start
