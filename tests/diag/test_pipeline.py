@@ -4,7 +4,7 @@ are the registries', and what cannot run is stated."""
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -115,3 +115,20 @@ def test_no_sensor_settings_runs_the_diagnosers_alone(tuned) -> None:
     pipeline, faulty, _ = tuned
     a = Pipeline(pipeline.settings).analyse(faulty)
     assert a.diagnosers and not a.checks and a.verdict is None
+
+
+def test_an_analysis_like_another_reuses_its_checks_and_redoes_the_rest(tuned) -> None:
+    pipeline, faulty, _ = tuned
+    first = pipeline.analyse(faulty)
+    stricter = Pipeline(pipeline.settings.with_cusum(lambda_=4.0), pipeline.sensor)
+    again = stricter.analyse(faulty, like=first)
+    alone = stricter.analyse(faulty)
+    assert again.checks is not first.checks and all(
+        a is b for a, b in zip(again.checks, first.checks, strict=True)
+    )
+    for a, b in zip(again.traces, alone.traces, strict=True):
+        _same(a, b)
+    assert again.verdict == alone.verdict
+    # other sensor settings: nothing is reused
+    other = Pipeline(pipeline.settings, replace(pipeline.sensor, source="other"))
+    assert not other.shares_checks(first, faulty)

@@ -405,6 +405,7 @@ class Isolator:
         self._column: dict[str, int] | None = None  # the current run's flags (nonzero only)
         self._open: tuple[float, tuple[Verdict, ...]] | None = None  # span still running
         self._previous: dict[str, Verdict] = {}
+        self._memo: dict[Any, tuple[Verdict, ...]] = {}
         self._gap_open: dict[str, float] = {}
         self._gaps: dict[str, list[tuple[float, float]]] = {}
         self._spikes: dict[str, int] = {}
@@ -518,7 +519,13 @@ class Isolator:
                         self._close(t0)
                         changes.append((t0, ()))
                     continue
-                verdicts = _evaluate(column, self._available, self._previous)
+                # chattering CUSUMs repeat the same few columns: evaluate each (column,
+                # verdicts kept so far) once
+                memo_key = (tuple(column.items()), tuple(sorted(self._previous.items())))
+                verdicts = self._memo.get(memo_key)
+                if verdicts is None:
+                    verdicts = _evaluate(column, self._available, self._previous)
+                    self._memo[memo_key] = verdicts
                 for v in verdicts:
                     if v.kind in ("L2", "L3"):
                         self._previous[v.where] = v

@@ -72,6 +72,8 @@ class Analysis:
     checks: list[Trace] = field(default_factory=list)
     verdict: TestVerdict | None = None
     not_run: dict[str, str] = field(default_factory=dict)
+    #: the pipeline that made it
+    pipeline: Pipeline | None = None
 
     @property
     def traces(self) -> list[Trace]:
@@ -113,12 +115,29 @@ class Pipeline:
     #: re-raise a diagnoser's error instead of stating it in ``not_run``
     strict: bool = False
 
-    def analyse(self, record: TestRecord, test_id: str | None = None) -> Analysis:
-        """The whole test in one block."""
+    def analyse(
+        self, record: TestRecord, test_id: str | None = None, like: Analysis | None = None
+    ) -> Analysis:
+        """The whole test in one block. ``like``: an analysis of the same record whose sensor
+        checks this one can take as they are (same sensor settings and arming window: the
+        checks read no diagnoser); only the diagnosers and the isolation then run again."""
         end = float(record.t[-1]) if record.n_samples else None
-        stream = self.stream(record.channels, end_s=end, test_id=test_id, meta=record)
+        reuse = like.checks if like is not None and self.shares_checks(like, record) else None
+        stream = Stream(self, record.channels, end, test_id, record, reuse)
         stream.push_record(record)
         return stream.finish()
+
+    def shares_checks(self, other: Analysis, record: TestRecord) -> bool:
+        """Whether ``other``'s sensor checks are what this pipeline's would be on ``record``."""
+        p = other.pipeline
+        return (
+            p is not None
+            and other.record is record
+            and self.sensor is not None
+            and p.sensor == self.sensor
+            and p.sections == self.sections
+            and p.settings.general == self.settings.general
+        )
 
     def stream(
         self,
@@ -226,15 +245,19 @@ class Stream:
         end_s: float | None,
         test_id: str | None,
         meta: TestRecord | None,
+        checks: list[Trace] | None = None,
     ) -> None:
+        """``checks``: the sensor checks' traces over the whole test, already computed (the
+        test is then pushed as one block)."""
         from workbench.diag.sensor.relation import RelationCheck, ThrottleDetector
 
         self.pipeline = pipeline
         self.channels = channels
         self._meta = meta.meta if meta is not None else None
         self.test_id = test_id or (self._meta.test_id if self._meta is not None else "")
-        diags, checks, self.not_run = _build(pipeline, channels, end_s)
-        self._units: list[Diagnoser[Any]] = [*diags, *checks]
+        diags, units, self.not_run = _build(pipeline, channels, end_s)
+        self._reused = checks
+        self._units: list[Diagnoser[Any]] = [*diags, *(units if checks is None else [])]
         self._n_diags = len(diags)
         step_pa = pipeline.sensor.general.throttle_step_pa if pipeline.sensor else 0.0
         throttle = ThrottleDetector(step_pa)  # one for every relation
@@ -297,6 +320,10 @@ class Stream:
             if out is not None:
                 self._outs[j].append(out)
                 flags.append(unit.flags_of(out, block.t))
+        if self._reused is not None:
+            if len(self._blocks) > 1:
+                raise ValueError("a stream given the checks' traces takes the test as one block")
+            flags += [Flags.of(tr) for tr in self._reused]
         changes = self._isolator.push(flags) if self._isolator is not None else []
         return BlockResult(flags, changes)
 
@@ -313,11 +340,13 @@ class Stream:
             elif self._outs[j]:
                 tr = unit.joined(record.t, self._outs[j], record)
                 (diags if j < self._n_diags else checks).append(tr)
+        if self._reused is not None:
+            checks = list(self._reused)
         verdict = None
         if self._isolator is not None:
             verdict = self._isolator.finish(median_step(record.t))
         test_id = self.test_id or record.meta.test_id
-        return Analysis(test_id, record, diags, checks, verdict, not_run)
+        return Analysis(test_id, record, diags, checks, verdict, not_run, self.pipeline)
 
 
 def block_events(units: Sequence[Diagnoser[Any]], block: TestRecord) -> None:

@@ -287,7 +287,11 @@ def _check_job(
 
     root, test_id, runs = job
     record = open_campaign(root).load(test_id)
-    return {r.label: _score(Pipeline(r.settings, sensor).analyse(record)) for r, sensor in runs}
+    out, previous = {}, None
+    for r, sensor in runs:  # settings with the same sensor tables share the checks' traces
+        previous = Pipeline(r.settings, sensor).analyse(record, like=previous)
+        out[r.label] = _score(previous)
+    return out
 
 
 def _score(analysis: Any) -> RunOutcome:

@@ -280,10 +280,12 @@ def run_job(inp: JobInput) -> JobOutput:
         raise AssertionError(f"{job.test_id}: simulator moved the onset to {truth[0].onset_s}")
     rows: list[dict[str, Any]] = []
     tradeoff: list[dict[str, Any]] = []
+    previous = None
     for name, settings in inp.settings.items():
         sensor = (inp.sensor or {}).get(name)
         sensor = default_sensor_settings(settings) if sensor is None else sensor
-        analysis = Pipeline(settings, sensor).analyse(record)
+        # the sensor checks read no diagnoser: settings with the same sensor tables share them
+        analysis = previous = Pipeline(settings, sensor).analyse(record, like=previous)
         traces = analysis.diagnosers
         errors += [f"{job.config.profile} {job.test_id} ({name}) {e}" for e in analysis.errors]
         rows += score_traces(traces, record.t, job, windows, name)
