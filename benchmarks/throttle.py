@@ -7,7 +7,8 @@ Simulates ``--calibration`` nominal firings of the realistic profile (each at it
 operating point) and calibrates on them, then ``--firings`` other nominal firings, each with a
 throttle step (Pc 28 -> 36 bar or 36 -> 28 bar, alternately, at mid-test over 1 s), and prints
 per diagnoser the alarm events (rising edges of the flag) per firing, the firings with an
-alarm, and the largest CUSUM sum as a share of its threshold.
+alarm, and the largest CUSUM sum as a share of its threshold; then the sensor relations' alarm
+events per firing (calibrated on the same firings; each relation re-armed after the step).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 def main() -> None:
     from workbench.diag import calibrate, run_diagnosers
+    from workbench.diag.sensor import RELATION_CHECKS, calibrate_sensors, run_sensor_checks
     from workbench.record import OperatingPoint
     from workbench.sim import SimSpec, simulate
     from workbench.sim.profile import ThrottleStep, draw_operating_point
@@ -48,7 +50,9 @@ def main() -> None:
         for i in range(a.calibration)
     ]
     settings = calibrate(cal)
+    sensor = calibrate_sensors(cal, settings)
     names = ("PI", "KF-P", "KF-T")
+    relation_events = {n: 0 for n in RELATION_CHECKS}
     events = {n: 0 for n in names}
     alarmed = {n: 0 for n in names}
     peak = {n: 0.0 for n in names}
@@ -65,10 +69,15 @@ def main() -> None:
                 alarmed[tr.diagnoser] += 1
             s = np.nanmax(np.maximum(tr.s1, tr.s2)) / tr.threshold
             peak[tr.diagnoser] = max(peak[tr.diagnoser], float(s))
+        for tr in run_sensor_checks(rec, settings, sensor, checks=list(RELATION_CHECKS)):
+            f = tr.flag.astype(np.float64)
+            relation_events[tr.diagnoser] += int(np.count_nonzero(np.diff(f, prepend=0.0) == 1.0))
     print(f"profile {a.profile}: {a.firings} throttled firings, calibrated on {a.calibration}")
     print("diagnoser  events/firing  branch-firings alarmed  max S/threshold")
     for n in names:
         print(f"{n:9s}  {events[n] / a.firings:13.2f}  {alarmed[n]:22d}  {peak[n]:15.2f}")
+    print("sensor relations (re-armed after the step), alarm events per firing: "
+          + ", ".join(f"{n} {v / a.firings:.2f}" for n, v in relation_events.items()))  # fmt: skip
     print(f"wall time {time.perf_counter() - t0:.1f} s")
 
 
