@@ -13,9 +13,13 @@ from numba import njit
 from workbench.channels import SECTIONS, branch_channel
 from workbench.diag.sensor import base as b
 from workbench.diag.sensor.relation import RelationCheck
+from workbench.diag.sensor.wall import median_in_place
 from workbench.record import TestRecord
 
 __all__ = ["InletCheck"]
+
+
+_SCRATCH = b.N_RELATION_X  # the other branches' T_in of this sample
 
 
 @njit(cache=True, nogil=True)
@@ -23,18 +27,17 @@ def inlet_step(
     state: np.ndarray, prm: np.ndarray, t_s: float, x: np.ndarray, out: np.ndarray
 ) -> None:
     n = x.shape[0]
-    others = np.empty(n - 1)
-    m = 0
+    m = 0  # the other branches' T_in, in the state's scratch slots (no allocation)
     for j in range(1, n):
         if not np.isnan(x[j]):
-            others[m] = x[j]
+            state[_SCRATCH + m] = x[j]
             m += 1
     r, status = np.nan, b.OK
     if np.isnan(x[0]) or m < 2:
         status = b.MISSING
     else:
         # r = T_in - median of the other branches' T_in
-        r = x[0] - np.median(others[:m])
+        r = x[0] - median_in_place(state, _SCRATCH, m)
     b.relation_tail(state, prm, t_s, r, status, out)
 
 
@@ -56,6 +59,10 @@ class InletCheck(RelationCheck):
     estimate_unit = "K"
     step_kernel = inlet_step
     run_kernel = inlet_run
+
+    def _setup(self) -> None:
+        super()._setup()
+        self.n_state = b.N_RELATION_X + len(SECTIONS)
 
     def inputs(self) -> tuple[str, ...]:
         order = (self.section, *(s for s in SECTIONS if s != self.section))

@@ -24,7 +24,7 @@ from numba import njit
 from workbench.channels import SECTIONS, branch_channel
 from workbench.diag.sensor import base as b
 from workbench.diag.sensor.relation import RelationCheck
-from workbench.diag.sensor.wall import lag
+from workbench.diag.sensor.wall import lag, median_in_place
 from workbench.record import TestRecord
 
 __all__ = ["SupplyCheck"]
@@ -53,12 +53,12 @@ def supply_step(
             if learning:
                 state[s + 2] += state[s]
                 state[s + 3] += 1.0
-    others = np.empty(n - 1)
+    scratch = _LP + _PER * n  # the others' estimates of this sample (no allocation)
     m = 0
     for j in range(1, n):
         s = _LP + _PER * j
         if not np.isnan(state[s + 1]) and state[s + 3] > 0.0:
-            others[m] = state[s] - state[s + 2] / state[s + 3]
+            state[scratch + m] = state[s] - state[s + 2] / state[s + 3]
             m += 1
     r, status = np.nan, b.OK
     if np.isnan(x[0]) or np.isnan(x[1]) or m < 2 or state[_LP + 3] <= 0.0:
@@ -66,7 +66,7 @@ def supply_step(
     else:
         # r = P1 + k Q|Q| - median of the other branches' supply estimates, each about its
         # level on this test's learning seconds
-        r = state[_LP] - state[_LP + 2] / state[_LP + 3] - np.median(others[:m])
+        r = state[_LP] - state[_LP + 2] / state[_LP + 3] - median_in_place(state, scratch, m)
     b.relation_tail(state, prm, t_s, r, status, out)
 
 
@@ -101,11 +101,11 @@ class SupplyCheck(RelationCheck):
 
     def _setup(self) -> None:
         super()._setup()
-        self.n_state = b.N_RELATION_X + _PER * len(SECTIONS)
+        self.n_state = b.N_RELATION_X + (_PER + 1) * len(SECTIONS)  # + scratch
 
     def _init_state(self) -> None:
         b.relation_init(self._state)
-        self._state[_LP + 1 :: _PER] = math.nan  # no sample yet
+        self._state[_LP + 1 : _LP + _PER * len(SECTIONS) : _PER] = math.nan  # no sample yet
 
     def available(self, record: TestRecord) -> bool:
         own = all(branch_channel(self.section, s) in record for s in ("P1", "Q"))
