@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -47,6 +48,9 @@ def ensure_compiled(say: Callable[[str], None] = _say) -> float | None:
     _DONE = True
     stamp = kernels_stamp()
     if stamp.exists():
+        # load them from the cache in the background while the command reads its inputs
+        # (numba's cache loads spend their time in LLVM, outside the GIL)
+        threading.Thread(target=_analyse_tiny_test, name="kernels", daemon=True).start()
         return None
     say(
         "compiling the diagnosers' kernels: once after an install or an update "
