@@ -305,6 +305,15 @@ class Diagnoser(ABC, Generic[S]):
         numbers as calling :meth:`update` on each sample."""
 
     # --- block by block (the pipeline's stream) -------------------------------------------
+    def rows_in(self, block: TestRecord) -> list[int]:
+        """The rows of :attr:`channels` in ``block.data`` (-1: absent), looked up once for the
+        blocks of a stream (they share one channel tuple)."""
+        if block.channels is not getattr(self, "_rows_of", None):
+            index = block.index
+            self._rows = [index.get(c, -1) for c in self.channels]
+            self._rows_of = block.channels
+        return self._rows
+
     def advance(self, block: TestRecord) -> Any:
         """The next block of a test (from the current state): an output that
         :meth:`flags_of` reads and :meth:`joined` turns into the test's trace. Default: the

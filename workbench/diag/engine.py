@@ -33,22 +33,6 @@ if k.OUT.indices(*SAMPLE_FIELDS[:6]) != tuple(range(6)):
 _FLAG, _STATUS_AT, _X1, _X1VAR = k.OUT_FLAG, k.OUT_STATUS, k.OUT_X1, k.OUT_X1VAR
 
 
-_ROWS: dict[tuple[tuple[str, ...], tuple[str, ...]], list[int]] = {}
-
-
-def channel_rows(block: TestRecord, channels: tuple[str, ...]) -> list[int]:
-    """The rows of ``channels`` in ``block.data`` (-1: absent); remembered per channel layout,
-    so that the blocks of a stream look them up once."""
-    key = (block.channels, channels)
-    rows = _ROWS.get(key)
-    if rows is None:
-        if len(_ROWS) > 4096:
-            _ROWS.clear()
-        index = block.index
-        rows = _ROWS[key] = [index.get(c, -1) for c in channels]
-    return rows
-
-
 def make_step(row: list[float], threshold: float, extra: dict[str, float] | None = None) -> Step:
     """A :class:`Step` from a kernel output row (as a list) and the extra series' values."""
     return Step(
@@ -154,7 +138,7 @@ class KernelDiagnoser(Diagnoser[C]):
 
     def advance(self, block: TestRecord) -> np.ndarray:
         """The kernel's output rows over the next block (``OUT_*`` of :mod:`kernels`)."""
-        rows = channel_rows(block, self.channels)
+        rows = self.rows_in(block)
         data = block.data
         out = np.empty((k.N_OUT, block.n_samples))
         absent = np.full(block.n_samples, np.nan) if -1 in rows else data[0]

@@ -372,8 +372,7 @@ class Redline(Diagnoser[RedlineSettings]):
             block, self.section, self._ref, s.lag_s, self._lag, hold_mr_from_s=self._mr_hold_s
         )
         self._raw = x
-        index = block.index
-        vrows = np.array([index.get(c, -1) for c in self.channels], np.int64)
+        vrows = np.array(self.rows_in(block), np.int64)
         xs = np.vstack([x[r] for r in _REGRESSOR_ROWS])
         z = np.empty((len(self.signals), n))
         k.redline_z(block.data, vrows, xs, self._table, self._terms, self._lev, z)

@@ -25,7 +25,6 @@ from numba import njit
 from workbench.channels import SECTIONS, branch_channel
 from workbench.diag.base import Diagnoser, Flags, Status, Step, Trace, constant_series
 from workbench.diag.cusum import cusum_update
-from workbench.diag.engine import channel_rows
 from workbench.diag.kfp import KFP
 from workbench.diag.kft import KFT
 from workbench.diag.sensor.settings import SensorSettings
@@ -145,6 +144,8 @@ class SensorCheck(Diagnoser[SensorSettings]):
     run_kernel: ClassVar[Callable[..., None]]
     n_state: int = 1
     channels: tuple[str, ...] = ()
+    _all_rows: np.ndarray | None = None  # the rows of every channel, when all are present
+    _all_rows_of: tuple[str, ...] | None = None
     _prm: np.ndarray
 
     def __init__(
@@ -218,9 +219,12 @@ class SensorCheck(Diagnoser[SensorSettings]):
 
     def inputs_of(self, block: TestRecord) -> np.ndarray:
         """The check's channels over ``block``, one row each in kernel order (NaN: absent)."""
-        rows = channel_rows(block, self.channels)
-        if -1 not in rows:
-            return block.data[rows]
+        rows = self.rows_in(block)
+        if self._all_rows_of is not block.channels:
+            self._all_rows = np.array(rows, np.intp) if -1 not in rows else None
+            self._all_rows_of = block.channels
+        if self._all_rows is not None:
+            return block.data.take(self._all_rows, axis=0)
         x = np.full((len(self.channels), block.n_samples), np.nan)
         for j, i in enumerate(rows):
             if i >= 0:
