@@ -17,7 +17,7 @@ from workbench.diag.sensor.inlet import InletCheck
 from workbench.diag.sensor.orifice import OrificeCheck
 from workbench.diag.sensor.outlet import OutletCheck
 from workbench.diag.sensor.range_check import RangeCheck
-from workbench.diag.sensor.relation import RelationCheck
+from workbench.diag.sensor.relation import RelationCheck, ThrottleDetector
 from workbench.diag.sensor.settings import SensorSettings
 from workbench.diag.sensor.spike import SpikeCheck
 from workbench.diag.sensor.stuck import StuckCheck
@@ -82,10 +82,13 @@ def run_checks(
     """Every requested sensor check (default: all) on every branch whose channels the record
     carries, as traces keyed ``"<check>/<section>"``."""
     names = list(SENSOR_CHECKS) if checks is None else list(checks)
+    throttle = ThrottleDetector(sensor.general.throttle_step_pa)  # the record's steps, once
     out = []
     for name in names:
         for sec in SECTIONS:
             check = build_sensor_check(name, sec, settings, sensor, record)
             if check.available(record):
+                if isinstance(check, RelationCheck):
+                    check.share(throttle)
                 out.append(check.run(record))
     return out
