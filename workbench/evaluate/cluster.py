@@ -330,7 +330,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
     process group reaches only this process; a job is retried on a fresh worker until it has
     killed :data:`WORKER_DEATHS`.
     """
-    from distributed import LocalCluster
+    import dask
 
     # Worker processes are spawned (exec), which resets the signal mask but keeps an *ignored*
     # disposition, and Python leaves an ignored SIGINT ignored: so SIGINT is ignored while the
@@ -339,23 +339,42 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        cluster = LocalCluster(
-            n_workers=n_workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",  # loopback only
-            # The scheduler's HTTP server always starts; on a free loopback port it cannot
-            # collide with another cluster on this machine (8787 is the default).
-            dashboard_address="127.0.0.1:0",
-            silence_logs=50,  # logging.CRITICAL: failures are reported by run_jobs, one line
-            scheduler_kwargs={"allowed_failures": WORKER_DEATHS - 1},
-            preload=["workbench.evaluate._worker_signals"],  # also for restarted workers
-        )
+        with dask.config.set(_WORKER_ENVIRON):
+            cluster = _start_local_cluster(n_workers)
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     with cluster:
         yield cluster
+
+
+#: Dask starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``: glibc then stops adapting
+#: its mmap threshold, so every array a job frees goes back to the kernel and the next job
+#: faults it in again (a 10-seed benchmark spent 90 s of system time so). The workers here keep
+#: their freed memory for the next job instead: arrays up to 32 MiB come from the heap, and the
+#: heap is trimmed above 256 MiB.
+_WORKER_ENVIRON = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 2**28,
+    "distributed.nanny.pre-spawn-environ.MALLOC_MMAP_THRESHOLD_": 2**25,
+}
+
+
+def _start_local_cluster(n_workers: int) -> Any:
+    """The cluster of :func:`local_cluster` (with the configuration in force)."""
+    from distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",  # loopback only
+        # The scheduler's HTTP server always starts; on a free loopback port it cannot
+        # collide with another cluster on this machine (8787 is the default).
+        dashboard_address="127.0.0.1:0",
+        silence_logs=50,  # logging.CRITICAL: failures are reported by run_jobs, one line
+        scheduler_kwargs={"allowed_failures": WORKER_DEATHS - 1},
+        preload=["workbench.evaluate._worker_signals"],  # also for restarted workers
+    )
 
 
 class _BySize:
