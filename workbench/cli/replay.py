@@ -52,6 +52,9 @@ def replay(
 ) -> None:
     """Run every diagnoser on every branch of a campaign or a test and write a .rrd
     recording (default output: recordings/<campaign>.rrd)."""
+    from workbench.diag.warmup import preload
+
+    preload()  # the kernels load while the replay imports Rerun and reads the tests
     from rich.console import Console
 
     from workbench.checks import integer

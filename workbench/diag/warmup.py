@@ -16,9 +16,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["ensure_compiled", "kernels_stamp"]
+__all__ = ["ensure_compiled", "kernels_stamp", "preload"]
 
 _DONE = False
+_PRELOADED = False
 
 
 def _sources() -> list[Path]:
@@ -39,6 +40,17 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+def preload() -> None:
+    """When this install's kernels are compiled, load them from numba's cache in a background
+    thread while the command imports and reads its inputs (the cache loads spend their time in
+    LLVM, outside the GIL); once per process. Costs nothing when they are not compiled yet."""
+    global _PRELOADED
+    if _PRELOADED or not kernels_stamp().exists():
+        return
+    _PRELOADED = True
+    threading.Thread(target=_analyse_tiny_test, name="kernels", daemon=True).start()
+
+
 def ensure_compiled(say: Callable[[str], None] = _say) -> float | None:
     """Compile the pipeline's kernels if this install has not yet: the seconds it took, or
     None when they were already compiled (checked once per process)."""
@@ -48,9 +60,7 @@ def ensure_compiled(say: Callable[[str], None] = _say) -> float | None:
     _DONE = True
     stamp = kernels_stamp()
     if stamp.exists():
-        # load them from the cache in the background while the command reads its inputs
-        # (numba's cache loads spend their time in LLVM, outside the GIL)
-        threading.Thread(target=_analyse_tiny_test, name="kernels", daemon=True).start()
+        preload()
         return None
     say(
         "compiling the diagnosers' kernels: once after an install or an update "
