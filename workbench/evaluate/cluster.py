@@ -331,6 +331,7 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
     killed :data:`WORKER_DEATHS`.
     """
     import dask
+    import distributed  # noqa: F401  (its configuration defaults, before the override below)
 
     # Worker processes are spawned (exec), which resets the signal mask but keeps an *ignored*
     # disposition, and Python leaves an ignored SIGINT ignored: so SIGINT is ignored while the
