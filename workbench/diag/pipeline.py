@@ -260,11 +260,11 @@ class Stream:
         self._units: list[Diagnoser[Any]] = [*diags, *(units if checks is None else [])]
         self._n_diags = len(diags)
         step_pa = pipeline.sensor.general.throttle_step_pa if pipeline.sensor else 0.0
-        throttle = ThrottleDetector(step_pa)  # one for every relation
+        self._throttle = ThrottleDetector(step_pa)  # one for every relation
         for unit in self._units:
             unit.facts = False  # computed once over the whole test by finish()
             if isinstance(unit, RelationCheck):
-                unit.share(throttle)
+                unit.share(self._throttle)
         self._isolator = Isolator() if pipeline.sensor is not None else None
         self._blocks: list[TestRecord] = []
         self._outs: list[list[Any]] = [[] for _ in self._units]
@@ -309,8 +309,8 @@ class Stream:
 
         if workers > 1 and len(alive) > 1:
             # the compiled kernels release the GIL; the relations share the throttle
-            # detector, which the first of them feeds: run it before the threads start
-            block_events(self._units, block)
+            # detector, which the first of them would feed: feed it before the threads start
+            self._throttle.events(block)
             with ThreadPoolExecutor(max_workers=min(workers, len(alive))) as pool:
                 results = list(pool.map(one, alive))
         else:
@@ -347,16 +347,6 @@ class Stream:
             verdict = self._isolator.finish(median_step(record.t))
         test_id = self.test_id or record.meta.test_id
         return Analysis(test_id, record, diags, checks, verdict, not_run, self.pipeline)
-
-
-def block_events(units: Sequence[Diagnoser[Any]], block: TestRecord) -> None:
-    """Feed the relations' shared throttle detector with ``block`` (once)."""
-    from workbench.diag.sensor.relation import RelationCheck
-
-    for unit in units:
-        if isinstance(unit, RelationCheck):
-            unit.throttle_events(block)
-            return
 
 
 def _joined(blocks: Sequence[TestRecord], channels: tuple[str, ...], meta: Any) -> TestRecord:

@@ -158,10 +158,6 @@ class RelationCheck(b.SensorCheck):
         """Read the throttle steps off ``detector`` (one for every relation of a stream)."""
         self._detector = detector
 
-    def throttle_events(self, block: TestRecord) -> list[tuple[int, str, float]]:
-        """The throttle steps' events in ``block`` (its detector's, computed once a block)."""
-        return self._detector.events(block)
-
     def advance(self, block: TestRecord) -> np.ndarray:
         """The next block from the current state, disarmed from each throttle step's start,
         re-armed ``settle_s`` after its end with a fresh mu0 (module docstring)."""
