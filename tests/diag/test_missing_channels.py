@@ -49,3 +49,37 @@ def test_diagnose_with_no_usable_channel_is_an_error(tmp_path):
     assert len(line.splitlines()) == 1
     assert line.startswith(f"workbench: error: {path}: no diagnoser can run")
     assert "[tags]" in line
+
+
+def test_a_campaign_without_one_wall_thermocouple_calibrates_and_checks(tmp_path):
+    """The shipped archive with V2.T_wall removed from a nominal and a faulty test: calibrate
+    and check run (no traceback), KF-T and the wall relation of V2 are not run where the
+    channel is absent, and every other diagnoser and check still judges the tests."""
+    import shutil
+    from pathlib import Path
+
+    from workbench.campaign import open_campaign
+    from workbench.io import write_test_file
+
+    camp = tmp_path / "archive"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "campaigns" / "campaign_2014", camp)
+    c = open_campaign(camp)
+    for test_id in ("T01", "T08"):
+        rec = c.load(test_id)
+        keep = [ch for ch in rec.channels if ch != "V2.T_wall"]
+        path = c.path_of(test_id)
+        path.unlink()
+        write_test_file(TestRecord(rec.t, np.vstack([rec[ch] for ch in keep]), keep, rec.meta),
+                        path)  # fmt: skip
+    settings = tmp_path / "s.toml"
+    done = runner.invoke(app, ["-q", "calibrate", str(camp), "-o", str(settings),
+                               "--in-sample-only"])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    checked = runner.invoke(app, ["-q", "check", str(camp), "--settings", str(settings),
+                                  "--workers", "0"])  # fmt: skip
+    assert checked.exit_code == 0, checked.output
+    assert "PASS" in checked.output
+    diagnosed = runner.invoke(app, ["-q", "diagnose", str(camp / "T08.mcap")])
+    assert diagnosed.exit_code == 0, diagnosed.output
+    assert "KF-T/V2 (V2.T_wall)" in diagnosed.output
+    assert "L3 leak, V2" in diagnosed.output
