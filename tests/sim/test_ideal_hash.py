@@ -24,20 +24,23 @@ def _digest(result) -> str:
     return h.hexdigest()
 
 
+#: The pinned test: a leak, a sensor bias and a dropout on the ideal profile.
+IDEAL_SPEC = SimSpec(
+    test_id="H01",
+    duration_s=3.0,
+    rate_hz=200.0,
+    seed=7,
+    operating_point=OperatingPoint(32.0, 4.7),
+    faults=(
+        Fault("L3", "V2", 1.0, 0.01, 0.3),
+        Fault("bias", "V1", 1.5, 0.0, 2000.0, channel="V1.P2"),
+        Fault("dropout", "M", 0.5, 0.0, 0.1, channel="M.Q"),
+    ),
+)
+
+
 def test_ideal_simulation_is_bit_identical():
-    spec = SimSpec(
-        test_id="H01",
-        duration_s=3.0,
-        rate_hz=200.0,
-        seed=7,
-        operating_point=OperatingPoint(32.0, 4.7),
-        faults=(
-            Fault("L3", "V2", 1.0, 0.01, 0.3),
-            Fault("bias", "V1", 1.5, 0.0, 2000.0, channel="V1.P2"),
-            Fault("dropout", "M", 0.5, 0.0, 0.1, channel="M.Q"),
-        ),
-    )
-    assert _digest(simulate(spec)) == IDEAL_DIGEST
+    assert _digest(simulate(IDEAL_SPEC)) == IDEAL_DIGEST
 
 
 def test_campaign_2014_specs_are_ideal():

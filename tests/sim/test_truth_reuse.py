@@ -8,24 +8,13 @@ from dataclasses import replace
 import pytest
 
 from workbench.record import Fault, OperatingPoint
-from workbench.sim import SimSpec, default_bench, simulate
+from workbench.sim import default_bench, simulate
 from workbench.sim import simulator as sim
 from workbench.sim.simulator import clear_truth_cache, reuse_truth
 
-from .test_ideal_hash import IDEAL_DIGEST, _digest
+from .test_ideal_hash import IDEAL_DIGEST, IDEAL_SPEC, _digest
 
-SPEC = SimSpec(
-    test_id="H01",
-    duration_s=3.0,
-    rate_hz=200.0,
-    seed=7,
-    operating_point=OperatingPoint(32.0, 4.7),
-    faults=(
-        Fault("L3", "V2", 1.0, 0.01, 0.3),
-        Fault("bias", "V1", 1.5, 0.0, 2000.0, channel="V1.P2"),
-        Fault("dropout", "M", 0.5, 0.0, 0.1, channel="M.Q"),
-    ),
-)
+SPEC = IDEAL_SPEC
 
 
 @pytest.fixture(autouse=True)
