@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from workbench.diag.output import summary_rows, traces_columns
-from workbench.diag.pipeline import Pipeline, missing_inputs, needs_text
+from workbench.diag.pipeline import Pipeline, needs_text
 from workbench.diag.settings import Settings, settings_hash
 from workbench.errors import WorkbenchError
 
@@ -30,7 +30,7 @@ class DiagnoseResult:
     settings_hash: str
     summaries: list[tuple[str, list[dict[str, Any]]]] = field(default_factory=list)
     tables: list[dict[str, np.ndarray]] = field(default_factory=list)
-    #: per test, the diagnosers not run for lack of channels (see :func:`missing_inputs`)
+    #: per test, the diagnosers not run for lack of channels (``Analysis.missing_diagnosers``)
     skipped: list[tuple[str, dict[str, tuple[str, ...]]]] = field(default_factory=list)
     #: per test, the isolation of its flags (see :mod:`workbench.diag.isolation`)
     verdicts: list[tuple[str, Any]] = field(default_factory=list)
@@ -55,7 +55,7 @@ def diagnose_source(source: Source, run: SettingsRun) -> DiagnoseResult:
                 f"({needs_text(settings.diagnosers)}); "
                 "check the names or the campaign's [tags] mapping",
             )
-        result.skipped.append((analysis.test_id, missing_inputs(record, settings=settings)))
+        result.skipped.append((analysis.test_id, analysis.missing_diagnosers))
         result.verdicts.append((analysis.test_id, analysis.verdict))
         result.summaries.append((analysis.test_id, summary_rows(analysis.traces)))
         result.tables.append(traces_columns(analysis.test_id, analysis.traces))

@@ -74,6 +74,13 @@ class Analysis:
     not_run: dict[str, str] = field(default_factory=dict)
     #: the pipeline that made it
     pipeline: Pipeline | None = None
+    #: ``"<name>/<branch>"`` -> the channels it lacks, for each diagnoser and check not run
+    missing: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    @property
+    def missing_diagnosers(self) -> dict[str, tuple[str, ...]]:
+        """:attr:`missing` of the diagnosers alone (the sensor checks left out)."""
+        return {k: v for k, v in self.missing.items() if k.split("/", 1)[0] in REGISTRY}
 
     @property
     def traces(self) -> list[Trace]:
@@ -206,21 +213,19 @@ def missing_inputs(
 
 def _build(
     pipeline: Pipeline, channels: Sequence[str], end_s: float | None
-) -> tuple[list[Diagnoser[Any]], list[Diagnoser[Any]], dict[str, str]]:
-    """The diagnosers and the sensor checks that can run on ``channels``, and why the
-    others cannot."""
+) -> tuple[list[Diagnoser[Any]], list[Diagnoser[Any]], dict[str, tuple[str, ...]]]:
+    """The diagnosers and the sensor checks that can run on ``channels``, and the channels
+    each of the others lacks (``"<name>/<branch>"`` -> channels)."""
     settings = pipeline.settings
     present = frozenset(channels)
     general = settings.general if end_s is None else settings.general.for_record(end_s)
     names, secs = _requested(pipeline.sections, pipeline.diagnosers, settings)
-    not_run: dict[str, str] = {}
-    for key, lacking in missing_inputs(present, secs, names, settings).items():
-        not_run[key] = "missing " + ", ".join(lacking)
+    missing = missing_inputs(present, secs, names, settings)
     diags: list[Diagnoser[Any]] = [
         REGISTRY[n](s, settings.get(n, s), general)
         for n in names
         for s in secs
-        if f"{n}/{s}" not in not_run
+        if f"{n}/{s}" not in missing
     ]
     checks: list[Diagnoser[Any]] = []
     if pipeline.sensor is not None:
@@ -230,9 +235,8 @@ def _build(
                 if check.available(present):  # type: ignore[attr-defined]
                     checks.append(check)
                 else:
-                    lacking = cls.lacking(sec, present)
-                    not_run[f"{name}/{sec}"] = "missing " + ", ".join(lacking)
-    return diags, checks, not_run
+                    missing[f"{name}/{sec}"] = cls.lacking(sec, present)
+    return diags, checks, missing
 
 
 class Stream:
@@ -255,7 +259,7 @@ class Stream:
         self.channels = channels
         self._meta = meta.meta if meta is not None else None
         self.test_id = test_id or (self._meta.test_id if self._meta is not None else "")
-        diags, units, self.not_run = _build(pipeline, channels, end_s)
+        diags, units, self.missing = _build(pipeline, channels, end_s)
         self._reused = checks
         self._units: list[Diagnoser[Any]] = [*diags, *(units if checks is None else [])]
         self._n_diags = len(diags)
@@ -331,7 +335,7 @@ class Stream:
         """The test's analysis: the blocks' outputs joined into traces, the per-test facts of
         each computed over the whole test, the verdicts closed."""
         record = _joined(self._blocks, self.channels, self._meta)
-        not_run = dict(self.not_run)
+        not_run = {key: "missing " + ", ".join(c) for key, c in self.missing.items()}
         diags: list[Trace] = []
         checks: list[Trace] = []
         for j, unit in enumerate(self._units):
@@ -346,7 +350,8 @@ class Stream:
         if self._isolator is not None:
             verdict = self._isolator.finish(median_step(record.t))
         test_id = self.test_id or record.meta.test_id
-        return Analysis(test_id, record, diags, checks, verdict, not_run, self.pipeline)
+        return Analysis(test_id, record, diags, checks, verdict, not_run, self.pipeline,
+                        dict(self.missing))  # fmt: skip
 
 
 def _joined(blocks: Sequence[TestRecord], channels: tuple[str, ...], meta: Any) -> TestRecord:
