@@ -39,6 +39,9 @@ __all__ = [
     "NominalBranch",
     "concat_traces",
     "constant_series",
+    "compact_rows",
+    "compact_flag",
+    "compact_status",
 ]
 
 S = TypeVar("S")
@@ -167,18 +170,52 @@ class Flags(NamedTuple):
                    trace.threshold, channel, signals)  # fmt: skip
 
 
-def constant_series(n: int, value: float) -> np.ndarray:
+def constant_series(n: int, value: float | bool, dtype: Any = np.float64) -> np.ndarray:
     """A read-only series of ``n`` samples all equal to ``value`` (NaN for a series a
     diagnoser does not have), shared by the traces that need one: a test's 75 traces would
     otherwise hold some 150 copies of the same NaN series."""
-    key = (n, value if value == value else "nan")
+    dtype = np.dtype(dtype)
+    key = (n, dtype.str, np.array(value, dtype).tobytes())
     x = _CONSTANTS.get(key)
     if x is None:
         if len(_CONSTANTS) > 64:
             _CONSTANTS.clear()
-        x = _CONSTANTS[key] = np.full(n, value)
+        x = _CONSTANTS[key] = np.full(n, value, dtype)
         x.flags.writeable = False
     return x
+
+
+def compact_rows(out: np.ndarray) -> list[np.ndarray]:
+    """The rows of a kernel's output block, each on its own: a row whose samples are all the
+    same bits (an empty residual, a CUSUM that never left zero) becomes the shared
+    :func:`constant_series`, the others contiguous copies, so that the block itself is freed.
+    A channel check's 13 float64 rows are mostly such constants (84 MB a 150 s x 1 kHz test
+    for five branches, against about 1 MB compacted)."""
+    from workbench.diag.kernels import constant_rows
+
+    n = out.shape[1]
+    if n == 0:
+        return list(out)
+    same = constant_rows(out.view(np.int64))
+    rows = zip(out, same, strict=True)
+    return [constant_series(n, row[0], row.dtype) if c else row.copy() for row, c in rows]
+
+
+def compact_flag(row: np.ndarray) -> np.ndarray:
+    """``row > 0.5`` as booleans, the shared all-False (or all-True) series when constant."""
+    flag = row > 0.5
+    if flag.size and not flag.any():
+        return constant_series(flag.size, False, np.bool_)
+    if flag.size and flag.all():
+        return constant_series(flag.size, True, np.bool_)
+    return flag
+
+
+def compact_status(row: np.ndarray) -> np.ndarray:
+    """A status row (float codes of :class:`Status`) as int8, shared when constant."""
+    if row.size and not row.flags.writeable:  # a constant row of :func:`compact_rows`
+        return constant_series(row.size, int(row[0]), np.int8)
+    return row.astype(np.int8)
 
 
 _CONSTANTS: dict[tuple[int, float | str], np.ndarray] = {}

@@ -17,7 +17,17 @@ import numpy as np
 
 from workbench.channels import branch_channel
 from workbench.diag import kernels as k
-from workbench.diag.base import SAMPLE_FIELDS, Diagnoser, Flags, Status, Step, Trace
+from workbench.diag.base import (
+    SAMPLE_FIELDS,
+    Diagnoser,
+    Flags,
+    Status,
+    Step,
+    Trace,
+    compact_flag,
+    compact_rows,
+    compact_status,
+)
 from workbench.diag.settings_base import CusumSettings, General, ReferenceSettings
 from workbench.diag.slots import Layout
 from workbench.errors import WorkbenchError
@@ -212,7 +222,8 @@ class KernelDiagnoser(Diagnoser[C]):
         return replace(trace, info=info)
 
     def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
-        status = out[k.OUT_STATUS].astype(np.int8)
+        rows = compact_rows(out)  # the block is freed once the trace holds its rows
+        status = compact_status(rows[k.OUT_STATUS])
         info = self._facts(t, status) if self.facts else {}
         measured = (
             branch_channel(self.section, self.measured_signal) if self.measured_signal else None
@@ -221,19 +232,19 @@ class KernelDiagnoser(Diagnoser[C]):
             diagnoser=self.name,
             section=self.section,
             t=t,
-            estimate=out[k.OUT_EST],
-            variance=out[k.OUT_VAR],
-            residual=out[k.OUT_RES],
-            normalised=out[k.OUT_NORM],
-            s1=out[k.OUT_S1],
-            s2=out[k.OUT_S2],
+            estimate=rows[k.OUT_EST],
+            variance=rows[k.OUT_VAR],
+            residual=rows[k.OUT_RES],
+            normalised=rows[k.OUT_NORM],
+            s1=rows[k.OUT_S1],
+            s2=rows[k.OUT_S2],
             threshold=self.threshold,
-            flag=out[k.OUT_FLAG] > 0.5,
+            flag=compact_flag(rows[k.OUT_FLAG]),
             status=status,
             estimate_name=self.estimate_name,
             estimate_unit=self.estimate_unit,
             measured_channel=measured,
-            extra={self.extra_names[0]: out[k.OUT_X1], self.extra_names[1]: out[k.OUT_X1VAR]},
+            extra={self.extra_names[0]: rows[k.OUT_X1], self.extra_names[1]: rows[k.OUT_X1VAR]},
             info=info,
         )
 

@@ -130,7 +130,7 @@ class Pipeline:
         checks read no diagnoser); only the diagnosers and the isolation then run again."""
         end = float(record.t[-1]) if record.n_samples else None
         reuse = like.checks if like is not None and self.shares_checks(like, record) else None
-        stream = Stream(self, record.channels, end, test_id, record, reuse)
+        stream = Stream(self, record.channels, end, test_id, record, reuse, whole=True)
         stream.push_record(record)
         return stream.finish()
 
@@ -250,9 +250,12 @@ class Stream:
         test_id: str | None,
         meta: TestRecord | None,
         checks: list[Trace] | None = None,
+        whole: bool = False,
     ) -> None:
         """``checks``: the sensor checks' traces over the whole test, already computed (the
-        test is then pushed as one block)."""
+        test is then pushed as one block). ``whole``: the test comes as one block (batch),
+        so each unit's trace is made as soon as it has run, and its output block freed
+        (the peak memory of a long test is then about its traces, not twice that)."""
         from workbench.diag.sensor.relation import RelationCheck, ThrottleDetector
 
         self.pipeline = pipeline
@@ -272,6 +275,7 @@ class Stream:
         self._isolator = Isolator() if pipeline.sensor is not None else None
         self._blocks: list[TestRecord] = []
         self._outs: list[list[Any]] = [[] for _ in self._units]
+        self._whole = whole
         self._failed: dict[int, str] = {}
 
     @property
@@ -295,6 +299,8 @@ class Stream:
     def push_record(self, block: TestRecord) -> BlockResult:
         """The next block as a record over the stream's channels: every unit (diagnosers,
         then checks) advances, then the isolation reads their flags."""
+        if self._whole and self._blocks:
+            raise ValueError("a stream of the whole test takes it as one block")
         self._blocks.append(block)
         alive = [(j, u) for j, u in enumerate(self._units) if j not in self._failed]
         workers = self.pipeline.workers
@@ -304,7 +310,8 @@ class Stream:
         def one(job: tuple[int, Diagnoser[Any]]) -> Any:
             j, unit = job
             try:
-                return unit.advance(block)
+                out = unit.advance(block)
+                return unit.joined(block.t, [out], block) if self._whole else out
             except ArithmeticError as e:
                 if self.pipeline.strict:
                     raise
@@ -323,7 +330,7 @@ class Stream:
         for (j, unit), out in zip(alive, results, strict=True):
             if out is not None:
                 self._outs[j].append(out)
-                flags.append(unit.flags_of(out, block.t))
+                flags.append(Flags.of(out) if self._whole else unit.flags_of(out, block.t))
         if self._reused is not None:
             if len(self._blocks) > 1:
                 raise ValueError("a stream given the checks' traces takes the test as one block")
@@ -342,7 +349,8 @@ class Stream:
             if j in self._failed:
                 not_run[f"{unit.name}/{unit.section}"] = self._failed[j]
             elif self._outs[j]:
-                tr = unit.joined(record.t, self._outs[j], record)
+                outs = self._outs[j]
+                tr = outs[0] if self._whole else unit.joined(record.t, outs, record)
                 (diags if j < self._n_diags else checks).append(tr)
         if self._reused is not None:
             checks = list(self._reused)

@@ -26,7 +26,15 @@ import numpy as np
 from workbench.channels import BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.diag import kernels as k
 from workbench.diag import oppoint as op
-from workbench.diag.base import Diagnoser, Flags, NominalBranch, Step, Trace, constant_series
+from workbench.diag.base import (
+    Diagnoser,
+    Flags,
+    NominalBranch,
+    Step,
+    Trace,
+    compact_flag,
+    constant_series,
+)
 from workbench.diag.engine import armed_seconds, make_step
 from workbench.diag.settings_base import General, Range, num
 from workbench.record import TestRecord
@@ -423,7 +431,7 @@ class Redline(Diagnoser[RedlineSettings]):
             flag=flag,
             status=status,
             measured_channel=None,
-            extra={f"trip.{s}": trips[j] for j, s in enumerate(self.signals)},
+            extra={f"trip.{s}": compact_flag(trips[j]) for j, s in enumerate(self.signals)},
         )
 
     def _facts(

@@ -23,7 +23,17 @@ import numpy as np
 from numba import njit
 
 from workbench.channels import SECTIONS, branch_channel
-from workbench.diag.base import Diagnoser, Flags, Status, Step, Trace, constant_series
+from workbench.diag.base import (
+    Diagnoser,
+    Flags,
+    Status,
+    Step,
+    Trace,
+    compact_flag,
+    compact_rows,
+    compact_status,
+    constant_series,
+)
 from workbench.diag.cusum import cusum_update
 from workbench.diag.kfp import KFP
 from workbench.diag.kft import KFT
@@ -250,8 +260,9 @@ class SensorCheck(Diagnoser[SensorSettings]):
         return {}
 
     def _trace(self, t: np.ndarray, out: np.ndarray) -> Trace:
-        extra = {f"flag.{s}": out[OUT_CH0 + j] > 0.5 for j, s in enumerate(self.signals)}
-        extra["mu0"] = out[OUT_MU0]
+        rows = compact_rows(out)  # the block is freed once the trace holds its rows
+        extra = {f"flag.{s}": compact_flag(rows[OUT_CH0 + j]) for j, s in enumerate(self.signals)}
+        extra["mu0"] = rows[OUT_MU0]
         n = t.size
         return Trace(
             diagnoser=self.name,
@@ -259,13 +270,13 @@ class SensorCheck(Diagnoser[SensorSettings]):
             t=t,
             estimate=constant_series(n, np.nan),
             variance=constant_series(n, np.nan),
-            residual=out[OUT_RES],
-            normalised=out[OUT_NORM],
-            s1=out[OUT_S1],
-            s2=out[OUT_S2],
+            residual=rows[OUT_RES],
+            normalised=rows[OUT_NORM],
+            s1=rows[OUT_S1],
+            s2=rows[OUT_S2],
             threshold=self.threshold,
-            flag=out[OUT_FLAG] > 0.5,
-            status=out[OUT_STATUS].astype(np.int8),
+            flag=compact_flag(rows[OUT_FLAG]),
+            status=compact_status(rows[OUT_STATUS]),
             estimate_name=self.estimate_name,
             estimate_unit=self.estimate_unit,
             extra=extra,
