@@ -57,6 +57,11 @@ def test_blind_thresholds_leave_the_sensor_checks(
     r = run_cli(str(small_campaign), "--settings", str(settings_files["blind"]),
                 "--against", str(settings_files["calibrated"]))  # fmt: skip
     assert r.exit_code == 0, r.output
+    # each message about calibrating the checks names the settings it is about
+    for about in ("NEW (blind.toml)", "CURRENT (calibrated.toml)"):
+        assert (f"sensor checks of {about}: calibrated on 2 nominal test(s) of "
+                f"{small_campaign.name} (the settings {about} carry no [sensor] tables)"
+                in r.output)  # fmt: skip
     a01 = r.output.split("A01:")[1].splitlines()
     assert "isolated: L3 leak, V2 (orifice+, outlet+" in a01[1]
     assert "KF-P/V2" not in a01[1] and "orifice/V2" in a01[1]

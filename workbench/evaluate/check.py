@@ -314,7 +314,7 @@ def check_campaign(
     from workbench.diag.sensor import sensor_settings_of
 
     root = str(campaign.root.resolve())
-    runs = tuple((s, sensor_settings_of(campaign, s.settings)) for s in (new, current))
+    runs = tuple((s, sensor_settings_of(campaign, s.settings, s.title)) for s in (new, current))
     if rrd is None:
         jobs = [(root, e.id, runs) for e in campaign.entries]
         outcomes = run_jobs(_check_job, jobs, workers=workers, scheduler=scheduler)

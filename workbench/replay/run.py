@@ -441,6 +441,11 @@ def replay(
     )
 
 
+def _about(run: SettingsRun, runs: Sequence[SettingsRun]) -> str:
+    """How a message names ``run``'s settings: by label and source when several are compared."""
+    return run.title if len(runs) > 1 else ""
+
+
 def analyser(campaign: Campaign | None, runs: Sequence[SettingsRun]) -> Analyse:
     """The analysis of a replay: for each settings run, the pipeline with its sensor checks
     (the settings' ``[sensor]`` tables, else calibrated on ``campaign``'s nominal tests, else
@@ -453,7 +458,7 @@ def analyser(campaign: Campaign | None, runs: Sequence[SettingsRun]) -> Analyse:
     def analyse(record: TestRecord, run: SettingsRun) -> Analysis:
         if run.label not in pipelines:  # on first use: after the output is checked
             pipelines[run.label] = Pipeline(
-                run.settings, sensor_settings_of(campaign, run.settings)
+                run.settings, sensor_settings_of(campaign, run.settings, _about(run, runs))
             )
         return pipelines[run.label].analyse(record)
 

@@ -118,11 +118,14 @@ def sensor_settings_for(path: str | Path, settings: Settings) -> SensorSettings:
     return sensor_settings_of(campaign, settings)
 
 
-def sensor_settings_of(campaign: Campaign | None, settings: Settings) -> SensorSettings:
+def sensor_settings_of(
+    campaign: Campaign | None, settings: Settings, about: str = ""
+) -> SensorSettings:
     """Sensor-check settings for ``campaign`` (``None``: a test file outside any campaign):
     those ``settings`` carry (a settings file's ``[sensor]`` tables), with the channel noise
     of their KF-P and KF-T blocks; else calibrated on the campaign's nominal tests, said on
-    stderr (the a-priori defaults, as the diagnosers', when there is none)."""
+    stderr (the a-priori defaults, as the diagnosers', when there is none). ``about`` names
+    the settings in that message (``CURRENT (old.toml)``), where a command runs several."""
     import sys
 
     from workbench.diag.sensor.calibrate import (
@@ -136,6 +139,8 @@ def sensor_settings_of(campaign: Campaign | None, settings: Settings) -> SensorS
     ids = [] if campaign is None else [e.id for e in campaign.entries if e.nominal is True]
     if campaign is None or not ids:
         return default_sensor_settings(settings)
-    print(f"sensor checks: calibrated on {len(ids)} nominal test(s) of {campaign.name} "
-          "(the settings carry no [sensor] tables)", file=sys.stderr)  # fmt: skip
+    which = f"the settings {about}" if about else "the settings"
+    print(f"sensor checks{' of ' + about if about else ''}: calibrated on {len(ids)} nominal "
+          f"test(s) of {campaign.name} ({which} carry no [sensor] tables)",
+          file=sys.stderr)  # fmt: skip
     return calibrate_sensors([campaign.load(i) for i in ids], settings)
