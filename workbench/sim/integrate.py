@@ -29,7 +29,7 @@ from workbench.sim.combustion import (
 )
 from workbench.sim.sequence import smoothstep, supply_pressure_pa, valve_opening
 from workbench.sim.thermal import gas_ha
-from workbench.sim.water import N_BRANCH_AUX, N_BRANCH_STATES, Q_NOM, branch_rhs
+from workbench.sim.water import HA_REF, N_BRANCH_AUX, N_BRANCH_STATES, N_GAS, Q_NOM, branch_rhs
 
 __all__ = ["run_kernel", "N_TRUTH_PER_BRANCH", "N_COMB_OUT"]
 
@@ -44,7 +44,10 @@ G_LINE0 = 13
 # [K/s], throttle step start and ramp [s] (file time)
 G_SUPPLY_DRIFT, G_RIP_A1, G_RIP_W1, G_RIP_PH1, G_RIP_A2, G_RIP_W2, G_RIP_PH2 = range(23, 30)
 G_TIN_DRIFT, G_STEP, G_STEP_RAMP = range(30, 33)
-G_LEN = 33
+# a second burn (artefact ``two-burn``): the first burn's shutdown start and the re-ignition
+# [s] (file time; the re-ignition at +inf: one burn, and the first shutdown is unused)
+G_SHUT1, G_REIGN = 33, 34
+G_LEN = 35
 
 N_TRUTH_PER_BRANCH = 6  # P1, P2, Q (inlet), T_in, T_out (= T2), T_wall
 N_COMB_OUT = 6  # Pc, MR, GH2.Q, GOX.Q, GH2.P, GOX.P
@@ -71,6 +74,17 @@ def _supply_pa(t_s: float, g) -> float:
 def _water_in_k(t_s: float, g) -> float:
     """Water inlet temperature [K] at file time ``t_s`` (with its drift)."""
     return g[G_TIN] + g[G_TIN_DRIFT] * t_s
+
+
+@njit(cache=True)
+def _opening(t_s: float, g) -> float:
+    """Share of the feed valves open at file time ``t_s``: one burn from ignition to the
+    shutdown, or two (ignition to ``G_SHUT1``, re-ignition ``G_REIGN`` to the shutdown)."""
+    if g[G_REIGN] < math.inf:
+        return valve_opening(
+            t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT1], g[G_SHUT_RAMP]
+        ) + valve_opening(t_s, g[G_REIGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
+    return valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
 
 
 @njit(cache=True)
@@ -246,7 +260,7 @@ def _sample(
     t_in = _water_in_k(t_s, g)
     for b in range(nb):
         p = bp[b]
-        ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[14])
+        ha = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], p[HA_REF], p[N_GAS])
         branch_rhs(x[b], p, ps, g[G_DRAIN], t_in, leak[b], out_share[b], ha, t_gas, f, jac, aux)
         r0 = b * N_TRUTH_PER_BRANCH
         truth[r0 + 0, k] = x[b, 0]
@@ -316,7 +330,7 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
             else:  # BDF2
                 gam, c_n, c_p = 2.0 / 3.0, 4.0 / 3.0, -1.0 / 3.0
             fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
-            opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
+            opening = _opening(t_s, g)
             step = smoothstep((t_s - g[G_STEP]) / g[G_STEP_RAMP])
             m_ox, m_f, mr = _combustion_step(
                 comb, comb_prev, g, h, gam, c_n, c_p, opening, fuel_share, step, new
@@ -326,7 +340,7 @@ def run_kernel(bp, g, faults, n_samples, dt_s, n_sub, newton_tol, max_newton, tr
             inputs[1], inputs[2], inputs[6] = g[G_DRAIN], _water_in_k(t_s, g), t_gas
             for b in range(nb):
                 inputs[3], inputs[4] = leak[b], out_share[b]
-                inputs[5] = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], bp[b, 14])
+                inputs[5] = gas_ha(comb[2], g[G_PC_REF], g[G_AMB], bp[b, HA_REF], bp[b, N_GAS])
                 ok, its = _branch_step(
                     x, x_prev, b, bp[b], inputs, h, gam, c_n, c_p, first, newton_tol, max_newton, ws
                 )

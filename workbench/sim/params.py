@@ -63,6 +63,8 @@ class BranchParams:
     s_exchange_m2: float  # wetted exchange area [m^2]
     wall_heat_capacity_j_k: float  # lumped wall node heat capacity [J/K]
     gas_ha_ref_w_k: float  # gas-side h_g * A at the reference chamber pressure [W/K]
+    gas_exponent: float = 0.8  # h_g A proportional to the chamber over-pressure^gas_exponent
+    water_exponent: float = 0.8  # h_w proportional to the flow^water_exponent
 
     @property
     def b_1_m_s(self) -> float:
@@ -72,7 +74,7 @@ class BranchParams:
     def heat_coefficient_h_1_s(self, water: WaterProps, q_kg_s: float | None = None) -> float:
         """Paper Eq. 8: ``H = h_w/(1 + h_w dx/k) S / (c_v rho V2)`` [1/s] at flow ``q`` [kg/s]."""
         q = self.q_nom_kg_s if q_kg_s is None else q_kg_s
-        h_w = self.h_water_nom_w_m2_k * (q / self.q_nom_kg_s) ** 0.8
+        h_w = self.h_water_nom_w_m2_k * (q / self.q_nom_kg_s) ** self.water_exponent
         ua = h_w / (1.0 + h_w * self.wall_dx_m / self.wall_k_w_m_k) * self.s_exchange_m2
         return ua / (water.cp_j_kg_k * water.density_kg_m3 * self.volume2_m3)
 

@@ -25,24 +25,28 @@ from workbench.sim.integrate import (
     G_AMB,
     G_AT,
     G_DRAIN,
-    G_IGN,
-    G_IGN_RAMP,
     G_LINE0,
     G_PC_REF,
-    G_SHUT,
-    G_SHUT_RAMP,
     G_SUPPLY,
     G_TIN,
     G_VC,
     G_WALL_FRAC,
     G_WATER_RAMP,
     _fault_shares,
+    _opening,
 )
 from workbench.sim.params import BenchParams, default_bench
-from workbench.sim.sequence import supply_pressure_pa, valve_opening
+from workbench.sim.sequence import supply_pressure_pa
 from workbench.sim.simulator import SimSpec, _globals
 from workbench.sim.thermal import gas_ha
-from workbench.sim.water import N_BRANCH_STATES, branch_rhs, flow_from_dp, pack_branch
+from workbench.sim.water import (
+    HA_REF,
+    N_BRANCH_STATES,
+    N_GAS,
+    branch_rhs,
+    flow_from_dp,
+    pack_branch,
+)
 
 __all__ = ["bench_rhs", "solve_reference"]
 
@@ -54,7 +58,7 @@ def bench_rhs(t_s, y, bp, g, faults, dydt):
     leak = np.empty(nb)
     out_share = np.empty(nb)
     fuel_share = _fault_shares(t_s, faults, nb, leak, out_share)
-    opening = valve_opening(t_s, g[G_IGN], g[G_IGN_RAMP], g[G_SHUT], g[G_SHUT_RAMP])
+    opening = _opening(t_s, g)
     for j in range(2):
         o = G_LINE0 + 5 * j
         share = opening * (fuel_share if j == 1 else 1.0)
@@ -75,7 +79,7 @@ def bench_rhs(t_s, y, bp, g, faults, dydt):
     aux = np.empty(5)
     for b in range(nb):
         i0 = 3 + N_BRANCH_STATES * b
-        ha = gas_ha(y[2], g[G_PC_REF], g[G_AMB], bp[b, 14])
+        ha = gas_ha(y[2], g[G_PC_REF], g[G_AMB], bp[b, HA_REF], bp[b, N_GAS])
         branch_rhs(
             y[i0 : i0 + N_BRANCH_STATES],
             bp[b],

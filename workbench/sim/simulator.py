@@ -30,8 +30,10 @@ from workbench.sim.integrate import (
     G_LEN,
     G_LINE0,
     G_PC_REF,
+    G_REIGN,
     G_RIP_A1,
     G_SHUT,
+    G_SHUT1,
     G_SHUT_RAMP,
     G_STEP,
     G_STEP_RAMP,
@@ -185,6 +187,7 @@ def _globals(spec: SimSpec, bench: BenchParams, var: Variation | None = None) ->
     end_s = (spec.n_samples - 1) / spec.rate_hz
     g[G_SHUT] = max(spec.ignition_s + seq.ignition_ramp_s, end_s - seq.shutdown_before_end_s)
     g[G_SHUT_RAMP] = seq.shutdown_ramp_s
+    g[G_SHUT1], g[G_REIGN] = math.inf, math.inf
     g[G_AMB], g[G_PC_REF] = comb.ambient_pa, comb.pc_ref_pa
     g[G_VC], g[G_AT], g[G_WALL_FRAC] = (
         comb.chamber_volume_m3,

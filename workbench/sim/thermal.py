@@ -7,7 +7,10 @@ Gas side (Bartz-like scaling, fuel-rich near-wall layer)::
 
 Water side (paper Eq. 7, film coefficient scaling with the flow as Dittus-Boelter, q^0.8)::
 
-    Q_w = h_w / (1 + h_w dx / k_wall) S (T_w - T_2),   h_w = h_w,nom (q / q_nom)^0.8
+    Q_w = h_w / (1 + h_w dx / k_wall) S (T_w - T_2),   h_w = h_w,nom (q / q_nom)^n_w    n_w = 0.8
+
+The exponents are per-branch parameters (``BranchParams.gas_exponent``, ``water_exponent``):
+0.8 in the a-priori bench, drawn otherwise by the ``bench-like`` profile.
 """
 
 from __future__ import annotations
@@ -22,11 +25,14 @@ _Q_EPS = 1.0e-3  # kg/s, keeps (q^2 + eps^2)^0.4 smooth through zero flow
 
 
 @njit(cache=True)
-def wall_ua(q_kg_s: float, q_nom: float, h_nom: float, dx_over_k: float, s_m2: float):
-    """Wall-to-water conductance ``UA`` [W/K] of Eq. 7 and its derivative d(UA)/dq."""
+def wall_ua(
+    q_kg_s: float, q_nom: float, h_nom: float, dx_over_k: float, s_m2: float, n_w: float
+):
+    """Wall-to-water conductance ``UA`` [W/K] of Eq. 7 and its derivative d(UA)/dq; the film
+    coefficient scales as ``q^n_w`` (0.8: Dittus-Boelter)."""
     s = math.sqrt(q_kg_s * q_kg_s + _Q_EPS * _Q_EPS)
-    h_w = h_nom * (s / q_nom) ** 0.8
-    dh_dq = 0.8 * h_w / s * (q_kg_s / s)
+    h_w = h_nom * (s / q_nom) ** n_w
+    dh_dq = n_w * h_w / s * (q_kg_s / s)
     denom = 1.0 + h_w * dx_over_k
     ua = h_w / denom * s_m2
     dua_dh = s_m2 / (denom * denom)
@@ -34,9 +40,12 @@ def wall_ua(q_kg_s: float, q_nom: float, h_nom: float, dx_over_k: float, s_m2: f
 
 
 @njit(cache=True)
-def gas_ha(pc_pa: float, pc_ref_pa: float, ambient_pa: float, ha_ref_w_k: float) -> float:
-    """Gas-side conductance ``h_g A`` [W/K], proportional to the chamber over-pressure^0.8."""
+def gas_ha(
+    pc_pa: float, pc_ref_pa: float, ambient_pa: float, ha_ref_w_k: float, n_g: float
+) -> float:
+    """Gas-side conductance ``h_g A`` [W/K], proportional to the chamber over-pressure^n_g
+    (0.8: Bartz)."""
     x = (pc_pa - ambient_pa) / (pc_ref_pa - ambient_pa)
     if x <= 0.0:
         return 0.0
-    return ha_ref_w_k * x**0.8
+    return ha_ref_w_k * x**n_g

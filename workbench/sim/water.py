@@ -33,7 +33,8 @@ N_BRANCH_AUX = 5  # q_in, q_leak, q_out, Q_w [W], Q_g [W]
 # indices of the packed parameter vector
 Q_NOM, A1, A2, K_IN, R_IN, C_OR, INERT, K_OUT, R_OUT, P1_NOM = range(10)
 H_NOM, DX_K, S_EX, C_WALL, HA_REF, RHO_V2, CP = range(10, 17)
-N_BRANCH_PARAMS = 17
+N_GAS, N_WATER = 17, 18  # exponents of the gas-side (Pc) and water-side (q) heat transfer laws
+N_BRANCH_PARAMS = 19
 
 
 def pack_branch(b: BranchParams, bench: BenchParams) -> np.ndarray:
@@ -55,6 +56,7 @@ def pack_branch(b: BranchParams, bench: BenchParams) -> np.ndarray:
     v[HA_REF] = b.gas_ha_ref_w_k
     v[RHO_V2] = w.density_kg_m3 * b.volume2_m3
     v[CP] = w.cp_j_kg_k
+    v[N_GAS], v[N_WATER] = b.gas_exponent, b.water_exponent
     return v
 
 
@@ -85,7 +87,7 @@ def branch_rhs(x, p, ps_pa, pd_pa, t_in_k, leak_share, out_share, ha_gas_w_k, t_
         dleak = leak_share * p[Q_NOM] * 0.5 / root / (p[P1_NOM] - pd_pa)
     phi2 = out_share * out_share
     q_out, dqout = flow_from_dp(phi2 * (p2 - pd_pa), p[K_OUT], p[R_OUT])
-    ua, dua = wall_ua(q, p[Q_NOM], p[H_NOM], p[DX_K], p[S_EX])
+    ua, dua = wall_ua(q, p[Q_NOM], p[H_NOM], p[DX_K], p[S_EX], p[N_WATER])
     aq = abs(q) ** 0.75
     inv_i = 1.0 / p[INERT]
     c2 = p[C_OR] * p[C_OR]
