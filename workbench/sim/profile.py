@@ -25,6 +25,24 @@ channels of :attr:`RealisticRanges.slow_rates_hz` (temperatures and flows, 100 H
 their own rate and held between samples (zero-order hold), as a single-time-base export of a
 multi-rate acquisition writes them. Written to TDMS, those channels go to groups of their own
 rate (natively multi-rate, :mod:`workbench.sim.multirate`).
+
+``bench-like`` is ``realistic`` (the same draws, so test ``k`` varies as the realistic test
+``k``) with a model *structure* that differs from the diagnosers' own
+(:class:`BenchStructure`, ranges in :class:`BenchLikeRanges`, drawn from ``[seed, 5]``):
+
+* heat transfer: the gas-side law ``h_g A ~ (Pc - P_amb)^n_g`` with ``n_g`` in 0.7-0.9 and the
+  water-side film coefficient ``h_w ~ q^n_w`` with ``n_w`` in 0.6-0.95, per branch (the model's
+  exponents are 0.8 and 0.8);
+* temperature sensors of second order: a second first-order lag after the first, of its own
+  time constant per channel (so ``T_in``, ``T_out`` and ``T_wall`` of one energy balance lag
+  differently), and a transport delay of the outlet probe (``T_out``, 0-100 ms);
+* a slow thermal drift of the wall thermocouple: the structure around it warms over the
+  firing, ``T_wall`` reads ``+ A (1 - exp(-t / tau))`` after ignition (``A`` 1-6 K, ``tau``
+  30-120 s);
+* per-channel gain errors of +-0.5 % (pressures and flows on their value, temperatures on
+  their Celsius value);
+* coloured sensor noise: each channel's noise (same 1 sigma) is a share ``w`` (0.3-0.8) of an
+  AR(1) process of correlation time 0.02-1 s (log-uniform), the rest white.
 """
 
 from __future__ import annotations
@@ -46,7 +64,10 @@ __all__ = [
     "IDEAL",
     "REALISTIC",
     "REALISTIC_HELD",
+    "BENCH_LIKE",
     "RealisticRanges",
+    "BenchLikeRanges",
+    "BenchStructure",
     "Variation",
     "ThrottleStep",
     "check_profile",
@@ -60,8 +81,9 @@ __all__ = [
 IDEAL = "ideal"
 REALISTIC = "realistic"
 REALISTIC_HELD = "realistic-held"
+BENCH_LIKE = "bench-like"
 #: Known profiles, in display order.
-PROFILES: tuple[str, ...] = (IDEAL, REALISTIC, REALISTIC_HELD)
+PROFILES: tuple[str, ...] = (IDEAL, REALISTIC, REALISTIC_HELD, BENCH_LIKE)
 
 
 @dataclass(frozen=True)
@@ -102,6 +124,60 @@ class RealisticRanges:
 
 
 @dataclass(frozen=True)
+class BenchLikeRanges:
+    """Ranges of the structural differences of the bench-like profile (module docstring)."""
+
+    gas_exponent: tuple[float, float] = (0.7, 0.9)
+    water_exponent: tuple[float, float] = (0.6, 0.95)
+    lag2_s: tuple[float, float] = (0.02, 0.3)  # second lag of the temperature sensors [s]
+    t_out_delay_s: tuple[float, float] = (0.0, 0.1)  # transport delay of T_out [s]
+    wall_drift_k: tuple[float, float] = (1.0, 6.0)
+    wall_drift_tau_s: tuple[float, float] = (30.0, 120.0)
+    gain: float = 0.005  # gain error, uniform +-
+    coloured_share: tuple[float, float] = (0.3, 0.8)  # share of the noise variance
+    coloured_tau_s: tuple[float, float] = (0.02, 1.0)  # log-uniform
+
+
+@dataclass(frozen=True)
+class BenchStructure:
+    """What one bench-like test draws beyond the realistic variation: per branch the heat
+    transfer exponents and the wall thermocouple's drift ``(A [K], tau [s])``; per channel the
+    second lag and delay [s] (temperatures), the gain (``1 + error``) and the coloured noise
+    ``(share of the variance, correlation time [s])``."""
+
+    gas_exponent: Mapping[str, float]
+    water_exponent: Mapping[str, float]
+    wall_drift: Mapping[str, tuple[float, float]]
+    lag2_s: Mapping[str, float]
+    delay_s: Mapping[str, float]
+    gain: Mapping[str, float]
+    coloured: Mapping[str, tuple[float, float]]
+
+
+def _draw_structure(seed: int, r: BenchLikeRanges) -> BenchStructure:
+    rng = np.random.default_rng([seed, 5])
+    gas = {s: float(rng.uniform(*r.gas_exponent)) for s in SECTIONS}
+    water = {s: float(rng.uniform(*r.water_exponent)) for s in SECTIONS}
+    drift = {s: (float(rng.uniform(*r.wall_drift_k)), float(rng.uniform(*r.wall_drift_tau_s)))
+             for s in SECTIONS}  # fmt: skip
+    lag2: dict[str, float] = {}
+    delay: dict[str, float] = {}
+    gain: dict[str, float] = {}
+    coloured: dict[str, tuple[float, float]] = {}
+    log_tau = np.log(r.coloured_tau_s)
+    for name in ALL_CHANNELS:
+        signal = name.split(".", 1)[1]
+        if signal.startswith("T"):
+            lag2[name] = float(rng.uniform(*r.lag2_s))
+            if signal == "T_out":
+                delay[name] = float(rng.uniform(*r.t_out_delay_s))
+        gain[name] = 1.0 + float(rng.uniform(-r.gain, r.gain))
+        coloured[name] = (float(rng.uniform(*r.coloured_share)),
+                          float(np.exp(rng.uniform(*log_tau))))  # fmt: skip
+    return BenchStructure(gas, water, drift, lag2, delay, gain, coloured)
+
+
+@dataclass(frozen=True)
 class Variation:
     """What one realistic test draws (see the module docstring). Per-branch and per-channel
     values are mappings by section or channel name."""
@@ -120,6 +196,7 @@ class Variation:
     noise_scale: Mapping[str, float]
     lag_s: Mapping[str, float]
     slow_rates_hz: Mapping[str, float]  # channel -> rate [Hz]; empty unless held
+    structure: BenchStructure | None = None  # bench-like only
 
     def summary(self) -> dict[str, float]:
         """A few scalar figures for the test's metadata (``extra``)."""
@@ -158,9 +235,14 @@ def _uniform_spread(rng: np.random.Generator, spread: float) -> dict[str, float]
 
 
 def draw_variation(
-    profile: str, seed: int, bench: BenchParams, ranges: RealisticRanges | None = None
+    profile: str,
+    seed: int,
+    bench: BenchParams,
+    ranges: RealisticRanges | None = None,
+    structure: BenchLikeRanges | None = None,
 ) -> Variation | None:
-    """The test's variation (None for the ideal profile), reproducible from ``seed``."""
+    """The test's variation (None for the ideal profile), reproducible from ``seed``;
+    ``structure``: the bench-like profile's ranges (None: defaults)."""
     check_profile(profile)
     if profile == IDEAL:
         return None
@@ -212,6 +294,9 @@ def draw_variation(
         noise_scale=noise,
         lag_s=lags,
         slow_rates_hz=slow,
+        structure=(
+            _draw_structure(seed, structure or BenchLikeRanges()) if profile == BENCH_LIKE else None
+        ),
     )
 
 
@@ -222,9 +307,18 @@ def varied_bench(bench: BenchParams, v: Variation) -> BenchParams:
     coefficients as ``k`` (``dP = k q^2``): a ``+3 %`` orifice coefficient passes 3 % more
     (``c``) or loses 3 % more (``k``).
     """
+    st = v.structure
+    exponents = (
+        {}
+        if st is None
+        else {b.section: {"gas_exponent": st.gas_exponent[b.section],
+                          "water_exponent": st.water_exponent[b.section]}
+              for b in bench.branches}
+    )  # fmt: skip
     branches = tuple(
         replace(
             b,
+            **exponents.get(b.section, {}),
             c_orifice=b.c_orifice * v.orifice_scale[b.section],
             k_in=b.k_in * v.k_in_scale[b.section],
             k_out=b.k_out * v.k_out_scale[b.section],

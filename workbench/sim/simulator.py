@@ -12,7 +12,7 @@ import math
 import threading
 from collections import OrderedDict
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -46,9 +46,17 @@ from workbench.sim.integrate import (
     G_WATER_RAMP,
     run_kernel,
 )
-from workbench.sim.params import BenchParams, default_bench
+from workbench.sim.artefacts import (
+    ArtefactInputs,
+    apply_record_artefacts,
+    artefact_inputs,
+    check_artefacts,
+    delayed,
+)
+from workbench.sim.params import BenchParams, WaterProps, default_bench
 from workbench.sim.profile import (
     IDEAL,
+    BenchLikeRanges,
     RealisticRanges,
     ThrottleStep,
     Variation,
@@ -56,6 +64,7 @@ from workbench.sim.profile import (
     draw_variation,
     hold_slow_channels,
     varied_bench,
+    water_density_kg_m3,
 )
 from workbench.sim.sensors import apply_sensor_fault, first_order_lag, lag_tau_s, noise_sigma
 from workbench.sim.water import N_BRANCH_AUX, pack_branch
@@ -93,7 +102,9 @@ class SimSpec:
     (each sample is split into ``ceil(1 / (rate_hz max_step_s))`` sub-steps). ``profile`` is
     one of :data:`workbench.sim.profile.PROFILES` (``ideal``: the a-priori bench; the others
     draw a test-to-test variation from ``seed``); ``throttle`` moves the operating point
-    within the firing.
+    within the firing. ``artefacts`` names acquisition artefacts and operating conditions of
+    :mod:`workbench.sim.artefacts` (``long`` and ``two-burn`` lengthen the record; the record
+    of ``lost-block`` or ``jitter`` has its own time base, the truth keeps the regular one).
     """
 
     test_id: str = "T01"
@@ -111,6 +122,8 @@ class SimSpec:
     profile: str = IDEAL
     throttle: ThrottleStep | None = None
     ranges: RealisticRanges | None = None  # the realistic profile's ranges (None: defaults)
+    artefacts: tuple[str, ...] = ()
+    structure: BenchLikeRanges | None = None  # the bench-like profile's ranges (None: defaults)
 
     @property
     def n_samples(self) -> int:
@@ -161,6 +174,7 @@ def _check_spec(spec: SimSpec) -> None:
         )
     check_faults(spec.faults, where=where, duration_s=spec.duration_s)
     check_profile(spec.profile)
+    check_artefacts(spec.artefacts)
     step = spec.throttle
     if step is not None:
         to = step.to
@@ -178,7 +192,12 @@ def _check_spec(spec: SimSpec) -> None:
             )
 
 
-def _globals(spec: SimSpec, bench: BenchParams, var: Variation | None = None) -> np.ndarray:
+def _globals(
+    spec: SimSpec,
+    bench: BenchParams,
+    var: Variation | None = None,
+    inputs: ArtefactInputs | None = None,
+) -> np.ndarray:
     g = np.zeros(G_LEN)
     seq, comb = bench.sequence, bench.combustion
     g[G_SUPPLY], g[G_DRAIN], g[G_TIN] = bench.supply_pa, bench.drain_pa, bench.water_in_k
@@ -206,6 +225,12 @@ def _globals(spec: SimSpec, bench: BenchParams, var: Variation | None = None) ->
         for i, (amp_pa, f_hz, phase) in enumerate(var.ripple[:2]):
             g[G_RIP_A1 + 3 * i : G_RIP_A1 + 3 * i + 3] = (amp_pa, 2.0 * math.pi * f_hz, phase)
         g[G_TIN_DRIFT] = var.water_in_drift_k / end_s
+    if inputs is not None:
+        if inputs.burns_s:
+            g[G_SHUT1] = spec.ignition_s + inputs.burns_s[0][1]
+            g[G_REIGN] = spec.ignition_s + inputs.burns_s[1][0]
+        if inputs.blowdown_pa:
+            g[G_SUPPLY_DRIFT] -= inputs.blowdown_pa / (g[G_SHUT] - spec.ignition_s)
     for j, (line, p_set) in enumerate(zip((comb.gox, comb.gh2), setpoints, strict=True)):
         o = G_LINE0 + 5 * j
         g[o + 4] = stepped[j]
@@ -228,13 +253,17 @@ def _feed_nominal(spec: SimSpec, bench: BenchParams) -> dict[str, float]:
 
 
 def integrate_truth(
-    spec: SimSpec, bench: BenchParams, var: Variation | None = None
+    spec: SimSpec,
+    bench: BenchParams,
+    var: Variation | None = None,
+    inputs: ArtefactInputs | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Run the compiled integrator: (truth rows in :func:`truth_channels` order, internal rows,
     Newton solves that did not converge, Newton iterations in all). ``bench`` holds the true
-    parameters (already varied for a realistic test); ``var`` the supply and inlet variation."""
+    parameters (already varied for a realistic test); ``var`` the supply and inlet variation;
+    ``inputs`` the input artefacts (``spec`` then has their duration)."""
     bp = np.stack([pack_branch(b, bench) for b in bench.branches])
-    g = _globals(spec, bench, var)
+    g = _globals(spec, bench, var, inputs)
     faults = fault_table(spec.faults, spec.ignition_s)
     n, dt_s, n_sub = spec.n_samples, 1.0 / spec.rate_hz, spec.substeps
     tol, max_newton = spec.newton_tol, 30
@@ -311,11 +340,23 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     ``bench`` is the a-priori bench; a realistic profile simulates a variation of it drawn from
     the seed (:attr:`SimResult.params` holds the true parameters of the test)."""
     _check_spec(spec)
+    given = spec
     bench = bench or default_bench()
-    var = draw_variation(spec.profile, spec.seed, bench, spec.ranges)
+    var = draw_variation(spec.profile, spec.seed, bench, spec.ranges, spec.structure)
     if var is not None:
         bench = varied_bench(bench, var)
-    truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench, var)
+    inputs = None
+    if spec.artefacts:
+        inputs = artefact_inputs(
+            spec.artefacts, spec.duration_s, spec.seed, bench.sequence.shutdown_before_end_s
+        )
+        spec = replace(spec, duration_s=inputs.duration_s)
+        if inputs.water_in_k is not None:
+            water = WaterProps(water_density_kg_m3(inputs.water_in_k), bench.water.cp_j_kg_k)
+            bench = replace(bench, water_in_k=inputs.water_in_k, water=water)
+            if var is not None:
+                var = replace(var, water_in_k=inputs.water_in_k)
+    truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench, var, inputs)
     order = truth_channels()
     index = {c: i for i, c in enumerate(order)}
     truth_data = truth_rows[[index[c] for c in ALL_CHANNELS]]
@@ -332,6 +373,19 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     )
     truth = TestRecord(t, truth_data, ALL_CHANNELS, meta)
     measured = _measure(spec, bench, t, truth, var)
+    t_rec, channels = t, ALL_CHANNELS
+    if inputs is not None:
+        feed_nom = _feed_nominal(spec, bench)
+        sigma = {c: _sigma(c, bench, feed_nom, var) for c in ALL_CHANNELS}
+        t_rec, measured, channels, dq = apply_record_artefacts(
+            t, measured, ALL_CHANNELS, spec.artefacts,
+            seed=spec.seed, rate_hz=spec.rate_hz, sigma=sigma,
+        )  # fmt: skip
+        extra = dict(meta.extra)
+        extra["artefacts"] = list(spec.artefacts)
+        extra["data_quality"] = {**inputs.truth(), **dq}
+        meta = replace(meta, extra=extra)
+        truth = TestRecord(t, truth_data, ALL_CHANNELS, meta)
     internal_names = (
         tuple(f"{s}.{sig}" for s in SECTIONS for sig in INTERNAL_SIGNALS)
         + _COMBUSTION_INTERNAL
@@ -340,8 +394,8 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     supply_q = truth_rows[[index[branch_channel(s, "Q")] for s in SECTIONS]].sum(axis=0)
     internal = TestRecord(t, np.vstack([aux_rows, supply_q]), internal_names, meta)
     return SimResult(
-        spec,
-        TestRecord(t, measured, ALL_CHANNELS, meta),
+        given,
+        TestRecord(t_rec, measured, channels, meta),
         truth,
         internal,
         bench,
@@ -361,6 +415,10 @@ def _extra(spec: SimSpec, var: Variation | None) -> dict[str, object]:
         extra["profile"] = spec.profile
     if var is not None:
         extra.update(var.summary())
+        if var.structure is not None:
+            st = var.structure
+            extra["structure"] = {"gas_exponent": dict(st.gas_exponent),
+                                  "water_exponent": dict(st.water_exponent)}  # fmt: skip
         if var.slow_rates_hz:
             extra["channel_rates_hz"] = dict(var.slow_rates_hz)
     if spec.throttle is not None:
@@ -368,6 +426,47 @@ def _extra(spec: SimSpec, var: Variation | None) -> dict[str, object]:
         extra["throttle"] = {"at_s": spec.throttle.at_s, "ramp_s": spec.throttle.ramp_s,
                              "pc_bar": to.pc_bar, "mr": to.mr}  # fmt: skip
     return extra
+
+
+def _sigma(
+    name: str, bench: BenchParams, feed_nom: dict[str, float], var: Variation | None
+) -> float:
+    """Noise 1 sigma of channel ``name`` in this test [SI] (the realistic scale applied)."""
+    sigma = noise_sigma(name, bench, feed_nom)
+    if var is not None:
+        sigma *= var.noise_scale[name]
+    return sigma
+
+
+def _ar1(rng: np.random.Generator, n: int, a: float) -> np.ndarray:
+    """A stationary AR(1) process of unit variance, ``x[k] = a x[k-1] + sqrt(1 - a^2) e[k]``."""
+    from scipy.signal import lfilter
+
+    e = rng.standard_normal(n)
+    if n < 2:
+        return e
+    y, _ = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], e[1:], zi=[a * e[0]])
+    return np.concatenate(([e[0]], y))
+
+
+def _structured(
+    name: str, u: np.ndarray, t: np.ndarray, dt_s: float, var: Variation
+) -> np.ndarray:
+    """The bench-like sensor of ``name`` on true samples ``u`` (test time ``t``): the wall
+    thermocouple's slow drift, two lags, the outlet probe's delay, the gain error."""
+    st = var.structure
+    assert st is not None
+    section, signal = name.split(".", 1)
+    if signal == "T_wall":
+        amp_k, tau_s = st.wall_drift[section]
+        u = u + amp_k * (1.0 - np.exp(-np.maximum(t, 0.0) / tau_s))
+    y = first_order_lag(u, dt_s, var.lag_s.get(name, 0.0))
+    y = first_order_lag(y, dt_s, st.lag2_s.get(name, 0.0))
+    if st.delay_s.get(name, 0.0) > 0.0:
+        y = delayed(y, st.delay_s[name] / dt_s)
+    if signal.startswith("T"):
+        return 273.15 + st.gain[name] * (y - 273.15)
+    return st.gain[name] * y
 
 
 def _measure(
@@ -378,20 +477,30 @@ def _measure(
     var: Variation | None = None,
 ) -> np.ndarray:
     """Sensor outputs: lag, noise (seeded, channel by channel), offsets, MR from the measured
-    flows, the sensor faults, then the acquisition of the slow channels (held samples)."""
+    flows, the sensor faults, then the acquisition of the slow channels (held samples). The
+    bench-like structure (second lags, delays, gains, coloured noise from ``[seed, 4]``)
+    replaces the lag and mixes the white noise with an AR(1) one of the same sigma."""
     rng = np.random.default_rng(spec.seed)
     fault_rng = np.random.default_rng([spec.seed, 1])
+    st = var.structure if var is not None else None
+    colour_rng = np.random.default_rng([spec.seed, 4]) if st is not None else None
     dt_s = 1.0 / spec.rate_hz
     feed_nom = _feed_nominal(spec, bench)
     out = np.empty_like(truth.data)
     for i, name in enumerate(ALL_CHANNELS):
-        tau_s = lag_tau_s(name, bench) if var is None else var.lag_s.get(name, 0.0)
-        y = first_order_lag(truth.data[i], dt_s, tau_s)
-        sigma = noise_sigma(name, bench, feed_nom)
-        if var is not None:
-            sigma *= var.noise_scale[name]
+        if st is not None and var is not None:
+            y = _structured(name, truth.data[i], t, dt_s, var)
+        else:
+            tau_s = lag_tau_s(name, bench) if var is None else var.lag_s.get(name, 0.0)
+            y = first_order_lag(truth.data[i], dt_s, tau_s)
+        sigma = _sigma(name, bench, feed_nom, var)
         if spec.noise and sigma > 0:
-            y = y + rng.normal(0.0, sigma, y.size)
+            white = rng.normal(0.0, sigma, y.size)
+            if st is not None and colour_rng is not None:
+                share, tau_c = st.coloured[name]
+                red = _ar1(colour_rng, y.size, math.exp(-dt_s / tau_c))
+                white = math.sqrt(1.0 - share) * white + math.sqrt(share) * sigma * red
+            y = y + white
         if var is not None:
             y = y + var.offsets.get(name, 0.0)
         out[i] = y
