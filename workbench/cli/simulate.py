@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -64,11 +65,23 @@ def simulate(
         str,
         typer.Option(
             "--profile",
-            metavar="ideal|realistic|realistic-held",
-            help="ideal, realistic (test-to-test variation) or realistic-held (slow channels "
-            "held on the record's time base); see docs/model.md.",
+            metavar="ideal|realistic|realistic-held|bench-like",
+            help="ideal, realistic (test-to-test variation), realistic-held (slow channels "
+            "held on the record's time base) or bench-like (realistic with another model "
+            "structure: heat-transfer laws, sensor dynamics, coloured noise); see docs/model.md.",
         ),
     ] = "ideal",
+    artefacts: Annotated[
+        str | None,
+        typer.Option(
+            "--artefacts",
+            metavar="NAME,NAME",
+            help="Acquisition artefacts and operating conditions on every test: quantisation, "
+            "spikes, nan, skew, lost-block, jitter, repeated-time, missing-channel, "
+            "slow-temperatures, blowdown, inlet-range, cold-inlet, warm-inlet, long, two-burn "
+            "(docs/model.md).",
+        ),
+    ] = None,
     force: Force = False,
     layout: Annotated[
         str | None,
@@ -87,12 +100,14 @@ def simulate(
     from workbench.errors import WorkbenchError
     from workbench.io import write_layout
     from workbench.sim.campaign import simulate_campaign
+    from workbench.sim.artefacts import parse_artefacts
     from workbench.sim.failures import parse_fault_spec
     from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
     from workbench.sim.profile import check_profile
     from workbench.vocabulary import fault_where
 
     check_profile(profile)
+    chosen = parse_artefacts(artefacts or "")
     if tests is not None:
         integer(tests, "--tests", 1, 999)
     if seed is not None:
@@ -128,6 +143,8 @@ def simulate(
             profile,
         )
         description, date = "simulated tests (workbench simulate)", None
+    if chosen:
+        specs = tuple(replace(s, artefacts=chosen) for s in specs)
     if layout is not None and (fmt != "mcap" or layout not in ("blocks", "samples")):
         raise WorkbenchError(None, f"--layout {layout} needs --format mcap (blocks or samples)")
     with progress.work(f"simulating {len(specs)} test(s)"), write_layout(layout):
@@ -135,10 +152,11 @@ def simulate(
             out_dir, name, specs, fmt, force=force, description=description, date=date
         )
     for s in specs:
+        shown = f" (artefacts: {', '.join(s.artefacts)})" if s.artefacts else ""
         kinds = ", ".join(f"{f.kind} {fault_where(f)}@{f.onset_s:g}s" for f in s.faults)
         typer.echo(
             f"{s.test_id}: {s.duration_s:g} s at {s.rate_hz:g} Hz, Pc "
             f"{s.operating_point.pc_bar:g} bar, MR {s.operating_point.mr:g}, "
-            f"{kinds or 'nominal'}"
+            f"{kinds or 'nominal'}{shown}"
         )
     typer.echo(f"wrote {len(specs)} tests and {toml_path}; {progress.done_line()}")

@@ -77,7 +77,7 @@ def simulate_campaign(
             write_test_file(result.record, out / file_name)
         entries.append(
             TestEntry.from_meta(
-                result.record.meta, file_name, description=s.description, seed=s.seed
+                result.record.meta, file_name, description=_description(s), seed=s.seed
             )
         )
     info = CampaignInfo(
@@ -90,6 +90,14 @@ def simulate_campaign(
         tests=tuple(entries),
     )
     return write_campaign_toml(info, toml_path)
+
+
+def _description(spec: SimSpec) -> str:
+    """The test's description in ``campaign.toml``, naming its profile and artefacts."""
+    parts = [spec.description] if spec.description else []
+    if spec.artefacts:
+        parts.append(f"artefacts: {', '.join(spec.artefacts)}")
+    return "; ".join(parts)
 
 
 def _renamed(spec: SimSpec, campaign: str) -> SimSpec:

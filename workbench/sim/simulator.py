@@ -77,6 +77,7 @@ __all__ = [
     "truth_channels",
     "reuse_truth",
     "clear_truth_cache",
+    "supply_pressure_pa",
 ]
 
 #: internal (unmeasured) signals of :attr:`SimResult.internal`, per branch
@@ -334,6 +335,28 @@ def clear_truth_cache() -> None:
         _TRUTH_CACHE.clear()
 
 
+def _prepare(
+    spec: SimSpec, bench: BenchParams | None
+) -> tuple[SimSpec, BenchParams, Variation | None, ArtefactInputs | None]:
+    """The spec with the input artefacts' duration, the test's true bench (varied, with an
+    artefact's inlet water), its variation and its input artefacts."""
+    bench = bench or default_bench()
+    var = draw_variation(spec.profile, spec.seed, bench, spec.ranges, spec.structure)
+    if var is not None:
+        bench = varied_bench(bench, var)
+    if not spec.artefacts:
+        return spec, bench, var, None
+    inputs = artefact_inputs(
+        spec.artefacts, spec.duration_s, spec.seed, bench.sequence.shutdown_before_end_s
+    )
+    if inputs.water_in_k is not None:
+        water = WaterProps(water_density_kg_m3(inputs.water_in_k), bench.water.cp_j_kg_k)
+        bench = replace(bench, water_in_k=inputs.water_in_k, water=water)
+        if var is not None:
+            var = replace(var, water_in_k=inputs.water_in_k)
+    return replace(spec, duration_s=inputs.duration_s), bench, var, inputs
+
+
 def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     """Simulate one test (see :class:`SimSpec`); deterministic for a given spec and seed.
 
@@ -341,21 +364,7 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     the seed (:attr:`SimResult.params` holds the true parameters of the test)."""
     _check_spec(spec)
     given = spec
-    bench = bench or default_bench()
-    var = draw_variation(spec.profile, spec.seed, bench, spec.ranges, spec.structure)
-    if var is not None:
-        bench = varied_bench(bench, var)
-    inputs = None
-    if spec.artefacts:
-        inputs = artefact_inputs(
-            spec.artefacts, spec.duration_s, spec.seed, bench.sequence.shutdown_before_end_s
-        )
-        spec = replace(spec, duration_s=inputs.duration_s)
-        if inputs.water_in_k is not None:
-            water = WaterProps(water_density_kg_m3(inputs.water_in_k), bench.water.cp_j_kg_k)
-            bench = replace(bench, water_in_k=inputs.water_in_k, water=water)
-            if var is not None:
-                var = replace(var, water_in_k=inputs.water_in_k)
+    spec, bench, var, inputs = _prepare(spec, bench)
     truth_rows, aux_rows, failures, iterations = integrate_truth(spec, bench, var, inputs)
     order = truth_channels()
     index = {c: i for i, c in enumerate(order)}
@@ -402,6 +411,17 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
         failures,
         iterations,
     )
+
+
+def supply_pressure_pa(spec: SimSpec, bench: BenchParams | None = None) -> np.ndarray:
+    """The water supply pressure [Pa] the simulation of ``spec`` runs with (the kernel's law,
+    with the profile's drift and ripple and a ``blowdown``), at the regular samples of its
+    record (file time ``k / rate_hz``; a ``long`` or ``two-burn`` record's full length)."""
+    from workbench.sim.integrate import _supply_pa
+
+    spec, bench, var, inputs = _prepare(spec, bench)
+    g = _globals(spec, bench, var, inputs)
+    return np.array([_supply_pa(k / spec.rate_hz, g) for k in range(spec.n_samples)])
 
 
 def _extra(spec: SimSpec, var: Variation | None) -> dict[str, object]:
