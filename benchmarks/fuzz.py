@@ -71,16 +71,42 @@ def base_record(n: int = 120, rate_hz: float = 100.0) -> TestRecord:
     return TestRecord(t, data, ("V2.P1", "V2.P2", "V2.Q", "V2.T_out"), meta)
 
 
+#: Acquisition artefacts of the extra seed files (``<fmt>+<name>`` in :func:`base_files`).
+ARTEFACT_SEEDS: dict[str, tuple[str, ...]] = {
+    "artefacts": ("spikes", "nan", "quantisation", "skew", "slow-temperatures",
+                  "missing-channel", "lost-block", "jitter"),
+    "repeated-time": ("repeated-time",),
+}  # fmt: skip
+
+
+def artefact_record(artefacts: tuple[str, ...]) -> TestRecord:
+    """A short simulated test (1.5 s at 100 Hz, every channel) with ``artefacts``."""
+    from workbench.sim import SimSpec, simulate
+
+    spec = SimSpec(test_id="T01", campaign="fuzz", duration_s=1.0, ignition_s=0.5, rate_hz=100.0,
+                   seed=19, artefacts=artefacts)  # fmt: skip
+    return simulate(spec).record
+
+
 def base_files(folder: Path) -> dict[str, bytes]:
-    """The bytes of :func:`base_record` written by the workbench in every format."""
+    """The bytes of :func:`base_record` written by the workbench in every format (key: the
+    format), and of the :data:`ARTEFACT_SEEDS` records (key ``<fmt>+<name>``)."""
     from workbench.io import write_test_file
 
+    records = {"": base_record()}
+    records.update({f"+{k}": artefact_record(v) for k, v in ARTEFACT_SEEDS.items()})
     out = {}
     for fmt in FORMATS:
-        path = write_test_file(base_record(), folder / f"base.{fmt}")
-        out[fmt] = path.read_bytes()
-        path.unlink()
+        for suffix, record in records.items():
+            path = write_test_file(record, folder / f"base.{fmt}")
+            out[fmt + suffix] = path.read_bytes()
+            path.unlink()
     return out
+
+
+def seeds_of(base: dict[str, bytes], fmt: str) -> list[bytes]:
+    """Every seed file of format ``fmt``: the base record's, then the artefact ones."""
+    return [base[fmt], *(base[k] for k in base if k.startswith(fmt + "+"))]
 
 
 def campaign_doc(file: str) -> dict[str, Any]:
@@ -312,7 +338,7 @@ def fuzz_target(name: str, n: int, base: dict[str, bytes]) -> Tally:
                 tally, {f"T01.{name}": data}, lambda r: read_test_file(r / f"T01.{name}"), set()
             )
 
-        _fuzz(damaged(base[name]), n, load)
+        _fuzz(st.sampled_from(seeds_of(base, name)).flatmap(damaged), n, load)
     elif name == "campaign":
         doc = campaign_doc("T01.mcap")
 
