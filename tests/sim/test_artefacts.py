@@ -129,7 +129,7 @@ def test_nan_samples_where_the_truth_says(clean):
 
 def test_lost_block_is_a_gap_in_time_of_50_to_200_ms(clean):
     r = _run("lost-block")
-    (before, after, m), = _dq(r)["lost_blocks"]
+    ((before, after, m),) = _dq(r)["lost_blocks"]
     assert 0.05 * RATE_HZ - 1 <= m <= 0.2 * RATE_HZ + 1
     assert r.record.n_samples == clean.record.n_samples - m
     dt = np.diff(r.record.t)

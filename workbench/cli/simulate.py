@@ -99,8 +99,8 @@ def simulate(
     from workbench.cli.options import check_timing
     from workbench.errors import WorkbenchError
     from workbench.io import write_layout
-    from workbench.sim.campaign import simulate_campaign
     from workbench.sim.artefacts import parse_artefacts
+    from workbench.sim.campaign import simulate_campaign
     from workbench.sim.failures import parse_fault_spec
     from workbench.sim.presets import PRESET_INFO, default_specs, preset_specs
     from workbench.sim.profile import check_profile

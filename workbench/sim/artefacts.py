@@ -274,7 +274,7 @@ def apply_record_artefacts(
         rng = _rng(seed, "nan")
         chosen = rng.random(len(channels)) < 1.0 / 3.0
         chosen[int(rng.integers(len(channels)))] = True
-        for i in np.flatnonzero(chosen):
+        for i in map(int, np.flatnonzero(chosen)):
             mask = rng.random(n) < NAN_RATE
             for _ in range(int(rng.integers(1, 4))):
                 length = int(rng.integers(2, 11))
@@ -306,7 +306,7 @@ def apply_record_artefacts(
         t[k] = t[k - 1]
         dq["repeated_s"] = [round(float(t[k]), 6)]
     t_out = t[kept]
-    data_out = out[np.ix_(keep_ch, kept)]
+    data_out = out[np.ix_(np.asarray(keep_ch, dtype=np.intp), kept)]
     names_out = tuple(channels[i] for i in keep_ch)
     if lost:
         dq["lost_blocks"] = [[round(float(t[k0 - 1]), 6), round(float(t[k0 + m]), 6), m]

@@ -308,17 +308,11 @@ def varied_bench(bench: BenchParams, v: Variation) -> BenchParams:
     (``c``) or loses 3 % more (``k``).
     """
     st = v.structure
-    exponents = (
-        {}
-        if st is None
-        else {b.section: {"gas_exponent": st.gas_exponent[b.section],
-                          "water_exponent": st.water_exponent[b.section]}
-              for b in bench.branches}
-    )  # fmt: skip
     branches = tuple(
         replace(
             b,
-            **exponents.get(b.section, {}),
+            gas_exponent=b.gas_exponent if st is None else st.gas_exponent[b.section],
+            water_exponent=b.water_exponent if st is None else st.water_exponent[b.section],
             c_orifice=b.c_orifice * v.orifice_scale[b.section],
             k_in=b.k_in * v.k_in_scale[b.section],
             k_out=b.k_out * v.k_out_scale[b.section],

@@ -19,6 +19,13 @@ import numpy as np
 from workbench.channels import ALL_CHANNELS, BRANCH_SIGNALS, SECTIONS, branch_channel
 from workbench.errors import WorkbenchError
 from workbench.record import Fault, OperatingPoint, TestMeta, TestRecord
+from workbench.sim.artefacts import (
+    ArtefactInputs,
+    apply_record_artefacts,
+    artefact_inputs,
+    check_artefacts,
+    delayed,
+)
 from workbench.sim.combustion import choked_flux_factor, regulator_setpoints_pa
 from workbench.sim.failures import check_faults, fault_table
 from workbench.sim.integrate import (
@@ -45,13 +52,6 @@ from workbench.sim.integrate import (
     G_WALL_FRAC,
     G_WATER_RAMP,
     run_kernel,
-)
-from workbench.sim.artefacts import (
-    ArtefactInputs,
-    apply_record_artefacts,
-    artefact_inputs,
-    check_artefacts,
-    delayed,
 )
 from workbench.sim.params import BenchParams, WaterProps, default_bench
 from workbench.sim.profile import (
@@ -469,9 +469,7 @@ def _ar1(rng: np.random.Generator, n: int, a: float) -> np.ndarray:
     return np.concatenate(([e[0]], y))
 
 
-def _structured(
-    name: str, u: np.ndarray, t: np.ndarray, dt_s: float, var: Variation
-) -> np.ndarray:
+def _structured(name: str, u: np.ndarray, t: np.ndarray, dt_s: float, var: Variation) -> np.ndarray:
     """The bench-like sensor of ``name`` on true samples ``u`` (test time ``t``): the wall
     thermocouple's slow drift, two lags, the outlet probe's delay, the gain error."""
     st = var.structure

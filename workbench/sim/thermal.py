@@ -25,9 +25,7 @@ _Q_EPS = 1.0e-3  # kg/s, keeps (q^2 + eps^2)^0.4 smooth through zero flow
 
 
 @njit(cache=True)
-def wall_ua(
-    q_kg_s: float, q_nom: float, h_nom: float, dx_over_k: float, s_m2: float, n_w: float
-):
+def wall_ua(q_kg_s: float, q_nom: float, h_nom: float, dx_over_k: float, s_m2: float, n_w: float):
     """Wall-to-water conductance ``UA`` [W/K] of Eq. 7 and its derivative d(UA)/dq; the film
     coefficient scales as ``q^n_w`` (0.8: Dittus-Boelter)."""
     s = math.sqrt(q_kg_s * q_kg_s + _Q_EPS * _Q_EPS)
