@@ -55,6 +55,7 @@ class CellResult:
     cell: Cell
     fa_events: dict[str, float] = field(default_factory=dict)  # unit -> events per firing
     false_verdicts: int = 0
+    dq_events: float = 0.0  # data-quality events (spikes, lost blocks) per nominal firing
     n_nominal: int = 0
     detected: int = 0
     isolated: int = 0
@@ -116,7 +117,9 @@ def run_cell(cell: Cell) -> CellResult:
         settings, sensor = _settings(calibration)
         analysis = Pipeline(settings, sensor, workers=1).analyse(record)
         meta = record.meta
-        return analysis, score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal)
+        return analysis, score_run(
+            analysis.traces, analysis.verdict, meta.faults, meta.nominal, analysis.quality.lines()
+        )
 
     for k, rec in enumerate(nominal):
         try:
@@ -125,6 +128,7 @@ def run_cell(cell: Cell) -> CellResult:
             out.errors.append(f"{rec.meta.test_id}: {type(e).__name__}: {e}"[:160])
             continue
         out.n_nominal += 1
+        out.dq_events += analysis.quality.n_events
         for a in run.alarms:
             events[a.key.split("/", 1)[0]] += a.events
         if analysis.verdict is not None and analysis.verdict.spans:
@@ -140,6 +144,7 @@ def run_cell(cell: Cell) -> CellResult:
         out.isolated += sum(f.detected and f.isolated for f in run.faults)
     n = max(out.n_nominal, 1)
     out.fa_events = {k: v / n for k, v in events.items()}
+    out.dq_events /= n
     out.wall_s = time.perf_counter() - start
     return out
 
@@ -155,7 +160,7 @@ def _safe(cell: Cell) -> CellResult:
 
 def table(results: list[CellResult]) -> str:
     head = ["profile", "artefact", *DIAGNOSERS, "redline", "sensor checks", "units > 0",
-            "false verdicts", "detected", "right verdict", "errors"]  # fmt: skip
+            "false verdicts", "detected", "right verdict", "data quality", "errors"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for r in results:
         fa = r.fa_events
@@ -167,7 +172,7 @@ def table(results: list[CellResult]) -> str:
                  *(f"{fa.get(d, 0.0):.2f}" for d in DIAGNOSERS), f"{fa.get('redline', 0.0):.2f}",
                  f"{sensor:.2f}", units or "-", f"{r.false_verdicts}/{r.n_nominal}",
                  f"{r.detected}/{r.n_faulty}" if r.n_faulty else "-",
-                 f"{r.isolated / nf:.0%}" if r.n_faulty else "-",
+                 f"{r.isolated / nf:.0%}" if r.n_faulty else "-", f"{r.dq_events:.1f}",
                  "; ".join(r.errors)[:120] or "-"]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

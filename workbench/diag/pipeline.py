@@ -6,16 +6,20 @@ Stages, in order (:data:`STAGES`):
 
 1. **read**: the source's loader (tags, units, alignment on ignition) gives a
    :class:`~workbench.record.TestRecord`, or the live feed gives blocks of samples;
-2. **diagnosers**: every diagnoser of :data:`~workbench.diag.registry.REGISTRY` the settings
+2. **screening**: spikes are kept out of every model's updates (the diagnosers and the
+   relations get NaN in their place; the channel checks read the samples as they came), and
+   the data-quality events (spikes, missing samples, lost blocks, time stamps, quantisation)
+   are counted apart from the anomalies of the firing (:mod:`workbench.diag.screen`);
+3. **diagnosers**: every diagnoser of :data:`~workbench.diag.registry.REGISTRY` the settings
    enable, on every branch whose channels are present;
-3. **sensor checks**: every check of :data:`~workbench.diag.registry.SENSOR_REGISTRY` on
+4. **sensor checks**: every check of :data:`~workbench.diag.registry.SENSOR_REGISTRY` on
    every branch it can run on (the relations share one throttle-step detector);
-4. **isolation**: the verdicts from every flag (:class:`~workbench.diag.isolation.Isolator`).
+5. **isolation**: the verdicts from every flag (:class:`~workbench.diag.isolation.Isolator`).
 
 What could not run is stated, never dropped: :attr:`Analysis.not_run` maps each
 ``"<diagnoser>/<branch>"`` to why (``missing V2.T_wall``, or the error of a degenerate
-calibration). A stage added later (screening of the samples, the rebuilding of a failed
-sensor) is one more entry here, and every command, batch and live, gets it.
+calibration). A stage added later (the rebuilding of a failed sensor) is one more entry
+here, and every command, batch and live, gets it.
 
 Both forms drive the same objects: :meth:`Pipeline.analyse` is the stream fed the whole test
 as one block, so a stream fed any split of the test gives the same traces, the same
@@ -36,6 +40,7 @@ from workbench.channels import SECTIONS, branch_channel
 from workbench.diag.base import Diagnoser, Flags, Trace
 from workbench.diag.isolation import Isolator, TestVerdict, Verdict, median_step
 from workbench.diag.registry import REGISTRY, SENSOR_REGISTRY, default_names
+from workbench.diag.screen import DataQuality, Screen
 from workbench.errors import WorkbenchError
 from workbench.record import TestRecord
 
@@ -57,7 +62,7 @@ __all__ = [
 THREADS_FROM_SAMPLES = 20_000
 
 #: The stages of an analysis, in the order they run (module docstring).
-STAGES: tuple[str, ...] = ("read", "diagnosers", "sensor checks", "isolation")
+STAGES: tuple[str, ...] = ("read", "screening", "diagnosers", "sensor checks", "isolation")
 
 
 @dataclass
@@ -76,6 +81,8 @@ class Analysis:
     pipeline: Pipeline | None = None
     #: ``"<name>/<branch>"`` -> the channels it lacks, for each diagnoser and check not run
     missing: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    #: the screening's data-quality events and facts (never alarms of the firing)
+    quality: DataQuality = field(default_factory=DataQuality)
 
     @property
     def missing_diagnosers(self) -> dict[str, tuple[str, ...]]:
@@ -256,6 +263,7 @@ class Stream:
         test is then pushed as one block). ``whole``: the test comes as one block (batch),
         so each unit's trace is made as soon as it has run, and its output block freed
         (the peak memory of a long test is then about its traces, not twice that)."""
+        from workbench.diag.sensor.channel import ChannelCheck
         from workbench.diag.sensor.relation import RelationCheck, ThrottleDetector
 
         self.pipeline = pipeline
@@ -273,6 +281,12 @@ class Stream:
             if isinstance(unit, RelationCheck):
                 unit.share(self._throttle)
         self._isolator = Isolator() if pipeline.sensor is not None else None
+        rate = meta.sample_rate_hz if meta is not None and meta.n_samples > 1 else 0.0
+        g = pipeline.settings.general
+        armed = g if end_s is None else g.for_record(end_s)
+        self._screen = Screen(channels, rate or g.rate_hz, armed.start_s, armed.stop_s)
+        # the channel checks judge the samples as they came; every model reads them screened
+        self._raw = {j for j, u in enumerate(self._units) if isinstance(u, ChannelCheck)}
         self._blocks: list[TestRecord] = []
         self._outs: list[list[Any]] = [[] for _ in self._units]
         self._whole = whole
@@ -302,6 +316,7 @@ class Stream:
         if self._whole and self._blocks:
             raise ValueError("a stream of the whole test takes it as one block")
         self._blocks.append(block)
+        clean = self._screen.push(block)
         alive = [(j, u) for j, u in enumerate(self._units) if j not in self._failed]
         workers = self.pipeline.workers
         if workers is None:
@@ -310,7 +325,7 @@ class Stream:
         def one(job: tuple[int, Diagnoser[Any]]) -> Any:
             j, unit = job
             try:
-                out = unit.advance(block)
+                out = unit.advance(block if j in self._raw else clean)
                 return unit.joined(block.t, [out], block) if self._whole else out
             except ArithmeticError as e:
                 if self.pipeline.strict:
@@ -321,7 +336,7 @@ class Stream:
         if workers > 1 and len(alive) > 1:
             # the compiled kernels release the GIL; the relations share the throttle
             # detector, which the first of them would feed: feed it before the threads start
-            self._throttle.events(block)
+            self._throttle.events(clean)
             with ThreadPoolExecutor(max_workers=min(workers, len(alive))) as pool:
                 results = list(pool.map(one, alive))
         else:
@@ -358,8 +373,9 @@ class Stream:
         if self._isolator is not None:
             verdict = self._isolator.finish(median_step(record.t))
         test_id = self.test_id or record.meta.test_id
+        quality = self._screen.finish(record)
         return Analysis(test_id, record, diags, checks, verdict, not_run, self.pipeline,
-                        dict(self.missing))  # fmt: skip
+                        dict(self.missing), quality)  # fmt: skip
 
 
 def _joined(blocks: Sequence[TestRecord], channels: tuple[str, ...], meta: Any) -> TestRecord:

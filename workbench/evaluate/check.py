@@ -109,6 +109,8 @@ class RunOutcome:
     faults: tuple[FaultOutcome, ...] = ()
     false: tuple[tuple[str, str], ...] = ()
     verdicts: tuple[str, ...] = ()
+    #: the screening's data-quality lines (never false alarms)
+    quality: tuple[str, ...] = ()
 
     @property
     def keys(self) -> set[str]:
@@ -152,14 +154,19 @@ def on_place(key: str, fault: Fault) -> bool:
 
 def _alarm_flags(traces: Sequence[Trace]) -> list[tuple[str, np.ndarray, np.ndarray, float | None]]:
     """(key, flags, t) of every alarm series: each diagnoser/branch, each channel of the
-    channel checks; the dropout lane is not an alarm."""
+    channel checks (a spike channel only while it is spiking: single spikes are data-quality
+    events); the dropout lane is not an alarm."""
     out: list[tuple[str, np.ndarray, np.ndarray, float | None]] = []
+    from workbench.diag.sensor.spike import spiking
+
     for tr in traces:
         if tr.diagnoser == "dropout":
             continue
         if tr.diagnoser in _CHANNEL_ALARMS:
             for sig in BRANCH_SIGNALS:
                 f = tr.extra.get(f"flag.{sig}")
+                if f is not None and tr.diagnoser == "spike":
+                    f = spiking(f, tr.t)  # single spikes are data quality, not alarms
                 if f is not None and f.any():
                     idx = np.flatnonzero(f)
                     out.append((f"{tr.diagnoser}/{tr.section}.{sig}", f, tr.t,
@@ -193,8 +200,9 @@ def _fault_outcome(
 
 
 def score_run(traces: Sequence[Trace], verdict: Any, faults: Sequence[Fault],
-              nominal: bool | None) -> RunOutcome:  # fmt: skip
-    """The outcome of one test's traces and verdict against its annotated faults (pure)."""
+              nominal: bool | None, quality: Sequence[str] = ()) -> RunOutcome:  # fmt: skip
+    """The outcome of one test's traces and verdict against its annotated faults (pure);
+    ``quality``: the screening's data-quality lines, reported, never scored."""
     alarms = []
     for key, flags, t, first in _alarm_flags(traces):
         whole = (float(t[0]), math.inf)
@@ -215,7 +223,7 @@ def score_run(traces: Sequence[Trace], verdict: Any, faults: Sequence[Fault],
             elif not any(on_place(a.key, f) for f in faults):
                 false.append((a.key, "elsewhere"))
     lines = tuple(verdict.lines()) if verdict is not None else ()
-    return RunOutcome(tuple(alarms), outcomes, tuple(false), lines)
+    return RunOutcome(tuple(alarms), outcomes, tuple(false), lines, tuple(quality))
 
 
 @dataclass
@@ -296,7 +304,8 @@ def _check_job(
 
 def _score(analysis: Any) -> RunOutcome:
     meta = analysis.record.meta
-    return score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal)
+    return score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal,
+                     analysis.quality.lines())  # fmt: skip
 
 
 def check_campaign(
@@ -413,6 +422,8 @@ def format_report(report: CheckReport) -> str:
             lines.append(f"  {tag} {_verdict(t, s.label)} | {_alarms_text(t.runs[s.label])}")
         for v in t.runs[n.label].verdicts:
             lines.append(f"  verdict {v}")
+        for q in t.runs[n.label].quality:  # the data's, whatever the settings
+            lines.append(f"  data quality: {q}")
         gained, lost = t.gained(n.label, c.label), t.lost(n.label, c.label)
         lines.append(f"  gained: {', '.join(gained) or '-'}   lost: {', '.join(lost) or '-'}")
     nominal = sum(1 for t in report.tests if t.nominal is True)

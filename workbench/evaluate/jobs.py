@@ -170,9 +170,10 @@ def verdict_row(analysis: Any, job: Job, setting: str) -> dict[str, Any]:
     channel). ``true_class`` and ``verdict`` are the isolation matrix's row and column (the
     verdict held longest after the onset); ``flagged`` = detected, ``isolated`` = the verdict
     names the class and place; on a nominal run ``fa_firing`` counts the sensor checks' alarm
-    events (dropouts excepted) in the steady state."""
+    events (dropouts and single spikes excepted) in the steady state."""
     from workbench.diag.isolation import true_class, verdict_class
     from workbench.diag.sensor import SENSOR_CHECKS
+    from workbench.diag.sensor.spike import spiking_flag
     from workbench.evaluate.check import score_run
 
     record, traces = analysis.record, analysis.diagnosers
@@ -186,8 +187,13 @@ def verdict_row(analysis: Any, job: Job, setting: str) -> dict[str, Any]:
                            "fa_pre_onset": math.nan, "gd_whole": math.nan,
                            "first_alarm_s": math.nan}  # fmt: skip
     if fault is None:
-        events = sum(alarm_events(np.asarray(tr.flag, dtype=bool), t, steady) for tr in checks
-                     if tr.diagnoser in SENSOR_CHECKS and tr.diagnoser != "dropout")  # fmt: skip
+        # single spikes are data quality (a spike check alarms while a channel is spiking)
+        flags = [
+            spiking_flag(tr) if tr.diagnoser == "spike" else np.asarray(tr.flag, bool)
+            for tr in checks
+            if tr.diagnoser in SENSOR_CHECKS and tr.diagnoser != "dropout"
+        ]
+        events = sum(alarm_events(f, t, steady) for f in flags)
         return {**row, "section": ANY_SECTION, "delay_s": math.nan, "fa_firing": events,
                 "flagged": False, "true_class": NOMINAL_CLASS,
                 "verdict": verdict_class(verdict, steady[0]), "isolated": math.nan}  # fmt: skip

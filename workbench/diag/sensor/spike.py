@@ -5,11 +5,19 @@ sample ``x_k-1`` is a spike, confirmed one fresh sample later, when ``|x_k-1 - x
 ``|x_k-1 - x_k| > lim`` on the same side, and ``|x_k - x_k-2| < lim``: a step (a real change,
 or a bias) is not a spike. On Gaussian noise a false spike needs two increments beyond
 ``spike_k = 8`` sigmas: about 1e-15 per sample. The flag lasts the confirming sample.
+
+A spike is a **data-quality event** (electrical pick-up), not an anomaly of the firing: the
+screening stage keeps it out of the models (:mod:`workbench.diag.screen`) and ``check``
+reports it apart. A channel whose spikes keep coming is a sensor fault (a loose contact, a
+failing transducer): :func:`spiking`, at least ``SPIKING_COUNT`` spikes within
+``SPIKING_WINDOW_S``. Pick-up of one sample in 2000 at 1 kHz gives one spike per 2 s on
+average: ten in 2 s has a Poisson probability of about 1e-7.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -17,7 +25,11 @@ from numba import njit
 from workbench.diag.sensor import base as b
 from workbench.diag.sensor.channel import ChannelCheck
 
-__all__ = ["SpikeCheck"]
+__all__ = ["SpikeCheck", "spiking", "spiking_flag", "SPIKING_COUNT", "SPIKING_WINDOW_S"]
+
+#: A channel with at least this many spikes within ``SPIKING_WINDOW_S`` [s] is spiking.
+SPIKING_COUNT = 10
+SPIKING_WINDOW_S = 2.0
 
 _START, _STOP = range(2)
 _P0 = 2  # then per channel: lim
@@ -81,3 +93,26 @@ class SpikeCheck(ChannelCheck):
         lims = [k * math.sqrt(2.0) * s.sigma(c) for c in self.channels]
         self._prm = np.array([g.start_s, g.stop_s, *lims], dtype=np.float64)
         self.n_state = _NX * len(self.channels)
+
+
+def spiking(flags: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Per sample of one channel's spike flags (times ``t`` [s]): whether at least
+    :data:`SPIKING_COUNT` spikes fell within the last :data:`SPIKING_WINDOW_S`, this one
+    included (a spiking sensor: a sensor fault)."""
+    flags = np.asarray(flags, bool)
+    out = np.zeros(flags.size, bool)
+    if np.count_nonzero(flags) < SPIKING_COUNT:
+        return out
+    count = np.cumsum(flags)
+    first = np.searchsorted(t, t - SPIKING_WINDOW_S, side="right")
+    before = np.where(first > 0, count[np.maximum(first - 1, 0)], 0)
+    return (count - before) >= SPIKING_COUNT
+
+
+def spiking_flag(trace: Any) -> np.ndarray:
+    """A spike check's branch flag as an alarm: any of its channels spiking (:func:`spiking`)."""
+    out = np.zeros(trace.t.size, bool)
+    for key, flags in trace.extra.items():
+        if key.startswith("flag."):
+            out |= spiking(flags, trace.t)
+    return out
