@@ -457,9 +457,10 @@ def _overview(tests: Sequence[TestView], labels: Sequence[str]) -> rrb.Vertical:
             shares.append(need if group and group[0].faulty else min(need, 130.0))
     parts.append(
         rrb.TextLogView(
-            name="alarm events (test · diagnoser branch)",
+            name="alarm and data-quality events (test · diagnoser branch)",
             origin="/",
-            contents=[layout.events_path(t.test_id, label) for t in tests for label in labels],
+            contents=[layout.events_path(t.test_id, label) for t in tests for label in labels]
+            + [layout.quality_path(t.test_id) for t in tests],
         )
     )
     shares.append(150.0)

@@ -138,5 +138,10 @@ def trips_path(test_id: str, label: str, section: str, diagnoser: str) -> str:
     return f"{diag_root(test_id, label, section, diagnoser)}/trips"
 
 
+def quality_path(test_id: str) -> str:
+    """The data-quality events of a test (the screening's: spikes, lost blocks)."""
+    return f"{test_root(test_id)}/data_quality"
+
+
 def events_path(test_id: str, label: str) -> str:
     return f"{settings_root(test_id, label)}/events"

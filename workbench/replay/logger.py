@@ -26,6 +26,7 @@ import rerun as rr
 
 from workbench.channels import si_unit
 from workbench.diag.base import Status, Trace
+from workbench.diag.screen import DataQuality
 from workbench.record import Fault, TestRecord
 from workbench.replay import layout
 from workbench.replay.display import PI_UNIT, Units
@@ -649,6 +650,29 @@ def alarm_transitions(trace: Trace, test_id: str = "") -> list[tuple[int, str, s
             text += f" ({', '.join(tripped)})"
         events.append((int(i), text, "WARN" if raised else "INFO"))
     return events
+
+
+def log_quality(rec: rr.RecordingStream, record: TestRecord, quality: DataQuality) -> LoggedEntity:
+    """The screening's data-quality report of one test as text-log rows: its summary at the
+    first sample, then each lost block where it starts (``"T03 · data quality: 84 spikes kept
+    out of the diagnosers (...)"``); data quality, never an alarm of the firing."""
+    test_id = record.meta.test_id or "test"
+    rows: list[tuple[float, str]] = []
+    if record.n_samples:
+        rows += [(float(record.t[0]), line) for line in quality.lines()
+                 if not line.startswith("lost block")]  # fmt: skip
+    rows += [(t0, f"lost block: {length:.3f} s of samples missing") for t0, length in quality.gaps]
+    path = layout.quality_path(test_id)
+    if rows:
+        t = np.array([r[0] for r in rows])
+        rec.send_columns(
+            path,
+            indexes=time_indexes(t, np.searchsorted(record.t, t)),
+            columns=rr.TextLog.columns(
+                text=[f"{test_id} · data quality: {r[1]}" for r in rows], level=["INFO"] * len(rows)
+            ),  # fmt: skip
+        )
+    return LoggedEntity(path, "TextLog", len(rows))
 
 
 def log_events(

@@ -321,8 +321,10 @@ def write_replay(
                 by_label: dict[str, Sequence[Trace]] = {}
                 extra_test: list[str] = []
                 extra_branch: dict[str, list[str]] = {}
-                for r, job in zip(runs, pending, strict=True):
+                for k_run, (r, job) in enumerate(zip(runs, pending, strict=True)):
                     analysis = job.result()
+                    if k_run == 0:  # the data's, whatever the settings
+                        entities.append(logger.log_quality(rec, record, analysis.quality))
                     traces: list[Trace] = list(analysis.diagnosers)
                     for section in _sections_of(record):
                         mine = [tr for tr in traces if tr.section == section]
