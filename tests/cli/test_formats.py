@@ -56,7 +56,7 @@ def test_diagnose_json_lists_every_diagnoser_and_branch(faulty_campaign: Path) -
     assert leak["alarms"] >= 1 and leak["first_alarm_s"] >= 5.0  # the leak at +5 s
     assert 0.0 < leak["flagged_share"] <= 1.0  # a fraction, not a percentage
     text = _run("diagnose", faulty_campaign, "--format", "csv")
-    assert text.splitlines()[0] == "test,key,alarms,first_alarm_s,flagged_share"
+    assert text.splitlines()[0] == "test,key,alarms,first_alarm_s,flagged_share,not_run"
     assert "settings:" not in text and "done in" not in text  # stdout is the table alone
 
 

@@ -79,7 +79,31 @@ def test_a_campaign_without_one_wall_thermocouple_calibrates_and_checks(tmp_path
                                   "--workers", "0"])  # fmt: skip
     assert checked.exit_code == 0, checked.output
     assert "PASS" in checked.output
+    t08 = checked.output.split("T08:")[1].split("T09:")[0]
+    assert "not run: KF-T/V2 (missing V2.T_wall)" in t08
     diagnosed = runner.invoke(app, ["-q", "diagnose", str(camp / "T08.mcap")])
     assert diagnosed.exit_code == 0, diagnosed.output
     assert "KF-T/V2 (V2.T_wall)" in diagnosed.output
     assert "L3 leak, V2" in diagnosed.output
+
+
+def test_every_output_states_what_did_not_run(tmp_path):
+    """A file without V2.T_wall: the JSON rows and the replay's summary say "not run" for
+    KF-T/V2 and the V2 relations that read it, never an alarm count of 0."""
+    import json
+
+    camp = tmp_path / "mc"
+    done = runner.invoke(app, ["-q", "simulate", str(camp), "--tests", "2", "--duration", "12",
+                               "--rate", "100", "--artefacts", "missing-channel"])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    out = runner.invoke(app, ["-q", "diagnose", str(camp / "T01.mcap"), "--format", "json"])
+    assert out.exit_code == 0, out.output
+    rows = json.loads(out.stdout)
+    gone = {r["key"]: r for r in rows if r["not_run"]}
+    assert set(gone) >= {"KF-T/V2", "wall/V2", "energy/V2"}
+    assert all(r["alarms"] is None and r["not_run"] == "missing V2.T_wall" for r in gone.values())
+    assert next(r for r in rows if r["key"] == "KF-T/V1")["not_run"] == ""
+    rrd = tmp_path / "t.rrd"
+    shown = runner.invoke(app, ["replay", str(camp / "T01.mcap"), "-o", str(rrd)])
+    assert shown.exit_code == 0, shown.output
+    assert "not run: KF-T/V2 (missing V2.T_wall)" in " ".join(shown.output.split())

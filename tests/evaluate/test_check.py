@@ -60,7 +60,7 @@ def test_blind_thresholds_leave_the_sensor_checks(
     # each message about calibrating the checks names the settings it is about
     for about in ("NEW (blind.toml)", "CURRENT (calibrated.toml)"):
         assert (f"sensor checks of {about}: calibrated on 2 nominal test(s) of "
-                f"{small_campaign.name} (the settings {about} carry no [sensor] tables)"
+                f"{small_campaign.name} (these settings carry no [sensor] tables)"
                 in r.output)  # fmt: skip
     a01 = r.output.split("A01:")[1].splitlines()
     assert "isolated: L3 leak, V2 (orifice+, outlet+" in a01[1]

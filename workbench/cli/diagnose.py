@@ -65,6 +65,7 @@ def diagnose(
     typer.echo(f"settings: {result.settings_source} ({result.settings_hash})")
     skipped = dict(result.skipped)
     verdicts = dict(result.verdicts)
+    quality = dict(result.quality)
     for (test_id, rows), table in zip(result.summaries, result.tables, strict=True):
         flagged = [r for r in rows if r["first_alarm_s"] is not None]
         state = _unusable(table) or ("" if flagged else "no flag")
@@ -78,6 +79,8 @@ def diagnose(
             )
         for line in verdicts[test_id].lines() if test_id in verdicts else ():
             typer.echo(f"  verdict {line}")
+        for line in quality.get(test_id, ()):
+            typer.echo(f"  data quality: {line}")
     if out is not None:
         typer.echo(f"wrote {out}")
     typer.echo(progress.done_line())

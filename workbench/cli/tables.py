@@ -90,8 +90,11 @@ def info_rows(descriptions: Sequence[Any]) -> list[Row]:
 
 
 def diagnose_rows(result: Any) -> list[Row]:
-    """One row per test and diagnoser/branch: alarms, first alarm [s], flagged share."""
+    """One row per test and diagnoser/branch: alarms, first alarm [s], flagged share, and
+    ``not_run`` (empty when it ran; ``missing V2.T_wall`` or an error otherwise, with the
+    other fields empty: never an alarm count of 0 for what did not run)."""
     rows: list[Row] = []
+    not_run = dict(result.not_run)
     for test_id, summary in result.summaries:
         for r in summary:
             rows.append(
@@ -101,8 +104,12 @@ def diagnose_rows(result: Any) -> list[Row]:
                     "alarms": r["alarms"],
                     "first_alarm_s": r["first_alarm_s"],
                     "flagged_share": r["flagged_share"],
+                    "not_run": "",
                 }
             )
+        for key, why in not_run.get(test_id, {}).items():
+            rows.append({"test": test_id, "key": key, "alarms": None, "first_alarm_s": None,
+                         "flagged_share": None, "not_run": why})  # fmt: skip
     return rows
 
 

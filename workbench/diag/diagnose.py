@@ -30,8 +30,12 @@ class DiagnoseResult:
     settings_hash: str
     summaries: list[tuple[str, list[dict[str, Any]]]] = field(default_factory=list)
     tables: list[dict[str, np.ndarray]] = field(default_factory=list)
-    #: per test, the diagnosers not run for lack of channels (``Analysis.missing_diagnosers``)
+    #: per test, the diagnosers and checks not run for lack of channels (``Analysis.missing``)
     skipped: list[tuple[str, dict[str, tuple[str, ...]]]] = field(default_factory=list)
+    #: per test, ``"<name>/<branch>"`` -> why it did not run (``Analysis.not_run``)
+    not_run: list[tuple[str, dict[str, str]]] = field(default_factory=list)
+    #: per test, the screening's data-quality lines (``Analysis.quality``)
+    quality: list[tuple[str, list[str]]] = field(default_factory=list)
     #: per test, the isolation of its flags (see :mod:`workbench.diag.isolation`)
     verdicts: list[tuple[str, Any]] = field(default_factory=list)
 
@@ -55,7 +59,9 @@ def diagnose_source(source: Source, run: SettingsRun) -> DiagnoseResult:
                 f"({needs_text(settings.diagnosers)}); "
                 "check the names or the campaign's [tags] mapping",
             )
-        result.skipped.append((analysis.test_id, analysis.missing_diagnosers))
+        result.skipped.append((analysis.test_id, analysis.missing))
+        result.not_run.append((analysis.test_id, dict(analysis.not_run)))
+        result.quality.append((analysis.test_id, analysis.quality.lines()))
         result.verdicts.append((analysis.test_id, analysis.verdict))
         result.summaries.append((analysis.test_id, summary_rows(analysis.traces)))
         result.tables.append(traces_columns(analysis.test_id, analysis.traces))

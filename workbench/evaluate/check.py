@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -111,6 +111,8 @@ class RunOutcome:
     verdicts: tuple[str, ...] = ()
     #: the screening's data-quality lines (never false alarms)
     quality: tuple[str, ...] = ()
+    #: ``"KF-T/V2 (missing V2.T_wall)"``: what did not run, never scored as silent
+    not_run: tuple[str, ...] = ()
 
     @property
     def keys(self) -> set[str]:
@@ -304,8 +306,9 @@ def _check_job(
 
 def _score(analysis: Any) -> RunOutcome:
     meta = analysis.record.meta
-    return score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal,
-                     analysis.quality.lines())  # fmt: skip
+    run = score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal,
+                    analysis.quality.lines())  # fmt: skip
+    return replace(run, not_run=tuple(f"{k} ({why})" for k, why in analysis.not_run.items()))
 
 
 def check_campaign(
@@ -422,6 +425,8 @@ def format_report(report: CheckReport) -> str:
             lines.append(f"  {tag} {_verdict(t, s.label)} | {_alarms_text(t.runs[s.label])}")
         for v in t.runs[n.label].verdicts:
             lines.append(f"  verdict {v}")
+        if t.runs[n.label].not_run:
+            lines.append(f"  not run: {', '.join(t.runs[n.label].not_run)}")
         for q in t.runs[n.label].quality:  # the data's, whatever the settings
             lines.append(f"  data quality: {q}")
         gained, lost = t.gained(n.label, c.label), t.lost(n.label, c.label)

@@ -17,7 +17,7 @@ repeated zero bytes; the read-back test compares with :func:`logged_values` of t
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -652,15 +652,22 @@ def alarm_transitions(trace: Trace, test_id: str = "") -> list[tuple[int, str, s
     return events
 
 
-def log_quality(rec: rr.RecordingStream, record: TestRecord, quality: DataQuality) -> LoggedEntity:
-    """The screening's data-quality report of one test as text-log rows: its summary at the
-    first sample, then each lost block where it starts (``"T03 · data quality: 84 spikes kept
-    out of the diagnosers (...)"``); data quality, never an alarm of the firing."""
+def log_quality(
+    rec: rr.RecordingStream,
+    record: TestRecord,
+    quality: DataQuality,
+    not_run: Mapping[str, str] | None = None,
+) -> LoggedEntity:
+    """The screening's data-quality report of one test as text-log rows: its summary and what
+    did not run (``not_run``: ``"KF-T/V2": "missing V2.T_wall"``) at the first sample, then
+    each lost block where it starts (``"T03 · data quality: 84 spikes kept out of the
+    diagnosers (...)"``); data quality, never an alarm of the firing."""
     test_id = record.meta.test_id or "test"
     rows: list[tuple[float, str]] = []
     if record.n_samples:
-        rows += [(float(record.t[0]), line) for line in quality.lines()
-                 if not line.startswith("lost block")]  # fmt: skip
+        lines = [line for line in quality.lines() if not line.startswith("lost block")]
+        lines += [f"not run: {key} ({why})" for key, why in (not_run or {}).items()]
+        rows += [(float(record.t[0]), line) for line in lines]
     rows += [(t0, f"lost block: {length:.3f} s of samples missing") for t0, length in quality.gaps]
     path = layout.quality_path(test_id)
     if rows:

@@ -75,6 +75,9 @@ class TestAlarms:
     traces: dict[str, list[TraceSummary]] = field(default_factory=dict)
     #: per label, the isolation verdict lines (as ``diagnose`` prints them)
     verdicts: dict[str, list[str]] = field(default_factory=dict)
+    #: what the screening found, and what did not run and why (the first run's)
+    quality: list[str] = field(default_factory=list)
+    not_run: dict[str, str] = field(default_factory=dict)
 
     def alarm_count(self, label: str) -> int:
         return sum(t.alarms for t in self.traces.get(label, []))
@@ -324,7 +327,11 @@ def write_replay(
                 for k_run, (r, job) in enumerate(zip(runs, pending, strict=True)):
                     analysis = job.result()
                     if k_run == 0:  # the data's, whatever the settings
-                        entities.append(logger.log_quality(rec, record, analysis.quality))
+                        summary.quality = analysis.quality.lines()
+                        summary.not_run = dict(analysis.not_run)
+                        entities.append(
+                            logger.log_quality(rec, record, analysis.quality, analysis.not_run)
+                        )
                     traces: list[Trace] = list(analysis.diagnosers)
                     for section in _sections_of(record):
                         mine = [tr for tr in traces if tr.section == section]

@@ -139,8 +139,7 @@ def sensor_settings_of(
     ids = [] if campaign is None else [e.id for e in campaign.entries if e.nominal is True]
     if campaign is None or not ids:
         return default_sensor_settings(settings)
-    which = f"the settings {about}" if about else "the settings"
+    which = "these settings carry" if about else "the settings carry"
     print(f"sensor checks{' of ' + about if about else ''}: calibrated on {len(ids)} nominal "
-          f"test(s) of {campaign.name} ({which} carry no [sensor] tables)",
-          file=sys.stderr)  # fmt: skip
+          f"test(s) of {campaign.name} ({which} no [sensor] tables)", file=sys.stderr)  # fmt: skip
     return calibrate_sensors([campaign.load(i) for i in ids], settings)
