@@ -12,7 +12,7 @@ import pytest
 from workbench.channels import ALL_CHANNELS
 from workbench.errors import WorkbenchError
 from workbench.io import read_test_file, write_test_file
-from workbench.record import Fault
+from workbench.record import Fault, TestRecord
 from workbench.sim import SimSpec, simulate
 from workbench.sim.artefacts import (
     ARTEFACTS,
@@ -225,10 +225,24 @@ def test_every_format_writes_and_reads_the_artefacts_back(tmp_path, ext):
 
 
 @pytest.mark.parametrize("ext", ["mcap", "tdms", "csv", "parquet", "mf4"])
-def test_a_repeated_time_stamp_is_refused_by_every_reader(tmp_path, ext):
+def test_a_repeated_time_stamp_is_dropped_by_every_reader_and_reported(tmp_path, ext):
+    from workbench.io import DROPPED_TIME_STAMPS
+
     rec = _run("repeated-time").record
     path = write_test_file(rec, tmp_path / f"R.{ext}")
-    with pytest.raises(WorkbenchError, match="duplicate timestamps"):
+    back = read_test_file(path, meta=rec.meta)
+    assert np.all(np.diff(back.t) > 0.0)
+    assert back.n_samples == rec.n_samples - 1
+    assert back.meta.extra[DROPPED_TIME_STAMPS] == 1
+
+
+def test_a_time_base_that_keeps_going_back_is_refused(tmp_path):
+    rec = _run().record
+    t = rec.t.copy()
+    t[100:200:2] = t[99]  # 50 repeats in 2000 samples: more than 1 %
+    bad = TestRecord(t, rec.data, rec.channels, rec.meta)
+    path = write_test_file(bad, tmp_path / "B.mcap")
+    with pytest.raises(WorkbenchError, match=r"duplicate timestamps .* more than 1%"):
         read_test_file(path)
 
 

@@ -191,12 +191,11 @@ def compact_rows(out: np.ndarray) -> list[np.ndarray]:
     :func:`constant_series`, the others contiguous copies, so that the block itself is freed.
     A channel check's 13 float64 rows are mostly such constants (84 MB a 150 s x 1 kHz test
     for five branches, against about 1 MB compacted)."""
-    from workbench.diag.kernels import constant_rows
-
     n = out.shape[1]
     if n == 0:
         return list(out)
-    same = constant_rows(out.view(np.int64))
+    bits = out.view(np.int64)
+    same = (bits == bits[:, :1]).all(axis=1)
     rows = zip(out, same, strict=True)
     return [constant_series(n, row[0], row.dtype) if c else row.copy() for row, c in rows]
 

@@ -862,18 +862,3 @@ def redline_z(
             elif vi > hi:
                 zi = np.inf
             z[j, i] = zi
-
-
-@njit(cache=True, nogil=True)
-def constant_rows(bits: np.ndarray) -> np.ndarray:
-    """Per row of ``bits`` (a float block viewed as int64): whether every sample has the first
-    one's bits. Stops at a row's first differing sample, so a noisy row costs nothing."""
-    n_rows, n = bits.shape
-    same = np.ones(n_rows, np.bool_)
-    for r in range(n_rows):
-        first = bits[r, 0]
-        for i in range(1, n):
-            if bits[r, i] != first:
-                same[r] = False
-                break
-    return same

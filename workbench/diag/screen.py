@@ -169,7 +169,7 @@ class DataQuality:
     sparse: dict[str, float] = field(default_factory=dict)
     #: lost blocks: (start [s], length [s])
     gaps: list[tuple[float, float]] = field(default_factory=list)
-    #: time stamps not after the previous one
+    #: time stamps not after the previous one (the reader drops those samples)
     non_increasing: int = 0
     #: rms deviation of the time steps from the sample period, as a share of it
     jitter: float = 0.0
@@ -207,7 +207,8 @@ class DataQuality:
         if len(self.gaps) > 5:
             out.append(f"... {len(self.gaps) - 5} more lost blocks")
         if self.non_increasing:
-            out.append(f"{self.non_increasing} time stamp(s) not after the previous one")
+            out.append(f"{self.non_increasing} sample(s) dropped: time stamp not after the "
+                       "previous one")  # fmt: skip
         if self.jitter > 0.02:
             out.append(f"time stamps jitter by {100 * self.jitter:.1f} % of the sample period")
         if self.quantised:
@@ -281,6 +282,9 @@ class Screen:
         quantisation) that need every sample."""
         q = self.quality
         q.spike_times.sort()
+        from workbench.io import DROPPED_TIME_STAMPS  # the reader's repairs, counted here
+
+        q.non_increasing += int(record.meta.extra.get(DROPPED_TIME_STAMPS, 0) or 0)
         for j, c in enumerate(self.channels):
             if self._spikes[j]:
                 q.spikes[c] = int(self._spikes[j])

@@ -104,21 +104,37 @@ def adapter_for(path: str | Path) -> Adapter:
     return adapter
 
 
-def _check_time(path: Path, name: str, t: np.ndarray) -> None:
+#: ``meta.extra`` key: samples dropped by the reader for a time stamp not after the previous.
+DROPPED_TIME_STAMPS = "dropped_time_stamps"
+#: At most this share of a channel's time stamps may be repeated or go back: those samples are
+#: dropped (data quality, reported); more is a damaged time base, refused.
+MAX_BAD_TIME_SHARE = 0.01
+
+
+def _check_time(path: Path, name: str, t: np.ndarray) -> np.ndarray | None:
+    """None when ``t`` is strictly increasing; a keep-mask dropping each sample not after
+    every earlier one when those are few (at most :data:`MAX_BAD_TIME_SHARE`: a repeated
+    stamp, a clock that stepped back); an error naming the file otherwise."""
     if t.size == 0:
         raise WorkbenchError(path, f"channel {name!r} has no samples")
     if not np.all(np.isfinite(t)):
         raise WorkbenchError(path, f"channel {name!r} has a missing (NaN) time stamp")
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
-    if bad.size:
+    if not bad.size:
+        return None
+    keep = np.ones(t.size, bool)
+    keep[1:] = t[1:] > np.maximum.accumulate(t)[:-1]
+    if np.count_nonzero(~keep) > MAX_BAD_TIME_SHARE * t.size:
         i = int(bad[0])
         what = "duplicate" if dt[i] == 0 else "decreasing"
         raise WorkbenchError(
             path,
             f"{what} timestamps in channel {name!r} at sample {i + 1} "
-            f"(t = {t[i]:.6f} s then {t[i + 1]:.6f} s)",
+            f"(t = {t[i]:.6f} s then {t[i + 1]:.6f} s; {np.count_nonzero(~keep)} of "
+            f"{t.size} not after the previous ones, more than {MAX_BAD_TIME_SHARE:.0%})",
         )
+    return keep
 
 
 def read_test_file(
@@ -152,16 +168,20 @@ def read_test_file(
     tags = tags or {}
     streams: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     file_units: dict[str, str] = {}
-    checked: set[int] = set()  # time arrays shared by several streams are checked once
+    # time arrays shared by several streams are checked (and repaired) once
+    checked: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
+    dropped = 0  # samples whose time stamp was not after the previous ones
     for raw_name, (t, v) in content.streams.items():
         name = tags.get(raw_name, raw_name)
         if name in streams:
             raise WorkbenchError(path, f"two columns map to channel {name!r}")
         t = np.asarray(t, dtype=np.float64)
         if id(t) not in checked:
-            _check_time(path, raw_name, t)
-            checked.add(id(t))
-        streams[name] = (t, v)
+            keep = _check_time(path, raw_name, t)
+            checked[id(t)] = (t if keep is None else t[keep], keep)
+            dropped += 0 if keep is None else int(np.count_nonzero(~keep))
+        t_kept, keep = checked[id(t)]
+        streams[name] = (t_kept, v if keep is None else np.asarray(v)[keep])
         if raw_name in content.units:
             file_units[name] = content.units[raw_name]
     missing = [c for c in required if c not in streams]
@@ -196,6 +216,8 @@ def read_test_file(
     comments = {tags.get(k, k): v for k, v in content.comments.items() if v}
     if comments:
         meta = replace(meta, extra=MappingProxyType({**meta.extra, "comments": comments}))
+    if dropped:  # reported by the screening (workbench.diag.screen) as data quality
+        meta = replace(meta, extra=MappingProxyType({**meta.extra, DROPPED_TIME_STAMPS: dropped}))
     states = {
         tags.get(name, name): _hold_text(t_s, values, t_file)
         for name, (t_s, values) in content.states.items()
