@@ -250,17 +250,28 @@ def test_a_leak_trips_the_redlines():
     assert tr.flag[after].mean() > 0.9
 
 
-def test_two_tests_give_no_between_term_and_say_so():
+def test_two_tests_bound_the_quantile_and_one_test_disables_the_band():
     """With two nominal tests the between-test spread has one degree of freedom (a Cauchy
-    interval): it is not estimated, the band is the within-firing envelope, and the notes
-    say so; with three it is."""
+    interval, quantile 955): it is estimated and its quantile bounded at MIN_DOF's (as wide
+    as three such tests would give), and the notes say so; a single test has no between-test
+    spread at all: the band is disabled."""
+    from scipy.stats import t as student_t
+
+    from workbench.diag.oppoint import MIN_DOF
+
     two = [branch_test(pc, seed) for seed, pc in enumerate((30.0, 30.0))]
     s, notes = calibrate_bands(RedlineSettings(), nominal(two))
-    assert s.t_wall_between == 0.0 and np.isfinite(s.t_wall_band)
-    assert any("T_wall: 2 nominal test(s): the between-test spread needs 3" in n for n in notes)
+    assert np.isfinite(s.t_wall_band) and s.t_wall_between > 0.0
+    q = float(student_t.ppf(1.0 - s.band_alpha / 2.0, MIN_DOF))
+    assert 30.0 < q < 50.0  # 38.7 at the redlines' rate, not 955
+    assert any("T_wall: 2 nominal test(s): the between-test spread on 1 degree(s)" in n
+               for n in notes)  # fmt: skip
     three = [branch_test(pc, seed) for seed, pc in enumerate((30.0, 30.0, 30.0))]
     s3, _ = calibrate_bands(RedlineSettings(), nominal(three))
     assert s3.t_wall_between > 0.0
+    one, notes1 = calibrate_bands(RedlineSettings(), nominal(two[:1]))
+    assert np.isinf(one.t_wall_band) and np.isinf(one.p2_band)
+    assert any("band disabled" in n for n in notes1)
 
 
 def test_the_temperatures_follow_the_inlet_one_to_one():

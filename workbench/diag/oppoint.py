@@ -73,9 +73,13 @@ BLOCK_S = 0.1
 #: A regressor that spans less than this share of its reference value (:func:`_spread`) is
 #: constant (up to noise) over the nominal tests and left out: its slope cannot be identified.
 MIN_SPAN = 0.005
-#: Fewest degrees of freedom of the between-test spread: with one (two tests, no regressor
-#: varying between them) the prediction interval is Cauchy (no mean, quantile 955 at the
-#: redlines' rate); like a between-test regressor, the intercept needs 3 tests.
+#: Fewest degrees of freedom of a designed between-test spread: with one (two tests, no
+#: regressor varying between them) the prediction interval is Cauchy (no mean, quantile 955
+#: at the redlines' rate); like a between-test regressor, the intercept needs 3 tests. With
+#: one degree of freedom the spread is still estimated, and its quantile bounded at
+#: ``MIN_DOF``'s (38.7 at the redlines' rate): a band as wide as three such tests would give,
+#: with no designed rate (:func:`workbench.diag.redlines.calibrate_bands` warns); with none (a
+#: single test) the band is disabled.
 MIN_DOF = 2
 #: Resolution and bound of the start-up transient's end after arming [s].
 SETTLE_STEP_S = 0.5
@@ -231,8 +235,9 @@ def fit_signal(
     A firing's offset from the model (orifice coefficients, wall conductance, sensor offsets)
     is constant over the firing, so the offsets are the samples of the between-test spread:
     ``s_b^2 = sum_i rbar_i^2 / dof`` with ``dof = n_tests - 1 - n_between`` (the intercept and
-    the kept regressors that vary between tests only; below ``MIN_DOF`` not estimated: 0, and
-    said). ``band`` is the largest settled within-test deviation, at least ``floor``."""
+    the kept regressors that vary between tests only; with none, a single test: 0, and said;
+    below ``MIN_DOF`` estimated and said). ``band`` is the largest settled within-test
+    deviation, at least ``floor``."""
     n_tests = len(y)
     notes: list[str] = []
     fixed = FIXED_SLOPES.get(signal, {})
@@ -307,14 +312,19 @@ def fit_signal(
         offsets.append(m)
         worst = max(worst, float(np.max(np.abs(after - m))))
     dof = len(offsets) - 1 - n_between
-    if dof >= MIN_DOF:
+    if dof >= 1:
         s_b = math.sqrt(sum(o * o for o in offsets) / dof)
+        if dof < MIN_DOF:
+            notes.append(
+                f"{len(offsets)} nominal test(s): the between-test spread on {dof} degree(s) "
+                f"of freedom, its quantile bounded at {MIN_DOF}'s; a designed false-alarm "
+                f"rate needs {MIN_DOF + 1 + n_between} tests"
+            )
     else:
         s_b, dof = 0.0, 0
         notes.append(
-            f"{len(offsets)} nominal test(s): the between-test spread needs "
-            f"{MIN_DOF + 1 + n_between} (band is the within-firing envelope only, no designed "
-            "false-alarm rate)"
+            f"{len(offsets)} nominal test(s): no between-test spread (needs "
+            f"{MIN_DOF + 1 + n_between} tests): band disabled"
         )
     coef = {**fixed, **{k: float(b) for k, b in zip(keep, sol[1:], strict=True)}}
     band = max(worst, floor)
