@@ -4,17 +4,12 @@ what they can detect."""
 from __future__ import annotations
 
 import datetime as dt
-from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
 from workbench.cli.options import Force, output_option
-
-if TYPE_CHECKING:
-    from workbench.diag.settings import Settings
-    from workbench.record import TestRecord
 
 
 def calibrate(
@@ -44,9 +39,8 @@ def calibrate(
     1 s and 10 s). Example: workbench calibrate campaign/ -o settings.toml"""
     import workbench
     from workbench.campaign import open_campaign
-    from workbench.diag.calibrate import calibrate as calibrate_records
+    from workbench.diag.calibrate import calibrate_guarded
     from workbench.diag.capability import capability, capability_lines, redline_notes
-    from workbench.diag.sensor import calibrate_sensors
     from workbench.diag.settings import default_settings, save_settings, settings_hash
     from workbench.errors import WorkbenchError
     from workbench.io.atomic import refuse_overwrite
@@ -66,17 +60,18 @@ def calibrate(
     ids = [e.id for e in c.entries if e.nominal is True]
     if not ids:
         raise WorkbenchError(campaign, "no test marked nominal = true to calibrate on")
-    with progress.work("calibrating on the nominal tests", kernels=True):
+    what = "in sample" if in_sample_only else "in sample and leave-one-out"
+    with progress.work(f"calibrating on the nominal tests (false alarms {what})", kernels=True):
         records = [c.load(i) for i in ids]  # read once: calibration, sensors, capability
-        settings = calibrate_records(records, base=base, reference=c.info.reference)
-    with progress.work("the sensor checks on the nominal tests"):
-        settings = settings.with_sensor(calibrate_sensors(records, settings))
-
-    def calibrate_on(recs: Sequence[TestRecord]) -> Settings:
-        return calibrate_records(recs, base=base, reference=c.info.reference)
-
-    with progress.work("what each diagnoser can detect (leave-one-out calibrations)"):
-        caps = capability(settings, records, None if in_sample_only else calibrate_on)
+        guarded = calibrate_guarded(
+            records, loo=not in_sample_only, base=base, reference=c.info.reference
+        )
+    settings = guarded.settings
+    with progress.work("what each diagnoser can detect"):
+        caps = capability(settings, records, false_alarms=guarded.false_alarms())
+    warnings = [f"warning: {w}" for w in guarded.warnings]
+    for w in warnings:  # said before the file is written
+        typer.echo(w, err=True)
     g = settings.general
     design = (
         f"design: at most {g.target_false_alarms:g} expected false alarm(s) per "
@@ -92,6 +87,7 @@ def calibrate(
         "what each diagnoser can detect (FA: alarm events per nominal firing, in sample and "
         "leave-one-out; smallest failure detected, from the bench model; docs/diagnosers.md):",
         *(f"capability: {line}" for line in capability_lines(caps) if "warning: " not in line),
+        *warnings,
         *(line for line in capability_lines(caps) if line.startswith("warning: ")),
         *(f"note: {n}" for n in notes),
         "values in SI units, rounded to 7 significant digits",

@@ -10,7 +10,8 @@ On the armed steady-state interval of each nominal test and for each branch:
    closed-form least squares of ``y = h c`` (``c_ref = c0`` unless the campaign's
    ``[reference.<section>] c0`` gives one a priori); ``d0 = b c0`` with ``b = a^2 / V2``;
    ``H0`` by least squares of the steady thermal balance ``a (T_in - T2) + H (T_wall - T2) = 0``;
-3. redline bands: nominal min/max widened by a margin;
+3. redline bands: operating-point models and prediction intervals
+   (:func:`workbench.diag.redlines.calibrate_bands`);
 4. the diagnosers are run with these settings; on each residual ``mu0`` (mean), ``sigma``
    (std; for PI the std of the instantaneous c, the noise of the identified quantity),
    ``sigma_lr`` (long-run std, autocorrelation included) and ``mu0_se`` (uncertainty of mu0
@@ -42,10 +43,12 @@ from workbench.record import TestRecord
 
 if TYPE_CHECKING:
     from workbench.campaign import Campaign
+    from workbench.diag.guard import Guarded
 
 __all__ = [
     "calibrate",
     "calibrate_campaign",
+    "calibrate_guarded",
     "calibrate_on_nominal",
     "calibration_report",
     "noise_sigma",
@@ -287,18 +290,51 @@ def calibration_report(records: Iterable[TestRecord], settings: Settings) -> lis
     return add_design(out, settings)  # lambda, delta and the lambda-bound warning per residual
 
 
+def calibrate_guarded(
+    records: Sequence[TestRecord],
+    sensors: bool = True,
+    loo: bool = True,
+    **options: Any,
+) -> Guarded:
+    """:func:`calibrate` (options as there), the sensor checks' ``[sensor]`` tables with
+    ``sensors``, then the guard (:func:`workbench.diag.guard.guard`): every unit run on the
+    tests calibrated on and, with ``loo`` and two tests or more, on each test left out of a
+    calibration on the others; what false-alarms is widened or disabled, with a warning."""
+    from workbench.diag.guard import guard
+
+    def raw(recs: Sequence[TestRecord]) -> Settings:
+        s = calibrate(recs, **options)
+        if sensors:
+            from workbench.diag.sensor.calibrate import calibrate_sensors
+
+            s = s.with_sensor(calibrate_sensors(recs, s))
+        return s
+
+    return guard(raw(records), records, raw if loo else None)
+
+
 def calibrate_on_nominal(campaign: Campaign, **options: Any) -> tuple[Settings, list[str]]:
     """Settings for a campaign's tests: calibrated on its nominal tests (``nominal = true``)
     with its ``[reference.<section>]`` tables, or the uncalibrated defaults when it has no
     nominal test. Returns the settings and the ids of the tests used (empty: defaults).
 
     The one place where ``replay``, ``diagnose``, ``check`` and ``sweep`` get their settings
-    when no settings file is given."""
+    when no settings file is given. The guard runs in sample (the diagnosers once more on
+    each nominal test; the leave-one-out calibrations are ``workbench calibrate``'s): a unit
+    that alarms on a test it was calibrated on is widened or disabled, and stderr says so."""
+    import sys
+
     ids = [e.id for e in campaign.entries if e.nominal is True]
     if not ids:
         return options.get("base") or default_settings(), []
     records = [campaign.load(i) for i in ids]
-    return calibrate(records, reference=campaign.info.reference, **options), ids
+    out = calibrate_guarded(
+        records, sensors=False, loo=False, reference=campaign.info.reference, **options
+    )
+    for w in out.warnings:
+        print(f"calibration on {len(ids)} nominal test(s) of {campaign.name}: warning: {w}",
+              file=sys.stderr)  # fmt: skip
+    return out.settings, ids
 
 
 def calibrate_campaign(folder: str | Path, **options: Any) -> tuple[Settings, list[str]]:

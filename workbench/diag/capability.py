@@ -205,8 +205,7 @@ def _responses(
 ) -> tuple[float, dict[str, dict[str, np.ndarray]]]:
     """The failure responses: ``kind -> key -> dr`` after the onset (CUSUM: residual; redline:
     normalised deviation per channel, rows), and the onset [s]."""
-    from workbench.diag import oppoint as op
-    from workbench.diag.redlines import MR_HOLD_LAGS, _z
+    from workbench.diag.redlines import normalised_deviations
     from workbench.record import OperatingPoint
     from workbench.sim import SimSpec, simulate
 
@@ -252,21 +251,8 @@ def _responses(
                 out[tr.key] = r[after]
             elif tr.diagnoser == "redline":
                 s = settings.get("redline", tr.section)
-                x = op.regressor_series(
-                    rec, tr.section, s.reference(), s.lag_s,
-                    hold_mr_from_s=g.start_s + s.settle_s + MR_HOLD_LAGS * s.lag_s,
-                )  # fmt: skip
-                rows = []
-                for sig in BRANCH_SIGNALS:
-                    ch = f"{tr.section}.{sig}"
-                    v = (
-                        np.asarray(rec[ch], np.float64)
-                        if ch in rec
-                        else np.full(rec.n_samples, 0.0)
-                    )
-                    z = _z(s, sig, v, x)
-                    rows.append(np.where(np.isfinite(z), z, 0.0)[after])
-                out[tr.key] = np.vstack(rows)
+                z = normalised_deviations(s, tr.section, rec, g)
+                out[tr.key] = np.where(np.isfinite(z), z, 0.0)[:, after]
         return out
 
     base = series(sim(()))
@@ -284,16 +270,27 @@ def capability(
     settings: Settings,
     records: Sequence[TestRecord],
     calibrate_on: Callable[[Sequence[TestRecord]], Settings] | None = None,
+    false_alarms: Mapping[str, tuple[float, float]] | None = None,
 ) -> list[Capability]:
     """Per diagnoser and branch the settings enable: design, false alarms (in sample on
     ``records``; leave-one-out when ``calibrate_on`` is given and there are two tests or
-    more), smallest L3 and L2 detected within each of ``HORIZONS_S`` and the warnings."""
+    more), smallest L3 and L2 detected within each of ``HORIZONS_S`` and the warnings.
+
+    ``false_alarms`` (``key -> (in sample, LOO)`` events per firing, as the calibration guard
+    measured them: :meth:`workbench.diag.guard.Guarded.false_alarms`) replaces those runs;
+    its sensor relations get a line each too (design and false alarms)."""
     g = settings.general
-    in_sample: dict[str, int] = {}
-    for rec in records:
-        for tr in run_diagnosers(rec, settings, workers=1):
-            in_sample[tr.key] = in_sample.get(tr.key, 0) + _events(tr)
-    loo = loo_false_alarms(records, calibrate_on) if calibrate_on is not None else {}
+    n = max(len(records), 1)
+    in_sample: dict[str, float] = {}
+    loo: dict[str, float] = {}
+    if false_alarms is not None:
+        in_sample = {k: v[0] for k, v in false_alarms.items()}
+        loo = {k: v[1] for k, v in false_alarms.items()}
+    else:
+        for rec in records:
+            for tr in run_diagnosers(rec, settings, workers=1):
+                in_sample[tr.key] = in_sample.get(tr.key, 0) + _events(tr) / n
+        loo = loo_false_alarms(records, calibrate_on) if calibrate_on is not None else {}
     _, responses = _responses(settings, *_operating_point(records))
     out = []
     for name in settings.diagnosers:
@@ -330,17 +327,22 @@ def capability(
                 w = design_warning(key, lam, delta, float(block.sigma), g.rate_hz)
                 if w:
                     warnings.append(w)
-            n = max(len(records), 1)
             out.append(
                 Capability(
                     key=key,
                     lambda_=lam,
                     delta=delta,
-                    false_alarms_in_sample=in_sample.get(key, 0) / n,
+                    false_alarms_in_sample=in_sample.get(key, 0.0),
                     false_alarms_loo=loo.get(key, math.nan),
                     smallest=smallest,
                     warnings=tuple(warnings),
                 )
+            )
+    relations = settings.sensor.relations if settings.sensor is not None else {}
+    for key, r in relations.items():
+        if key in in_sample:
+            out.append(
+                Capability(key, r.lambda_, r.delta, in_sample[key], loo.get(key, math.nan))
             )
     return out
 

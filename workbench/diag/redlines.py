@@ -55,6 +55,8 @@ NOISE_FLOOR = 4.0
 #: ``redline_false_alarm``), shared by the ``REDLINE_CHANNELS`` channels (union bound).
 FALSE_ALARM_PER_FIRING = 0.02
 REDLINE_CHANNELS = len(SECTIONS) * len(BRANCH_SIGNALS)
+#: MR is held this many lags ``lag_s`` after the redlines arm (see ``regressor_series``).
+MR_HOLD_LAGS = 3.0
 _DISPLAY = {"Pc": (1e-5, "bar"), "MR": (1.0, ""), "P1": (1e-5, "bar"), "T_in": (1.0, "K")}
 
 
@@ -209,6 +211,23 @@ def _z(s: RedlineSettings, signal: str, v: np.ndarray, x: Mapping[str, np.ndarra
     return np.where(np.isnan(v), np.nan, z)
 
 
+def normalised_deviations(
+    s: RedlineSettings, section: str, record: TestRecord, general: General
+) -> np.ndarray:
+    """Every branch signal's :func:`_z` on ``record`` (rows in ``BRANCH_SIGNALS`` order; an
+    absent channel reads 0), with the operating point as the redline sees it (lagged, MR
+    held from ``MR_HOLD_LAGS`` lags after arming). Used for the failure responses and the
+    calibration guard (:mod:`workbench.diag.guard`)."""
+    hold = general.start_s + s.settle_s + MR_HOLD_LAGS * s.lag_s
+    x = op.regressor_series(record, section, s.reference(), s.lag_s, hold_mr_from_s=hold)
+    rows = []
+    for sig in BRANCH_SIGNALS:
+        ch = branch_channel(section, sig)
+        v = np.asarray(record[ch], np.float64) if ch in record else np.zeros(record.n_samples)
+        rows.append(_z(s, sig, v, x))
+    return np.vstack(rows)
+
+
 class _Line(NamedTuple):
     """One signal's redline on the streaming path: absolute limits, band half-width, nominal
     value at the reference and ``(regressor, slope, reference)`` terms, read once from the
@@ -253,10 +272,6 @@ def _line_table(
             terms[j, m] = (_REGRESSOR_ROWS.index(r), b, r0)
     lev = np.array([s.h_0, s.h_pc_pc, s.h_pc_mr, s.h_mr_mr, s.pc_ref, s.mr_ref])
     return table, terms, lev
-
-
-#: MR is held this many lags ``lag_s`` after the redlines arm (see ``regressor_series``).
-MR_HOLD_LAGS = 3.0
 
 
 def _z_one(line: _Line, v: float, x: Mapping[str, float], widen: float) -> float:
@@ -553,8 +568,13 @@ def calibrate_bands(
         settle = max(settle, m.settle_s)
         key = sig.lower()
         changes[f"{key}_ref"] = m.ref
-        changes[f"{key}_band"] = m.band if m.band > 0.0 else math.inf
-        q = float(stdtrit(m.dof, 1.0 - 0.5 * alpha)) if m.dof >= 1 else 0.0  # Student-t quantile
+        # no between-test spread (a single test): the band would be the firing's own envelope
+        # about its own offset, which a new firing's offset leaves; disabled (and warned)
+        usable = m.band > 0.0 and m.dof >= 1
+        changes[f"{key}_band"] = m.band if usable else math.inf
+        # the Student-t quantile, bounded at MIN_DOF degrees of freedom (two tests: 38.7, not
+        # the Cauchy 955 at the redlines' rate; no designed rate, warned)
+        q = float(stdtrit(max(m.dof, op.MIN_DOF), 1.0 - 0.5 * alpha)) if usable else 0.0
         changes[f"{key}_between"] = q * m.spread
         for reg in op.REGRESSORS[sig]:
             changes[f"{key}_per_{reg.lower()}"] = m.coef.get(reg, 0.0)
