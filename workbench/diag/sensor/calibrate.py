@@ -16,7 +16,14 @@
    the walls still warming, lags; and the error of each test's mu0);
    ``delta = max(delta_sigma sigma_lr, wander_factor wander)`` and ``lambda`` the smallest
    (>= 2) meeting the bench-wide false-alarm target shared equally by every relation residual
-   (union bound), with mu0 off by ``max(3 standard errors, wander)``.
+   (union bound), with mu0 off by ``max(3 se, wander)``, ``se`` the standard error of the
+   learning seconds' mean and the between-test spread ``between`` together (the RMS over the
+   nominal tests of each firing's mean residual about its own mu0, as the diagnosers'
+   ``mu0_se`` carries the spread of their per-test means);
+5. the calibration guard (:mod:`workbench.diag.guard`, run by ``workbench calibrate`` and
+   :func:`workbench.diag.calibrate.calibrate_guarded`) counts each relation's false alarms
+   in sample and leave-one-out, and widens (``lambda``) or disables a relation above its
+   design, with a warning.
 """
 
 from __future__ import annotations
@@ -142,7 +149,9 @@ def design(sensor: SensorSettings, settings: Settings) -> SensorSettings:
     rel = {}
     for key, r in sensor.relations.items():
         delta = max(sg.delta_sigma * r.sigma_lr, sg.wander_factor * r.wander)
-        se = r.sigma_lr / math.sqrt(max(sg.learn_s * g.rate_hz, 1.0))
+        # mu0 on a new test: its learning seconds' standard error and, as the diagnosers'
+        # mu0_se, the between-test spread of a firing's level about its own mu0
+        se = math.hypot(r.sigma_lr / math.sqrt(max(sg.learn_s * g.rate_hz, 1.0)), r.between)
         offset = max(3.0 * se, r.wander)
         lam = design_lambda(delta, r.sigma_lr, g.rate_hz, g.firing_s, goal, offset=offset)
         rel[key] = replace(r, delta=delta, lambda_=lam)
@@ -193,6 +202,7 @@ def calibrate_sensors(
     # residual noise on the nominal tests, after each test's own learning seconds
     residuals: dict[str, list[np.ndarray]] = {}
     wander: dict[str, float] = {}
+    levels: dict[str, list[float]] = {}
     blocks: dict[str, list[np.ndarray]] = {}
     width = max(int(round(out.general.wander_window_s * g.rate_hz / 2.0)), 1)
     for r in recs:
@@ -208,6 +218,8 @@ def calibrate_sensors(
             # the noise about the test's own level: its offset from mu0 is the wander's part
             ok = np.isfinite(res)
             level = float(np.mean(res[ok])) if ok.any() else 0.0
+            if ok.any():
+                levels.setdefault(tr.key, []).append(level)
             blocks.setdefault(tr.key, []).append(block_means(res - level, width))
     for key, parts in residuals.items():
         res = np.concatenate(parts)
@@ -219,8 +231,10 @@ def calibrate_sensors(
             # CUSUM; a short Bartlett window keeps its whole power
             lr = (float(np.std(means) * math.sqrt(width)) if means.size >= 10
                   else long_run_sigma(res, max_lag=200))  # fmt: skip
+            lv = np.asarray(levels.get(key, [0.0]))
             rel[key] = replace(rel[key], sigma=sigma, wander=wander.get(key, 0.0),
-                               sigma_lr=max(lr, sigma))  # fmt: skip
+                               sigma_lr=max(lr, sigma),
+                               between=float(np.sqrt(np.mean(lv * lv))))  # fmt: skip
     return design(replace(out, relations=rel), settings)
 
 

@@ -204,7 +204,8 @@ class RelationCheck(b.SensorCheck):
         r = self.relation_settings
         info: dict[str, float | str] = {
             "constant": r.constant, "sigma": r.sigma, "sigma_lr": r.sigma_lr,
-            "wander": r.wander, "delta": r.delta, "lambda": r.lambda_}  # fmt: skip
+            "wander": r.wander, "between": r.between, "delta": r.delta,
+            "lambda": r.lambda_}  # fmt: skip
         if self._steps:
             info["throttle_steps"] = ", ".join(self._steps)
         return info

@@ -62,6 +62,7 @@ class RelationSettings:
     sigma: float = 1.0  # residual std on nominal data [residual unit]
     sigma_lr: float = 1.0  # residual long-run std (autocorrelation included)
     wander: float = 0.0  # largest |mean of r - mu0| over wander_window_s on nominal tests
+    between: float = 0.0  # between-test spread: RMS over the tests of each one's mean r - mu0
     delta: float = 0.25
     lambda_: float = math.inf
 
