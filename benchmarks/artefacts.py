@@ -48,6 +48,7 @@ class Cell:
     duration_s: float
     rate_hz: float
     seed: int
+    guard: str = "loo"  # the calibration guard: "loo", "in-sample" or "none"
 
 
 @dataclass
@@ -89,14 +90,23 @@ def _specs(cell: Cell) -> tuple[list[Any], list[Any]]:
     return nominal, faulty
 
 
-def _settings(records: list[Any]) -> tuple[Any, Any]:
-    from workbench import diag
-    from workbench.diag.sensor import calibrate_sensors, sensor_settings_of
+def _settings(records: list[Any], guard: str) -> tuple[Any, Any]:
+    """Settings as ``workbench calibrate`` writes them (``guard`` "loo"; "in-sample": the
+    guard without its leave-one-out calibrations; "none": before the guard)."""
+    from workbench.diag.calibrate import calibrate_guarded
+    from workbench.diag.sensor import sensor_settings_of
     from workbench.sim import default_bench
     from workbench.sim.campaign import reference_tables
 
-    settings = diag.calibrate(records, reference=reference_tables(default_bench()))
-    settings = settings.with_sensor(calibrate_sensors(records, settings))
+    ref = reference_tables(default_bench())
+    if guard == "none":
+        from workbench import diag
+        from workbench.diag.sensor import calibrate_sensors
+
+        settings = diag.calibrate(records, reference=ref)
+        settings = settings.with_sensor(calibrate_sensors(records, settings))
+    else:
+        settings = calibrate_guarded(records, loo=guard == "loo", reference=ref).settings
     return settings, sensor_settings_of(None, settings)
 
 
@@ -112,8 +122,13 @@ def run_cell(cell: Cell) -> CellResult:
     faulty = [simulate(s).record for s in faulty_specs]
     events: dict[str, float] = defaultdict(float)
 
+    cache: dict[tuple[str, ...], tuple[Any, Any]] = {}
+
     def analyse(record: Any, calibration: list[Any]) -> Any:
-        settings, sensor = _settings(calibration)
+        ids = tuple(r.meta.test_id for r in calibration)
+        if ids not in cache:  # the faulty firings share the calibration on every nominal one
+            cache[ids] = _settings(calibration, cell.guard)
+        settings, sensor = cache[ids]
         analysis = Pipeline(settings, sensor, workers=1).analyse(record)
         meta = record.meta
         return analysis, score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal)
@@ -182,13 +197,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=200.0, help="sample rate [Hz]")
     ap.add_argument("--seed", type=int, default=19, help="base seed")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--guard",
+        choices=("loo", "in-sample", "none"),
+        default="loo",
+        help="the calibration guard: as workbench calibrate (loo), without its "
+        "leave-one-out calibrations, or none (before issue 19's guard)",
+    )
     a = ap.parse_args(argv)
     profiles = a.profile or list(PROFILES)
     arts = a.artefact or ["none", *ISSUE_19]
-    cells = [Cell(p, art, a.nominal, a.duration, a.rate, a.seed) for p in profiles for art in arts]
+    cells = [Cell(p, art, a.nominal, a.duration, a.rate, a.seed, a.guard)
+             for p in profiles for art in arts]  # fmt: skip
     start = time.perf_counter()
     print(f"# {len(cells)} cells: {a.nominal} nominal + 3 faulty firings of {a.duration:g} s "
-          f"at {a.rate:g} Hz each, seed {a.seed}, {a.workers} workers", flush=True)  # fmt: skip
+          f"at {a.rate:g} Hz each, seed {a.seed}, guard {a.guard}, {a.workers} workers",
+          flush=True)  # fmt: skip
     if a.workers > 1:
         with ProcessPoolExecutor(a.workers) as pool:
             results = list(pool.map(_safe, cells))

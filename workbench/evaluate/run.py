@@ -27,7 +27,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
@@ -47,6 +47,9 @@ from workbench.evaluate.scenarios import (
     make_jobs,
 )
 from workbench.record import TestRecord
+
+if TYPE_CHECKING:
+    from workbench.diag.settings import Settings
 
 __all__ = ["DEFAULT_SCALES", "BenchmarkResult", "run_benchmark", "paper_setting"]
 
@@ -114,7 +117,6 @@ def _leave_one_out_inputs(
     settings calibrated on the whole pool. With ``twin`` (a profile name) the calibration sees
     the pool simulated with that profile (the same seeds, so the same test-to-test variation)
     and the scoring the job's own profile. Returns (inputs, pool settings, their source)."""
-    from workbench import diag
 
     nominal = [j for j in jobs if j.cell.is_nominal]
     pool = list(calibration_jobs(n_calibration, config)) + nominal
@@ -125,12 +127,12 @@ def _leave_one_out_inputs(
     if twin is not None:
         twins = [replace(j, config=replace(j.config, profile=twin)) for j in pool]
         records = list(run(simulate_nominal_reusing_truth, twins))
-    whole = diag.calibrate(records)
+    whole = _calibrate(records)
     faulty = [j for j in jobs if not j.cell.is_nominal]
     inputs = _inputs(faulty, {"paper": paper_setting(whole), "calibrated": whole}, scales,
                      "calibrated")  # fmt: skip
     for k, job in enumerate(pool):
-        rest = diag.calibrate(records[:k] + records[k + 1 :])
+        rest = _calibrate(records[:k] + records[k + 1 :])
         settings = {"paper": paper_setting(rest), "calibrated": rest}
         inputs.append(JobInput(job, settings, scales, record=scored[k],
                                sensor=_sensor_settings(settings)))  # fmt: skip
@@ -140,6 +142,16 @@ def _leave_one_out_inputs(
     if twin is not None:
         source += f"; calibrated on the {twin} twins of those runs"
     return inputs, whole, source
+
+
+def _calibrate(records: Sequence[TestRecord]) -> Settings:
+    """The diagnoser settings as ``replay``, ``diagnose`` and ``check`` calibrate them without
+    a settings file: identified on ``records``, then the calibration guard in sample
+    (:func:`workbench.diag.calibrate.calibrate_guarded`: a unit that alarms on a test it was
+    calibrated on is widened or disabled)."""
+    from workbench.diag.calibrate import calibrate_guarded
+
+    return calibrate_guarded(list(records), sensors=False, loo=False).settings
 
 
 def run_benchmark(
@@ -182,7 +194,7 @@ def run_benchmark(
                                  base_name)  # fmt: skip
             elif profile == IDEAL:
                 cal = calibration_jobs(n_calibration, pconfig)
-                base = diag.calibrate(run(simulate_nominal_reusing_truth, cal))
+                base = _calibrate(list(run(simulate_nominal_reusing_truth, cal)))
                 base_name = "calibrated"
                 base_source = (f"calibrated on {len(cal)} nominal runs, seeds "
                                f"{cal[0].seed}..{cal[-1].seed}")  # fmt: skip
