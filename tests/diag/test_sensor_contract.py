@@ -87,6 +87,14 @@ def test_numbers_are_those_of_before_the_contract(make_synth: Any) -> None:
     nominal = _nominal(make_synth)
     s = calibrate(nominal, base=default_settings(RATE))
     sensor = calibrate_sensors(nominal, s)
+    # the numbers of the lambda design before the between-test spread of the relations'
+    # levels entered it (issue 19): the contract's pin, not the design's
+    from dataclasses import replace
+
+    from workbench.diag.sensor.calibrate import design
+
+    rel = {k: replace(r, between=0.0) for k, r in sensor.relations.items()}
+    sensor = design(replace(sensor, relations=rel), s)
     traces = {tr.key: tr for tr in run_sensor_checks(_faulty(make_synth), s, sensor)}
     assert {k for k, *_ in BEFORE} <= set(traces)
     for key, threshold, first, n_flagged, res_sum in BEFORE:
