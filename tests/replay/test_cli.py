@@ -35,8 +35,10 @@ def run(*args: str | Path) -> tuple[int, str, str]:
 def assert_bad_input(args: tuple[str | Path, ...], path: Path | None, *fragments: str) -> str:
     code, out, err = run(*args)
     assert code == 2, (code, out, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, no traceback
+    # the calibration's warnings (the campaign has one nominal test: its redlines disabled)
+    # come before the error; the error itself is one line, no traceback
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("calibration on ")]
+    assert len(lines) == 1, err
     prefix = f"workbench: error: {path}: " if path is not None else "workbench: error: "
     assert lines[0].startswith(prefix), lines[0]
     for fragment in fragments:
@@ -133,7 +135,9 @@ def test_replay_campaign_default_output_and_summary(campaign: Path, tmp_path: Pa
     # the leak on V2 is seen on V2 after its onset
     alarms = data[layout.alarms_path("T02", "A")]
     first = alarms.timelines["test_time"][1] / 1e9
-    assert 4.0 <= first < 6.0
+    # one nominal test: no redline band (no between-test spread), so the first alarm is a
+    # CUSUM's once armed (about 6 s), not a redline's
+    assert 4.0 <= first < 7.0
     assert "V2" in alarms.strings("StateChange:state")[1]
 
     done = subprocess.run([viewer.rerun_binary(), "rrd", "verify", str(rrd)], capture_output=True)
