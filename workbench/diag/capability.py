@@ -341,9 +341,7 @@ def capability(
     relations = settings.sensor.relations if settings.sensor is not None else {}
     for key, r in relations.items():
         if key in in_sample:
-            out.append(
-                Capability(key, r.lambda_, r.delta, in_sample[key], loo.get(key, math.nan))
-            )
+            out.append(Capability(key, r.lambda_, r.delta, in_sample[key], loo.get(key, math.nan)))
     return out
 
 

@@ -80,9 +80,7 @@ class UnitCheck:
     @property
     def exceeds(self) -> bool:
         """Whether the events per firing, in sample or left out, exceed the design rate."""
-        return self.in_sample > self.design or (
-            math.isfinite(self.loo) and self.loo > self.design
-        )
+        return self.in_sample > self.design or (math.isfinite(self.loo) and self.loo > self.design)
 
 
 @dataclass(frozen=True)
