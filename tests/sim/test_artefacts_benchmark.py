@@ -19,4 +19,4 @@ def test_one_cell_prints_its_row(capsys):
             "--rate", "50", "--workers", "1"]  # fmt: skip
     assert module.main(argv) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| real")]
-    assert len(rows) == 1 and rows[0].count("|") == 14
+    assert len(rows) == 1 and rows[0].count("|") == 15  # 14 columns
