@@ -308,9 +308,12 @@ class Screen:
         return q
 
 
-def quantisation_step(x: np.ndarray) -> float | None:
+def quantisation_step(x: np.ndarray, most: int = 20_000) -> float | None:
     """The step of a quantised channel: the smallest fresh increment, when at least 99 % of
-    the fresh increments are whole multiples of it and there are at least 100; else None."""
+    the fresh increments are whole multiples of it and there are at least 100; else None.
+    Judged on the middle ``most`` samples (a converter's step does not change in a test)."""
+    if x.size > most:
+        x = x[(x.size - most) // 2 :][:most]
     v = x[np.isfinite(x)]
     d = np.abs(np.diff(v))
     d = d[d > 0.0]
