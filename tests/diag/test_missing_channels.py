@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from workbench.cli.main import app
@@ -40,15 +41,44 @@ def test_diagnose_reports_skipped_diagnosers(tmp_path):
     assert "PI/V2 (" not in result.output
 
 
-def test_diagnose_with_no_usable_channel_is_an_error(tmp_path):
+@pytest.mark.parametrize("command", ["diagnose", "replay"])
+def test_a_file_nothing_can_judge_is_an_error_not_0_alarms(tmp_path, command):
     path = tmp_path / "wrong_tags.csv"
     _csv(path, ["PT-V2-01", "FT-V2-01"])
-    result = runner.invoke(app, ["diagnose", str(path)])
-    assert result.exit_code == 2
-    line = result.output.strip()
-    assert len(line.splitlines()) == 1
-    assert line.startswith(f"workbench: error: {path}: no diagnoser can run")
-    assert "[tags]" in line
+    rrd = tmp_path / "x.rrd"
+    result = runner.invoke(
+        app, [command, str(path), *(["-o", str(rrd)] if command == "replay" else [])]
+    )
+    assert result.exit_code == 2, result.output
+    line = result.output.strip().splitlines()[-1]
+    assert line.startswith("workbench: error: ") and "no diagnoser can run" in line
+    assert "wrong_tags.csv" in line and "[tags]" in line
+    assert not rrd.exists()  # no recording that would read "0 alarms"
+
+
+def test_check_refuses_a_campaign_test_nothing_can_judge(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    from workbench.campaign import open_campaign
+    from workbench.io import write_test_file
+
+    camp = tmp_path / "archive"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "campaigns" / "campaign_2014", camp)
+    c = open_campaign(camp)
+    rec = c.load("T09")
+    path = c.path_of("T09")
+    path.unlink()
+    names = tuple(f"ai{i:02d}" for i in range(len(rec.channels)))  # an unmapped export
+    write_test_file(TestRecord(rec.t, rec.data, names, rec.meta), path)
+    settings = tmp_path / "s.toml"
+    done = runner.invoke(app, ["-q", "calibrate", str(camp), "-o", str(settings),
+                               "--in-sample-only"])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    checked = runner.invoke(app, ["check", str(camp), "--settings", str(settings),
+                                  "--workers", "0"])  # fmt: skip
+    assert checked.exit_code == 2, checked.output
+    assert "T09.mcap: no diagnoser can run" in checked.output.strip().splitlines()[-1]
 
 
 def test_a_campaign_without_one_wall_thermocouple_calibrates_and_checks(tmp_path):

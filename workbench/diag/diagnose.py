@@ -10,9 +10,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from workbench.diag.output import summary_rows, traces_columns
-from workbench.diag.pipeline import Pipeline, needs_text
+from workbench.diag.pipeline import Pipeline
 from workbench.diag.settings import Settings, settings_hash
-from workbench.errors import WorkbenchError
 
 if TYPE_CHECKING:
     from workbench.sources import SettingsRun, Source
@@ -51,14 +50,7 @@ def diagnose_source(source: Source, run: SettingsRun) -> DiagnoseResult:
     pipeline = Pipeline(settings, sensor_settings_of(source.campaign, settings))
     for test in source.tests:
         record = test.load()
-        analysis = pipeline.analyse(record, record.meta.test_id or test.id)
-        if not analysis.ran:
-            raise WorkbenchError(
-                test.file,
-                "no diagnoser can run: no branch has the channels they need "
-                f"({needs_text(settings.diagnosers)}); "
-                "check the names or the campaign's [tags] mapping",
-            )
+        analysis = pipeline.analyse(record, record.meta.test_id or test.id).require_ran(test.file)
         result.skipped.append((analysis.test_id, analysis.missing))
         result.not_run.append((analysis.test_id, dict(analysis.not_run)))
         result.quality.append((analysis.test_id, analysis.quality.lines()))

@@ -99,6 +99,20 @@ class Analysis:
         """True when at least one diagnoser ran (a test nothing ran on has no alarm count)."""
         return bool(self.diagnosers)
 
+    def require_ran(self, where: Any) -> Analysis:
+        """This analysis, or the error naming ``where`` (the test's file) when no diagnoser
+        could run on it: every command refuses to report "0 alarms" for a test nothing
+        judged (an unmapped export, a campaign's tags that match no channel)."""
+        if not self.ran:
+            p = self.pipeline
+            names = (p.diagnosers or p.settings.diagnosers) if p is not None else None
+            raise WorkbenchError(
+                where,
+                "no diagnoser can run: no branch has the channels they need "
+                f"({needs_text(names)}); check the names or the campaign's [tags] mapping",
+            )
+        return self
+
     @property
     def errors(self) -> list[str]:
         """``"<key>: <error>"`` of the diagnosers that raised on this test (not scored)."""

@@ -296,10 +296,12 @@ def _check_job(
     from workbench.diag.pipeline import Pipeline
 
     root, test_id, runs = job
-    record = open_campaign(root).load(test_id)
+    campaign = open_campaign(root)
+    record = campaign.load(test_id)
     out, previous = {}, None
     for r, sensor in runs:  # settings with the same sensor tables share the checks' traces
         previous = Pipeline(r.settings, sensor).analyse(record, like=previous)
+        previous.require_ran(campaign.path_of(test_id))
         out[r.label] = _score(previous)
     return out
 

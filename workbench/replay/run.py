@@ -325,7 +325,7 @@ def write_replay(
                 extra_test: list[str] = []
                 extra_branch: dict[str, list[str]] = {}
                 for k_run, (r, job) in enumerate(zip(runs, pending, strict=True)):
-                    analysis = job.result()
+                    analysis = job.result().require_ran(file)
                     if k_run == 0:  # the data's, whatever the settings
                         summary.quality = analysis.quality.lines()
                         summary.not_run = dict(analysis.not_run)
