@@ -156,6 +156,12 @@ def fault_label(fault: Fault) -> str:
     return f"{fault.kind} {fault.intensity * 100:.0f} % {transient_name(fault.transient_s)}"
 
 
+#: Samples that share a pixel are drawn as their min-max band, never averaged: a CUSUM that
+#: crosses its threshold for a few samples shows above the line at every zoom (the viewer's
+#: default averages them and hides the crossing).
+_AGGREGATION = rr.components.AggregationPolicy.MinMax
+
+
 def _series_style(
     path: str,
     names: list[str],
@@ -168,7 +174,13 @@ def _series_style(
     mode = rr.components.InterpolationMode.StepAfter if step else None
     rec.log(
         path,
-        rr.SeriesLines(names=names, colors=colors, widths=widths, interpolation_mode=mode),
+        rr.SeriesLines(
+            names=names,
+            colors=colors,
+            widths=widths,
+            interpolation_mode=mode,
+            aggregation_policy=_AGGREGATION,
+        ),  # fmt: skip
         static=True,
     )
 
@@ -522,7 +534,10 @@ def log_section(
         rec.log(
             path,
             rr.Measurements.from_fields(
-                names=names, colors=[colour] * len(names), widths=[1.0] * len(names)
+                names=names,
+                colors=[colour] * len(names),
+                widths=[1.0] * len(names),
+                aggregation_policy=_AGGREGATION,
             ),
             static=True,
         )
