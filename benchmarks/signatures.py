@@ -22,7 +22,9 @@ from typing import Any
 import numpy as np
 from sensor_faults import calibrated, noise_of, run_one, simulated
 
-from workbench.diag.isolation import ANY, MAYBE_DOWN, MAYBE_UP, SIGNATURES, SIGNED, _signs
+from workbench.diag.isolation import (  # noqa: E402
+    ANY, LATE_DOWN, LATE_UP, MAYBE_DOWN, MAYBE_UP, PROMPT_DOWN, PROMPT_UP, SIGNATURES, SIGNED,
+    flag_signs)
 from workbench.record import Fault
 
 
@@ -38,13 +40,13 @@ def fault_of(kind: str, section: str, onset_s: float) -> Fault:
 def _held_sign(tr: Any, onset_s: float, window_s: float) -> int:
     """The sign a residual flags with longest over the window after the onset (0: none)."""
     w = (tr.t >= onset_s) & (tr.t < onset_s + window_s)
-    s = _signs(tr)[w]
+    s = flag_signs(tr)[w]
     up, down = int(np.count_nonzero(s > 0)), int(np.count_nonzero(s < 0))
     return 0 if up == down == 0 else (1 if up >= down else -1)
 
 
 def sign_text(v: int) -> str:
-    return {1: "+", -1: "-", 0: "0", ANY: "*", MAYBE_UP: "p", MAYBE_DOWN: "m"}[v]
+    return {1: "+", -1: "-", 0: "0", ANY: "*", MAYBE_UP: "p", MAYBE_DOWN: "m", LATE_UP: "u", LATE_DOWN: "d", PROMPT_UP: "U", PROMPT_DOWN: "D"}[v]
 
 
 def main() -> None:
@@ -81,6 +83,8 @@ def main() -> None:
                 row.append(_held_sign(tr, a.onset, a.window))
             seen.append("".join(sign_text(v) for v in row))
             ok = ok and all(e == ANY or e == o or (abs(e) == MAYBE_UP and o in (0, e // 3))
+                                  or (abs(e) == LATE_UP and o in (0, e // 4))
+                                  or (abs(e) == PROMPT_UP and o == e // 5)
                             for e, o in zip(expected, row, strict=True))  # fmt: skip
         n_rows += 1
         n_match += ok

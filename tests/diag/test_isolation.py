@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from workbench.diag.base import Trace
-from workbench.diag.isolation import RELATIONS, SIGNATURES, _evaluate, isolate
+from workbench.diag.isolation import (
+    OVERDUE_S,
+    PROMPT_UP,
+    RELATIONS,
+    SIGNATURES,
+    _evaluate,
+    isolate,
+)
 
 AVAILABLE = [f"{r}/{s}" for r in (*RELATIONS, "PI", "KF-P", "KF-T", "redline")
              for s in ("M", "V1", "V2", "V3", "T")]  # fmt: skip
@@ -30,7 +37,9 @@ def test_leak_and_obstruction_are_named_with_their_branch_and_support() -> None:
 @pytest.mark.parametrize("signal", ["Q", "P1", "P2", "T_in", "T_out", "T_wall"])
 @pytest.mark.parametrize("sign", [+1, -1])
 def test_each_sensor_signature_names_its_channel_and_sign(signal: str, sign: int) -> None:
-    column = {f"{r}/V1": sign * s for r, s in SIGNATURES[signal].items() if abs(s) == 1}
+    # the residuals it moves at once (not the late or adaptive ones)
+    column = {f"{r}/V1": sign * (1 if s > 0 else -1) for r, s in SIGNATURES[signal].items()
+              if abs(s) in (1, PROMPT_UP)}  # fmt: skip
     (v,) = _evaluate(column, AVAILABLE)
     assert (v.kind, v.where, v.sign) == ("bias/drift", f"V1.{signal}", sign)
 
@@ -89,7 +98,7 @@ def _trace(key: str, t: np.ndarray, flag: np.ndarray, s1: np.ndarray | None = No
     return Trace(diagnoser, section, t, z, z, z, z, s1, z, 1.0, flag, z.astype(np.int8))
 
 
-def test_isolate_gives_spans_over_time_and_the_verdict_held_longest() -> None:
+def test_isolate_keeps_a_verdict_pending_until_its_evidence_settles() -> None:
     t = np.arange(0.0, 30.0, 0.01)
     up = (t >= 10.0).astype(float) * 5.0
     traces = [
@@ -100,19 +109,21 @@ def test_isolate_gives_spans_over_time_and_the_verdict_held_longest() -> None:
         _trace("supply/V2", t, np.zeros(t.size, bool)),  # silent: no flowmeter or P1 fault
     ]
     tv = isolate(traces)
-    # the orifice residual alone first reads as a pressure sensor; the outlet residual moving
-    # the same way contradicts it, and the leak is named from then on
-    assert [(s.start_s, s.text) for s in tv.spans][:3] == [
-        (pytest.approx(9.9), "unexplained: KF-P/V2 only"),
-        (pytest.approx(10.0), "V2.P1 bias/drift - (orifice+)"),
-        (pytest.approx(10.2), "L3 leak, V2 (orifice+, outlet+, KF-P agree)"),
+    # the orifice residual alone fits a P1 and a P2 fault, then orifice, outlet and energy
+    # fit a leak and a flowmeter bias (no wall or heating relation here): pending, with the
+    # evidence and the candidates; the supply residual still silent OVERDUE_S after the
+    # first flag rules the flowmeter out, and the leak is named from then on
+    assert [(s.start_s, s.text) for s in tv.spans] == [
+        (pytest.approx(9.9), "pending: V2 (KF-P/V2)"),
+        (pytest.approx(10.0), "pending: V2 (orifice+; V2.P2 + or V2.P1 - or L3)"),
+        (pytest.approx(10.2), "pending: V2 (orifice+, outlet+, KF-P; L3 or V2.Q +)"),
+        (pytest.approx(10.5), "pending: V2 (orifice+, outlet+, energy+, KF-P; L3 or V2.Q +)"),
+        (pytest.approx(9.9 + OVERDUE_S), "L3 leak, V2 (orifice+, outlet+, energy+, KF-P agree)"),
     ]
-    # merged: one span per verdict, with the support of its longest part
-    assert [s.text for s in tv.merged()][-1] == (
-        "L3 leak, V2 (orifice+, outlet+, energy+, KF-P agree)"
-    )
     main = tv.main(10.0, 30.0)
     assert main is not None and main.names("L3", "V2") and not main.names("L3", "V1")
+    # a pending state is no verdict: nothing is named before the leak
+    assert tv.main(0.0, 9.9 + OVERDUE_S) is None
     assert tv.lines()[-1].endswith("L3 leak, V2 (orifice+, outlet+, energy+, KF-P agree)")
     assert isolate([_trace("KF-P/V2", t, np.zeros(t.size, bool))]).spans == []
 
