@@ -10,9 +10,15 @@ from workbench.diag.isolation import (
     OVERDUE_S,
     PROMPT_UP,
     RELATIONS,
+    SETTLE_S,
     SIGNATURES,
+    Isolator,
+    TestVerdict,
+    Verdict,
     _evaluate,
     isolate,
+    median_step,
+    verdict_class,
 )
 
 AVAILABLE = [f"{r}/{s}" for r in (*RELATIONS, "PI", "KF-P", "KF-T", "redline")
@@ -98,6 +104,22 @@ def _trace(key: str, t: np.ndarray, flag: np.ndarray, s1: np.ndarray | None = No
     return Trace(diagnoser, section, t, z, z, z, z, s1, z, 1.0, flag, z.astype(np.int8))
 
 
+def _stuck(section: str, signal: str, t: np.ndarray, flag: np.ndarray) -> Trace:
+    """A stuck check's trace of one branch with one channel flagged."""
+    z = np.zeros(t.size)
+    return Trace("stuck", section, t, z, z, z, z, z, z, 1.0, flag, z.astype(np.int8),
+                 extra={f"flag.{signal}": flag})  # fmt: skip
+
+
+def _cut(tr: Trace, i0: int, i1: int) -> Trace:
+    """Samples ``[i0, i1)`` of a trace."""
+    cut = slice(i0, i1)
+    return Trace(tr.diagnoser, tr.section, tr.t[cut], tr.estimate[cut], tr.variance[cut],
+                 tr.residual[cut], tr.normalised[cut], tr.s1[cut], tr.s2[cut], tr.threshold,
+                 tr.flag[cut], tr.status[cut],
+                 extra={k: v[cut] for k, v in tr.extra.items()})  # fmt: skip
+
+
 def test_isolate_keeps_a_verdict_pending_until_its_evidence_settles() -> None:
     t = np.arange(0.0, 30.0, 0.01)
     up = (t >= 10.0).astype(float) * 5.0
@@ -133,3 +155,120 @@ def test_a_leak_s_echo_in_another_branch_s_cross_branch_residual_is_dropped() ->
     leak = {"orifice/V2": 1, "outlet/V2": 1, "energy/V2": 1, "wall/V2": 1, "heating/V2": 1}
     (v,) = _evaluate({**leak, "supply/T": -1}, AVAILABLE)
     assert (v.kind, v.where) == ("L3", "V2")
+
+
+def test_a_leak_after_a_stuck_channel_is_never_a_confident_obstruction() -> None:
+    # V2.P2 stuck explains the orifice and outlet residuals; the wall and heating relations
+    # alone fit an obstruction and a leak alike: the verdict names neither (pending, with the
+    # stuck channel said), and the energy balance moving up names the leak
+    stuck = {"stuck/V2.P2": 1, "orifice/V2": -1, "outlet/V2": 1}
+    ambiguous = _evaluate({**stuck, "wall/V2": 1, "heating/V2": 1}, AVAILABLE)
+    assert [v.text for v in ambiguous][0] == "V2.P2 stuck"
+    assert ambiguous[1].rivals and {"L2", "L3"} <= set(ambiguous[1].rivals)
+    leak = _evaluate({**stuck, "wall/V2": 1, "heating/V2": 1, "energy/V2": 1, "KF-T/V2": 1},
+                     AVAILABLE)  # fmt: skip
+    # the leak's thermal side alone also fits a T_in bias, until the inlet residual is overdue
+    assert leak[1].kind == "L3" and "L2" not in leak[1].rivals
+    assert _evaluate({**stuck, "wall/V2": 1, "heating/V2": 1, "energy/V2": 1, "KF-T/V2": 1},
+                     AVAILABLE, overdue=frozenset({"V2"}))[1].rivals == ()  # fmt: skip
+    # over time: stuck at 10 s, the leak's thermal evidence from 20 s
+    t = np.arange(0.0, 40.0, 0.01)
+    up = np.full(t.size, 5.0)
+    traces = [
+        _stuck("V2", "P2", t, t >= 10.0),
+        _trace("orifice/V2", t, np.zeros(t.size, bool)),
+        _trace("inlet/V2", t, np.zeros(t.size, bool)),
+        _trace("wall/V2", t, t >= 20.0, up),
+        _trace("heating/V2", t, t >= 20.2, up),
+        _trace("energy/V2", t, t >= 22.0, up),
+        _trace("KF-T/V2", t, t >= 22.5, up),
+    ]
+    tv = isolate(traces)
+    spans = [(round(s.start_s, 2), s.text) for s in tv.spans]
+    assert spans[0] == (10.0, "V2.P2 stuck")
+    # L2 and a T_in bias are candidates while pending ("L2 or L3"), never named
+    assert not any(v.kind == "L2" or v.where == "V2.T_in" for s in tv.spans for v in s.verdicts
+                   if v.named)  # fmt: skip
+    pending = [text for start, text in spans if 20.0 <= start < 20.0 + OVERDUE_S]
+    assert pending and all(text.startswith("V2.P2 stuck; pending: V2") for text in pending)
+    assert "with V2.P2 stuck" in pending[-1]
+    assert spans[-1] == (20.0 + OVERDUE_S, "V2.P2 stuck; L3 leak, V2 (energy+, wall+, "
+                         "heating+, KF-T+, KF-T agree)")  # fmt: skip
+
+
+def test_a_change_common_to_every_branch_is_no_sensor_fault_and_no_l1_without_its_cause() -> None:
+    # a supply blowdown: the energy balance and KF-T of every branch read colder than their
+    # models; no branch's sensor, and not the combustion side (an L1 heats every wall)
+    blowdown = {f"{r}/{s}": -1 for r in ("energy", "KF-T") for s in ("M", "V1", "V2", "V3", "T")}
+    (v,) = _evaluate(blowdown, AVAILABLE)
+    assert v.kind == "common mode" and v.text.startswith("common mode: operating change (")
+    assert not any(w.kind == "L1" for w in _evaluate({**blowdown, "redline/V2": 1}, AVAILABLE))
+    # the energy balance alone moving on three branches: common mode, not three T_out faults
+    three = {"energy/M": -1, "energy/V1": -1, "energy/V2": -1}
+    assert [w.kind for w in _evaluate(three, AVAILABLE)] == ["common mode"]
+    # on two branches it stays each branch's evidence (pending: T_out or T_wall)
+    assert all(w.rivals for w in _evaluate({"energy/M": -1, "energy/V1": -1}, AVAILABLE))
+
+
+def test_a_real_l1_is_still_l1_after_it_settles() -> None:
+    # the shipped archive's L1 (T06): every branch's redline within 0.1 s, KF-T silent
+    t = np.arange(0.0, 30.0, 0.01)
+    onset = {"T": 15.00, "V2": 15.03, "V3": 15.06, "V1": 15.07, "M": 15.09}
+    tv = isolate([_trace(f"redline/{s}", t, t >= t0) for s, t0 in onset.items()])
+    kinds = [s.verdicts[0].kind for s in tv.spans]
+    assert kinds[-1] == "L1" and set(kinds[:-1]) == {"pending"}
+    # named SETTLE_S after two branches' thermal flags made it the best class
+    assert tv.spans[-1].start_s == pytest.approx(15.03 + SETTLE_S)
+    main = tv.main(15.0, 30.0)
+    assert main is not None and main.names("L1", "GH2")
+    assert verdict_class(tv, 15.0) == "L1"
+    # KF-T hotter than its model on the walls is L1 too; colder is not
+    hot = {f"KF-T/{s}": 1 for s in onset}
+    assert [v.kind for v in _evaluate(hot, AVAILABLE)] == ["L1"]
+    assert [v.kind for v in _evaluate({k: -1 for k in hot}, AVAILABLE)] == ["common mode"]
+
+
+@pytest.mark.parametrize("block", [5, 37, 1000, 3000])
+def test_streaming_equals_batch_and_never_revises_the_past(block: int) -> None:
+    t = np.arange(0.0, 30.0, 0.01)
+    up = np.full(t.size, 5.0)
+    traces = [
+        _trace("KF-P/V2", t, (t >= 9.9) & ((t < 12.0) | (t >= 12.3))),  # chattering
+        _trace("orifice/V2", t, t >= 10.0, up),
+        _trace("outlet/V2", t, t >= 10.2, up),
+        _trace("energy/V2", t, t >= 10.5, up),
+        _trace("wall/V2", t, t >= 10.8, up),
+        _trace("heating/V2", t, t >= 11.0, up),
+        _trace("supply/V2", t, np.zeros(t.size, bool)),
+        _trace("orifice/V3", t, t >= 20.0, up),
+    ]
+    batch = isolate(traces)
+    iso = Isolator()
+    seen: list[tuple[float, tuple[Verdict, ...]]] = []
+    for i in range(0, t.size, block):
+        part = [_cut(tr, i, i + block) for tr in traces]
+        changes = iso.push(part)
+        # a change is never dated before the block that announces it
+        assert all(t[i] <= c[0] <= t[min(i + block, t.size) - 1] for c in changes)
+        seen += changes
+    streamed = iso.finish(median_step(t))
+    assert streamed.spans == batch.spans
+    # the changes announced live are the spans' starts (and ends), in order
+    starts = [c for c in seen if c[1]]
+    assert [(s.start_s, s.verdicts) for s in batch.spans] == starts
+    assert batch.spans[0].verdicts[0].kind == "pending"
+    assert any(v.kind == "L3" for s in batch.spans for v in s.verdicts)
+
+
+def test_pending_is_no_verdict_for_the_benchmark() -> None:
+    t = np.arange(0.0, 30.0, 0.01)
+    silent = np.zeros(t.size, bool)
+    tv = isolate([_trace("orifice/V2", t, t >= 10.0, np.full(t.size, 5.0)),
+                  *(_trace(f"{r}/V2", t, silent) for r in RELATIONS if r != "orifice")])  # fmt: skip
+    # the orifice alone fits P1 and P2: pending, then P2 once the supply residual is overdue
+    assert tv.spans[0].verdicts[0].kind == "pending"
+    assert tv.main(10.0, 10.0 + OVERDUE_S) is None
+    assert verdict_class(TestVerdict(tv.spans[:1]), 10.0) == "pending"
+    assert verdict_class(TestVerdict(), 10.0) == "none"
+    main = tv.main(10.0, 30.0)
+    assert main is not None and main.names("drift", "V2.P2")

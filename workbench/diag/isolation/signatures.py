@@ -66,7 +66,9 @@ LATE_UP, LATE_DOWN = 4, -4
 PROMPT_UP, PROMPT_DOWN = 5, -5
 #: How long a prompt residual may stay silent after the first flag of its branch [s]. The
 #: supply residual follows the orifice residual 0.15-0.5 s after a P1 bias and 1.7-5.4 s
-#: after a 0.01 bar/s P1 drift (200 Hz, ideal and realistic profiles, 2 seeds each).
+#: after a 0.01 bar/s P1 drift, 0.14-0.4 s after a flowmeter fault; the inlet residual
+#: follows a T_in drift's first residual within 1.8 s (200 Hz, ideal and realistic
+#: profiles, 2 seeds each).
 OVERDUE_S = 8.0
 
 #: fault class -> sign of each residual it moves (positive fault; absent: not moved).
@@ -96,7 +98,9 @@ SIGNATURES: dict[str, dict[str, int]] = {
     # noise over q / 2 (P2 - P_drain) against the orifice's over 4/7 q / (P1 - P2)): a
     # 0.01 bar/s drift moves it seconds after the orifice, or not within a 30 s firing
     "P2": {"orifice": +1, "outlet": LATE_DOWN},
-    "T_in": {"energy": -1, "inlet": +1, "KF-T": -1, "wall": -1, "heating": -1},
+    # the inlet residual reads T_in with gain 1: it follows the first residual of a T_in
+    # drift within 1.8 s (0.02 K/s, 200 Hz, ideal and realistic, 2 seeds each)
+    "T_in": {"energy": -1, "inlet": PROMPT_UP, "KF-T": -1, "wall": -1, "heating": -1},
     # KF-T's H absorbs a T_out drift, or a bias after a second: either sign or none
     "T_out": {"energy": +1, "KF-T": MAYBE_UP, "heating": +1},
     "T_wall": {"energy": -1, "KF-T": MAYBE_DOWN, "wall": +1},  # KF-T's H absorbs most of it
