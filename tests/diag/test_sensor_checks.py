@@ -147,8 +147,9 @@ def test_relations_move_with_the_signs_of_the_signature_table(channel, size, mov
     from workbench.diag.isolation import SIGNATURES
 
     signal = channel.split(".")[1]
+    # the signs of the table (a late or a prompt residual moves with its sign too)
     assert {k.split("/")[0]: v for k, v in moved.items()} == {
-        k: v for k, v in SIGNATURES[signal].items() if k != "KF-T"
+        k: (1 if v > 0 else -1) for k, v in SIGNATURES[signal].items() if k != "KF-T"
     }
     rec = synthetic_record(n=4000, rate_hz=RATE, seed=3)
     x = rec[channel].copy()

@@ -138,12 +138,18 @@ def test_scoring_credits_only_the_faulted_place() -> None:
     check = TestCheck("T10", False, (drift,), {"NEW": run})
     assert check.false_alarm("NEW") and check.missed("NEW") == [drift]
     assert _verdict(check, "NEW") == "drift MISSED; FALSE ALARM KF-P/V1 (before the onset)"
-    # the energy balance of V3 moving after the onset: detected on the branch, and isolated
+    # the energy balance and the heating relation of V3 moving after the onset: detected on
+    # the branch, and isolated (the energy balance alone fits a wall-probe fault as well)
     energy = _trace("energy/V3", t, 33.5)
     energy.s1[t >= 33.5] = 5.0  # the upper sum above the threshold: a positive residual
-    run = score_run([energy], isolate([energy]), (drift,), False)
+    heating = _trace("heating/V3", t, 33.6)
+    heating.s1[t >= 33.6] = 5.0
+    silent = [_trace(f"{r}/V3", t, 99.0) for r in ("orifice", "outlet", "inlet", "wall")]
+    moved = [energy, heating, *silent]
+    run = score_run(moved, isolate(moved), (drift,), False)
     assert run.faults[0].delay_s == pytest.approx(3.5) and run.faults[0].isolated
-    assert run.faults[0].verdict == "V3.T_out bias/drift + (energy+)" and run.false == ()
+    assert run.faults[0].verdict == "V3.T_out bias/drift + (energy+, heating+)"
+    assert run.false == ()
     assert on_place("KF-T/V3", drift) and not on_place("KF-P/V3", drift)  # KF-P reads no T
     assert not on_place("KF-T/V2", drift)
     # a stuck channel: its own flag row is the detection; a stuck flag elsewhere is not
