@@ -23,8 +23,17 @@ import numpy as np
 from sensor_faults import calibrated, noise_of, run_one, simulated
 
 from workbench.diag.isolation import (  # noqa: E402
-    ANY, LATE_DOWN, LATE_UP, MAYBE_DOWN, MAYBE_UP, PROMPT_DOWN, PROMPT_UP, SIGNATURES, SIGNED,
-    flag_signs)
+    ANY,
+    LATE_DOWN,
+    LATE_UP,
+    MAYBE_DOWN,
+    MAYBE_UP,
+    PROMPT_DOWN,
+    PROMPT_UP,
+    SIGNATURES,
+    SIGNED,
+    flag_signs,
+)
 from workbench.record import Fault
 
 
@@ -46,7 +55,9 @@ def _held_sign(tr: Any, onset_s: float, window_s: float) -> int:
 
 
 def sign_text(v: int) -> str:
-    return {1: "+", -1: "-", 0: "0", ANY: "*", MAYBE_UP: "p", MAYBE_DOWN: "m", LATE_UP: "u", LATE_DOWN: "d", PROMPT_UP: "U", PROMPT_DOWN: "D"}[v]
+    marks = {1: "+", -1: "-", 0: "0", ANY: "*", MAYBE_UP: "p", MAYBE_DOWN: "m",
+             LATE_UP: "u", LATE_DOWN: "d", PROMPT_UP: "U", PROMPT_DOWN: "D"}  # fmt: skip
+    return marks[v]
 
 
 def main() -> None:

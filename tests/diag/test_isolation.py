@@ -263,8 +263,8 @@ def test_streaming_equals_batch_and_never_revises_the_past(block: int) -> None:
 def test_pending_is_no_verdict_for_the_benchmark() -> None:
     t = np.arange(0.0, 30.0, 0.01)
     silent = np.zeros(t.size, bool)
-    tv = isolate([_trace("orifice/V2", t, t >= 10.0, np.full(t.size, 5.0)),
-                  *(_trace(f"{r}/V2", t, silent) for r in RELATIONS if r != "orifice")])  # fmt: skip
+    others = [_trace(f"{r}/V2", t, silent) for r in RELATIONS if r != "orifice"]
+    tv = isolate([_trace("orifice/V2", t, t >= 10.0, np.full(t.size, 5.0)), *others])
     # the orifice alone fits P1 and P2: pending, then P2 once the supply residual is overdue
     assert tv.spans[0].verdicts[0].kind == "pending"
     assert tv.main(10.0, 10.0 + OVERDUE_S) is None

@@ -21,7 +21,8 @@ __all__ = [
 _NAMES = {"L2": "L2 outlet obstruction", "L3": "L3 leak"}
 #: Verdict kinds that name a fault or an explanation; ``pending`` names none.
 NAMED: tuple[str, ...] = (
-    "L1", "L2", "L3", "bias/drift", "stuck", "out of range", "unexplained", "common mode")  # fmt: skip
+    "L1", "L2", "L3", "bias/drift", "stuck", "out of range", "unexplained",
+    "common mode")  # fmt: skip
 
 
 @dataclass(frozen=True)
