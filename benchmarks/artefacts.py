@@ -173,6 +173,32 @@ def _safe(cell: Cell) -> CellResult:
         return r
 
 
+def pooled(results: list[CellResult]) -> list[CellResult]:
+    """One result per (profile, artefact): the campaigns of every seed pooled (rates per
+    nominal firing over all of them, counts summed), in the order first met."""
+    rows: dict[tuple[str, str], CellResult] = {}
+    for r in results:
+        key = (r.cell.profile, r.cell.artefact)
+        if key not in rows:
+            rows[key] = CellResult(r.cell)
+        p = rows[key]
+        for unit, v in r.fa_events.items():
+            p.fa_events[unit] = p.fa_events.get(unit, 0.0) + v * r.n_nominal
+        p.dq_events += r.dq_events * r.n_nominal
+        p.false_verdicts += r.false_verdicts
+        p.n_nominal += r.n_nominal
+        p.detected += r.detected
+        p.isolated += r.isolated
+        p.n_faulty += r.n_faulty
+        p.errors += r.errors
+        p.wall_s += r.wall_s
+    for p in rows.values():
+        n = max(p.n_nominal, 1)
+        p.fa_events = {k: v / n for k, v in p.fa_events.items()}
+        p.dq_events /= n
+    return list(rows.values())
+
+
 def table(results: list[CellResult]) -> str:
     head = ["profile", "artefact", *DIAGNOSERS, "redline", "sensor checks", "units > 0",
             "false verdicts", "detected", "right verdict", "data quality", "errors"]  # fmt: skip
@@ -201,6 +227,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=30.0, help="test time [s]")
     ap.add_argument("--rate", type=float, default=200.0, help="sample rate [Hz]")
     ap.add_argument("--seed", type=int, default=19, help="base seed")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="campaigns per cell (seeds SEED, SEED + 1000, ...), pooled")  # fmt: skip
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
         "--guard",
@@ -212,18 +240,19 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     profiles = a.profile or list(PROFILES)
     arts = a.artefact or ["none", *ISSUE_19]
-    cells = [Cell(p, art, a.nominal, a.duration, a.rate, a.seed, a.guard)
-             for p in profiles for art in arts]  # fmt: skip
+    cells = [Cell(p, art, a.nominal, a.duration, a.rate, a.seed + 1000 * k, a.guard)
+             for p in profiles for art in arts for k in range(a.seeds)]  # fmt: skip
     start = time.perf_counter()
     print(f"# {len(cells)} cells: {a.nominal} nominal + 3 faulty firings of {a.duration:g} s "
-          f"at {a.rate:g} Hz each, seed {a.seed}, guard {a.guard}, {a.workers} workers",
+          f"at {a.rate:g} Hz each, seed {a.seed} ({a.seeds} seed(s) pooled per row), "
+          f"guard {a.guard}, {a.workers} workers",
           flush=True)  # fmt: skip
     if a.workers > 1:
         with ProcessPoolExecutor(a.workers) as pool:
             results = list(pool.map(_safe, cells))
     else:
         results = [_safe(c) for c in cells]
-    print(table(results))
+    print(table(pooled(results)))
     print(f"# FA: alarm events per nominal firing (leave-one-out); wall time "
           f"{time.perf_counter() - start:.0f} s")  # fmt: skip
     return 0
