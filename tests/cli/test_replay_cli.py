@@ -38,6 +38,23 @@ def test_spawn_without_a_display_says_so_and_exits_2(replayed: tuple) -> None:
     assert f"rerun {out}" in lines[0] and "--serve" in lines[0]
 
 
+def test_spawn_opens_an_existing_recording_instead_of_refusing_it(
+    replayed: tuple, faulty_campaign: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _, out = replayed
+    before = out.stat().st_mtime_ns
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    again = CliRunner().invoke(app, ["replay", str(faulty_campaign), "-o", str(out), "--spawn"])
+    lines = again.stderr.strip().splitlines()
+    assert lines[0].startswith(f"opening the existing recording {out} (written ")
+    assert "pass --force to rebuild it" in lines[0]
+    assert lines[-1].startswith("workbench: error: no viewer could start")  # no display here
+    assert out.stat().st_mtime_ns == before  # opened as it is, not rebuilt
+    plain = CliRunner().invoke(app, ["replay", str(faulty_campaign), "-o", str(out)])
+    assert plain.exit_code == 2 and "--force" in plain.output  # without a viewer: refused
+
+
 def test_uncalibrated_defaults_are_said_in_the_summary(replayed: tuple) -> None:
     result, out = replayed
     assert "note: no nominal test to calibrate on" in result.stdout

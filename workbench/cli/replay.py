@@ -59,7 +59,6 @@ def replay(
 
     from workbench.checks import integer
     from workbench.cli import progress
-    from workbench.replay import viewer
     from workbench.replay.properties import UNCALIBRATED
     from workbench.replay.run import replay as run_replay
     from workbench.replay.summary import summary_table, verdict_lines
@@ -70,6 +69,11 @@ def replay(
         from workbench.errors import WorkbenchError
 
         raise WorkbenchError(None, f"--units {units}: choose display or si")
+    if (spawn or serve) and not force:
+        existing = _existing_recording(path, output)
+        if existing is not None:  # the README's rows in order: view what the main job wrote
+            _view(existing, spawn, serve, bind, web_port, grpc_port)
+            return
     with progress.work("loading, calibrating on the nominal tests", kernels=True) as report:
         result = run_replay(
             path,
@@ -92,12 +96,35 @@ def replay(
         )
     size_mb = result.size_bytes / 1e6
     out.print(f"wrote {result.output} ({size_mb:.1f} MB); {progress.done_line()}", soft_wrap=True)
+    _view(result.output, spawn, serve, bind, web_port, grpc_port)
+
+
+def _existing_recording(path: Path, output: Path | None) -> Path | None:
+    """The recording ``replay PATH [-o OUTPUT]`` would write, when it already exists (said on
+    stderr with its age: it is opened as it is, ``--force`` rebuilds it)."""
+    import time
+
+    from workbench.replay.run import default_output, open_source
+
+    out = output if output is not None else default_output(open_source(path))
+    if not out.is_file():
+        return None
+    age_min = (time.time() - out.stat().st_mtime) / 60.0
+    typer.echo(f"opening the existing recording {out} (written {age_min:.0f} min ago; "
+               "pass --force to rebuild it with these settings)", err=True)  # fmt: skip
+    return out
+
+
+def _view(rrd: Path, spawn: bool, serve: bool, bind: str, web_port: int, grpc_port: int) -> None:
+    """Open ``rrd`` in the native viewer and/or serve it to the web viewer (until Ctrl-C)."""
+    from workbench.replay import viewer
+
     if spawn:
-        _spawn(result.output)
+        _spawn(rrd)
     if serve:
         from workbench.cli import signals
 
-        viewer.serve_web(result.output, bind=bind, web_port=web_port, grpc_port=grpc_port)
+        viewer.serve_web(rrd, bind=bind, web_port=web_port, grpc_port=grpc_port)
         signals.raise_if_received()  # stopped by SIGINT / SIGTERM: exit 130 / 143
 
 
