@@ -28,10 +28,11 @@ def test_transitions() -> None:
 def test_flag_lane_states() -> None:
     w = int(Status.WARMUP)
     tr = _trace([False, False, True, True, False, False], [w, 0, 0, 0, 0, w])
-    assert logger.flag_codes(tr).tolist() == [0, 1, 2, 2, 1, 0]
+    assert logger.flag_codes(tr).tolist() == [0, 1, 2, 2, 1, 3]
     idx, states = logger.flag_transitions(tr)
     assert idx.tolist() == [0, 1, 2, 4, 5]
-    assert states == ["warm-up", "ok", "ALARM", "ok", "warm-up"]
+    # after the diagnoser disarms the lane never reads "ok" (nothing judges there)
+    assert states == ["warm-up", "ok", "ALARM", "ok", "disarmed"]
 
 
 def test_alarm_transitions_text() -> None:
@@ -56,6 +57,9 @@ def test_alarm_lane_names_the_diagnosers_in_alarm() -> None:
     assert empty_idx.size == 0 and empty_labels == []
     idx, labels = logger.alarm_lane([_trace([False] * 4)])
     assert idx.tolist() == [0] and labels == ["ok"]
+    w = int(Status.WARMUP)
+    idx, labels = logger.alarm_lane([_trace([False, True, False, False], [0, 0, 0, w])])
+    assert idx.tolist() == [0, 1, 2, 3] and labels == ["ok", "PI V2", "ok", "disarmed"]
 
 
 def test_fault_labels() -> None:

@@ -66,8 +66,11 @@ __all__ = [
 Precision = Literal["float32", "float64"]
 
 #: Flag lane states, in order, with their colours (RGBA).
-FLAG_STATES: tuple[str, ...] = ("warm-up", "ok", "ALARM")
-_FLAG_COLORS = np.array([0x9E9E9EFF, 0x4CAF50FF, 0xEF5350FF], dtype=np.uint32)
+FLAG_STATES: tuple[str, ...] = ("warm-up", "ok", "ALARM", "disarmed")
+_FLAG_COLORS = np.array([0x9E9E9EFF, 0x4CAF50FF, 0xEF5350FF, 0x9E9E9EFF], dtype=np.uint32)
+#: The state of a lane after the diagnosers disarm before shutdown (never "ok": nothing judges).
+DISARMED = FLAG_STATES[3]
+_LANE_COLORS = {"ok": int(_FLAG_COLORS[1]), DISARMED: int(_FLAG_COLORS[3])}
 _TRUTH_COLORS = {"nominal": 0x4CAF50FF, "not annotated": 0x9E9E9EFF, "anomalous": 0xFFA726FF}
 _FAULT_COLOR = 0xAB47BCFF
 
@@ -136,10 +139,28 @@ def transitions(codes: np.ndarray) -> np.ndarray:
 
 
 def flag_codes(trace: Trace) -> np.ndarray:
-    """Per-sample index into :data:`FLAG_STATES`: 0 warm-up, 1 ok, 2 ALARM (int8)."""
+    """Per-sample index into :data:`FLAG_STATES`: 0 warm-up, 1 ok, 2 ALARM, 3 disarmed (the
+    samples after the last armed one) (int8)."""
     flag = np.asarray(trace.flag, dtype=bool)
     warm = np.asarray(trace.status) == int(Status.WARMUP)
-    return np.where(flag, 2, np.where(warm, 0, 1)).astype(np.int8)
+    codes = np.where(flag, 2, np.where(warm, 0, 1)).astype(np.int8)
+    end = disarm_index([trace])
+    if end is not None:
+        codes[end:][warm[end:]] = 3
+    return codes
+
+
+def disarm_index(traces: Sequence[Trace]) -> int | None:
+    """The first sample after the last one any of ``traces`` judged (status not warm-up):
+    where their lanes read "disarmed"; None when none was armed or one judged to the end."""
+    last = -1
+    n = 0
+    for tr in traces:
+        armed = np.flatnonzero(np.asarray(tr.status) != int(Status.WARMUP))
+        n = max(n, int(tr.t.size))
+        if armed.size:
+            last = max(last, int(armed[-1]))
+    return last + 1 if 0 <= last < n - 1 else None
 
 
 def flag_transitions(trace: Trace) -> tuple[np.ndarray, list[str]]:
@@ -352,9 +373,12 @@ def _log_lane(
     )
 
 
-def union_lane(names: Sequence[str], flags: Sequence[np.ndarray]) -> tuple[np.ndarray, list[str]]:
+def union_lane(
+    names: Sequence[str], flags: Sequence[np.ndarray], disarmed_from: int | None = None
+) -> tuple[np.ndarray, list[str]]:
     """Transitions of a lane naming which of several flags are raised: sample indices and
-    ``"ok"`` or the raised names joined (``"KF-P V2, PI V2"``)."""
+    ``"ok"`` or the raised names joined (``"KF-P V2, PI V2"``); from ``disarmed_from`` on,
+    ``"disarmed"``."""
     if not names:
         return np.zeros(0, dtype=np.int64), []
     raised = np.vstack([np.asarray(f, dtype=bool) for f in flags])
@@ -364,12 +388,17 @@ def union_lane(names: Sequence[str], flags: Sequence[np.ndarray]) -> tuple[np.nd
     labels = [
         ", ".join(n for n, on in zip(names, raised[:, i], strict=True) if on) or "ok" for i in idx
     ]
+    if disarmed_from is not None:
+        keep = idx < disarmed_from
+        idx = np.concatenate([idx[keep], [disarmed_from]]).astype(np.int64)
+        labels = [lb for lb, k in zip(labels, keep, strict=True) if k] + [DISARMED]
     return idx, labels
 
 
 def alarm_lane(traces: Sequence[Trace]) -> tuple[np.ndarray, list[str]]:
     """Transitions of a test's alarm lane: ``ok``, or the diagnosers in alarm (``KF-P V2``)."""
-    return union_lane([f"{tr.diagnoser} {tr.section}" for tr in traces], [tr.flag for tr in traces])
+    return union_lane([f"{tr.diagnoser} {tr.section}" for tr in traces],
+                      [tr.flag for tr in traces], disarm_index(traces))  # fmt: skip
 
 
 def log_branch_alarm_lane(
@@ -379,7 +408,8 @@ def log_branch_alarm_lane(
     diagnosers in alarm, shown as ``"<name> V2 alarms: KF-P, PI"``."""
     section = traces[0].section if traces else ""
     path = layout.branch_alarms_path(test_id, label, section)
-    idx, labels = union_lane([tr.diagnoser for tr in traces], [tr.flag for tr in traces])
+    idx, labels = union_lane([tr.diagnoser for tr in traces], [tr.flag for tr in traces],
+                             disarm_index(traces))  # fmt: skip
     if idx.size:
         t = traces[0].t
         _log_lane(
@@ -388,7 +418,7 @@ def log_branch_alarm_lane(
             t,
             list(t[idx]),
             labels,
-            {"ok": int(_FLAG_COLORS[1])},
+            _LANE_COLORS,
             int(_FLAG_COLORS[2]),
             name=f"{name or label} {section} alarms",
         )
@@ -410,7 +440,7 @@ def log_alarm_lane(
             t,
             list(t[idx]),
             labels,
-            {"ok": int(_FLAG_COLORS[1])},
+            _LANE_COLORS,
             int(_FLAG_COLORS[2]),
             name=f"{test_id} {name or label} alarms",
         )
@@ -624,7 +654,7 @@ def log_section(
                 tr.t,
                 list(tr.t[idx]),
                 labels,
-                {"ok": int(_FLAG_COLORS[1])},
+                _LANE_COLORS,
                 int(_FLAG_COLORS[2]),
                 name=f"{pre}{d} {section} trips",
             )
@@ -642,9 +672,10 @@ def trip_channels(trace: Trace) -> list[tuple[str, np.ndarray]]:
 
 
 def trips_lane(trace: Trace) -> tuple[np.ndarray, list[str]]:
-    """Transitions of a redline's trips lane: ``ok``, or the tripped signals (``P2, Q``)."""
+    """Transitions of a redline's trips lane: ``ok``, or the tripped signals (``P2, Q``);
+    ``disarmed`` after the redline disarms."""
     trips = trip_channels(trace)
-    return union_lane([name for name, _ in trips], [f for _, f in trips])
+    return union_lane([name for name, _ in trips], [f for _, f in trips], disarm_index([trace]))
 
 
 def alarm_transitions(trace: Trace, test_id: str = "") -> list[tuple[int, str, str]]:

@@ -51,7 +51,7 @@ _OK = "ok"
 _VERDICT_COLOR = 0xD9822BFF  # orange: a verdict in force
 _SENSOR_COLOR = 0xC23030FF  # red: a sensor check raised
 _GAP_COLOR = 0x8F398FFF  # violet: samples lost
-_QUIET = {_NONE: 0x3A3F44FF, _OK: 0x3A3F44FF}
+_QUIET = {_NONE: 0x3A3F44FF, _OK: 0x3A3F44FF, logger.DISARMED: 0x3A3F44FF}
 
 
 def verdict_path(test_id: str, label: str) -> str:
@@ -86,11 +86,15 @@ def _on_branch(where: str, section: str) -> bool:
 
 
 def verdict_lane(
-    verdict: TestVerdict, t: np.ndarray, section: str | None = None
+    verdict: TestVerdict,
+    t: np.ndarray,
+    section: str | None = None,
+    disarm_s: float | None = None,
 ) -> tuple[list[float], list[str]]:
     """Transitions (times [s], labels) of a verdict lane: ``none``, or the verdicts in force
     (merged across short gaps); with ``section``, only those naming that branch or one of its
-    channels (an L1 verdict shows on no water branch). Empty when no verdict is shown."""
+    channels (an L1 verdict shows on no water branch); from ``disarm_s`` on, ``disarmed``.
+    Empty when no verdict is shown."""
     times = [float(t[0]) if t.size else 0.0]
     labels = [_NONE]
     for span in verdict.merged():
@@ -121,7 +125,13 @@ def verdict_lane(
         if len(out_l) > 1 and out_l[-1] == out_l[-2]:
             out_t.pop()
             out_l.pop()
-    return (out_t, out_l) if len(out_l) > 1 else ([], [])
+    if len(out_l) <= 1:
+        return [], []
+    if disarm_s is not None:  # nothing judges after the diagnosers disarm: not "none"
+        keep = [k for k, ts in enumerate(out_t) if ts < disarm_s]
+        out_t = [out_t[k] for k in keep] + [disarm_s]
+        out_l = [out_l[k] for k in keep] + [logger.DISARMED]
+    return out_t, out_l
 
 
 def _check_rows(checks: Sequence[Trace], section: str) -> tuple[list[str], list[np.ndarray]]:
@@ -152,7 +162,7 @@ def sensor_lane(checks: Sequence[Trace], section: str) -> tuple[np.ndarray, list
     names, flags = _check_rows(checks, section)
     if not names:
         return np.zeros(0, dtype=np.int64), []
-    return logger.union_lane(names, flags)
+    return logger.union_lane(names, flags, logger.disarm_index(checks))
 
 
 def gaps_lane(
@@ -228,7 +238,9 @@ def log_sensor_lanes(
     logged: list[logger.LoggedEntity] = []
     per_branch: dict[str, tuple[str, ...]] = {}
     test_lane = None
-    times, labels = verdict_lane(verdict, t)
+    end = logger.disarm_index(checks)
+    disarm_s = float(t[end]) if end is not None else None
+    times, labels = verdict_lane(verdict, t, disarm_s=disarm_s)
     if labels:
         test_lane = verdict_path(test_id, label)
         logged.append(
@@ -236,7 +248,7 @@ def log_sensor_lanes(
         )
     for section in sections:
         lanes: list[str] = []
-        times, labels = verdict_lane(verdict, t, section)
+        times, labels = verdict_lane(verdict, t, section, disarm_s)
         if labels:
             path = branch_verdict_path(test_id, label, section)
             logged.append(
