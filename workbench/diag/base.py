@@ -217,7 +217,7 @@ def compact_status(row: np.ndarray) -> np.ndarray:
     return row.astype(np.int8)
 
 
-_CONSTANTS: dict[tuple[int, float | str], np.ndarray] = {}
+_CONSTANTS: dict[tuple[int, str, bytes], np.ndarray] = {}
 
 #: The per-sample fields of a :class:`Trace` (joined along time by :func:`concat_traces`).
 _SERIES = ("t", "estimate", "variance", "residual", "normalised", "s1", "s2", "flag", "status")

@@ -106,7 +106,7 @@ def spiking(flags: np.ndarray, t: np.ndarray) -> np.ndarray:
     count = np.cumsum(flags)
     first = np.searchsorted(t, t - SPIKING_WINDOW_S, side="right")
     before = np.where(first > 0, count[np.maximum(first - 1, 0)], 0)
-    return (count - before) >= SPIKING_COUNT
+    return np.asarray((count - before) >= SPIKING_COUNT, dtype=bool)
 
 
 def spiking_flag(trace: Any) -> np.ndarray:
