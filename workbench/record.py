@@ -30,6 +30,7 @@ __all__ = [
     "Fault",
     "TestMeta",
     "TestRecord",
+    "DROPPED_TIME_STAMPS",
     "COMPONENT_FAULTS",  # the fault vocabulary, re-exported from workbench.vocabulary
     "FAULT_KINDS",
     "SENSOR_FAULTS",
@@ -72,6 +73,11 @@ class Fault:
         the same float (``0.7 + 2.0 - 2.0`` would otherwise be ``0.7000000000000002``).
         """
         return replace(self, onset_s=round(self.onset_s + dt_s, 9))
+
+
+#: ``TestMeta.extra`` key: samples a reader dropped because their time stamp was not after the
+#: previous ones (:func:`workbench.io.read_test_file`; reported by the screening).
+DROPPED_TIME_STAMPS = "dropped_time_stamps"
 
 
 @dataclass(frozen=True)

@@ -226,7 +226,7 @@ def test_every_format_writes_and_reads_the_artefacts_back(tmp_path, ext):
 
 @pytest.mark.parametrize("ext", ["mcap", "tdms", "csv", "parquet", "mf4"])
 def test_a_repeated_time_stamp_is_dropped_by_every_reader_and_reported(tmp_path, ext):
-    from workbench.io import DROPPED_TIME_STAMPS
+    from workbench.record import DROPPED_TIME_STAMPS
 
     rec = _run("repeated-time").record
     path = write_test_file(rec, tmp_path / f"R.{ext}")

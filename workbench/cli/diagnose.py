@@ -102,6 +102,6 @@ def _unusable(table: dict[str, Any]) -> str | None:
 
 def _skipped_text(missing: dict[str, tuple[str, ...]], most: int = 6) -> str:
     """``PI/V2 (V2.P2, V2.Q), ...`` for the first ``most`` diagnosers, then a count."""
-    items = [f"{key} ({', '.join(chs)})" for key, chs in missing.items()]
-    more = f", and {len(items) - most} more" if len(items) > most else ""
-    return ", ".join(items[:most]) + more
+    from workbench.diag.pipeline import not_run_text
+
+    return not_run_text({key: ", ".join(chs) for key, chs in missing.items()}, most)

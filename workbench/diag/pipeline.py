@@ -56,6 +56,7 @@ __all__ = [
     "Stream",
     "missing_inputs",
     "needs_text",
+    "not_run_text",
 ]
 
 #: Blocks of at least this many samples run their diagnosers and checks in threads.
@@ -83,11 +84,6 @@ class Analysis:
     missing: dict[str, tuple[str, ...]] = field(default_factory=dict)
     #: the screening's data-quality events and facts (never alarms of the firing)
     quality: DataQuality = field(default_factory=DataQuality)
-
-    @property
-    def missing_diagnosers(self) -> dict[str, tuple[str, ...]]:
-        """:attr:`missing` of the diagnosers alone (the sensor checks left out)."""
-        return {k: v for k, v in self.missing.items() if k.split("/", 1)[0] in REGISTRY}
 
     @property
     def traces(self) -> list[Trace]:
@@ -179,6 +175,15 @@ class Pipeline:
         ``end_s``: the test's last sample time when known (an archived test: the arming
         window ends ``end_margin_s`` before it, as in :meth:`analyse`)."""
         return Stream(self, tuple(channels), end_s, test_id, meta)
+
+
+def not_run_text(not_run: Mapping[str, str], most: int | None = None) -> str:
+    """``"KF-T/V2 (missing V2.T_wall), wall/V2 (missing V2.T_wall)"``: what did not run and
+    why, the first ``most`` (all: None), then how many more."""
+    items = [f"{key} ({why})" for key, why in not_run.items()]
+    if most is None or len(items) <= most:
+        return ", ".join(items)
+    return ", ".join(items[:most]) + f", and {len(items) - most} more"
 
 
 def unknown_diagnoser(name: str) -> WorkbenchError:

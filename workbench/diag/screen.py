@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from workbench.record import TestRecord
+from workbench.record import DROPPED_TIME_STAMPS, TestRecord
 
 __all__ = ["Screen", "DataQuality", "OK", "EXCLUDED", "SPIKE", "MISSING"]
 
@@ -282,8 +282,6 @@ class Screen:
         quantisation) that need every sample."""
         q = self.quality
         q.spike_times.sort()
-        from workbench.io import DROPPED_TIME_STAMPS  # the reader's repairs, counted here
-
         q.non_increasing += int(record.meta.extra.get(DROPPED_TIME_STAMPS, 0) or 0)
         for j, c in enumerate(self.channels):
             if self._spikes[j]:

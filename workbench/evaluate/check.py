@@ -111,8 +111,8 @@ class RunOutcome:
     verdicts: tuple[str, ...] = ()
     #: the screening's data-quality lines (never false alarms)
     quality: tuple[str, ...] = ()
-    #: ``"KF-T/V2 (missing V2.T_wall)"``: what did not run, never scored as silent
-    not_run: tuple[str, ...] = ()
+    #: ``"KF-T/V2": "missing V2.T_wall"``: what did not run, never scored as silent
+    not_run: tuple[tuple[str, str], ...] = ()
 
     @property
     def keys(self) -> set[str]:
@@ -310,7 +310,7 @@ def _score(analysis: Any) -> RunOutcome:
     meta = analysis.record.meta
     run = score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal,
                     analysis.quality.lines())  # fmt: skip
-    return replace(run, not_run=tuple(f"{k} ({why})" for k, why in analysis.not_run.items()))
+    return replace(run, not_run=tuple(analysis.not_run.items()))
 
 
 def check_campaign(
@@ -414,6 +414,8 @@ def _verdict(t: TestCheck, label: str) -> str:
 
 def format_report(report: CheckReport) -> str:
     """The report printed by ``workbench check``."""
+    from workbench.diag.pipeline import not_run_text
+
     n, c = report.new, report.current
     lines = [
         f"campaign {report.campaign}: {len(report.tests)} tests",
@@ -428,7 +430,7 @@ def format_report(report: CheckReport) -> str:
         for v in t.runs[n.label].verdicts:
             lines.append(f"  verdict {v}")
         if t.runs[n.label].not_run:
-            lines.append(f"  not run: {', '.join(t.runs[n.label].not_run)}")
+            lines.append(f"  not run: {not_run_text(dict(t.runs[n.label].not_run))}")
         for q in t.runs[n.label].quality:  # the data's, whatever the settings
             lines.append(f"  data quality: {q}")
         gained, lost = t.gained(n.label, c.label), t.lost(n.label, c.label)

@@ -24,7 +24,7 @@ from workbench.channels import si_unit
 from workbench.errors import WorkbenchError
 from workbench.io.atomic import atomic_output
 from workbench.io.options import DEFAULT_READ_OPTIONS, ReadOptions
-from workbench.record import TestMeta, TestRecord
+from workbench.record import DROPPED_TIME_STAMPS, TestMeta, TestRecord
 from workbench.units import to_si
 
 __all__ = [
@@ -104,8 +104,6 @@ def adapter_for(path: str | Path) -> Adapter:
     return adapter
 
 
-#: ``meta.extra`` key: samples dropped by the reader for a time stamp not after the previous.
-DROPPED_TIME_STAMPS = "dropped_time_stamps"
 #: At most this share of a channel's time stamps may be repeated or go back: those samples are
 #: dropped (data quality, reported); more is a damaged time base, refused.
 MAX_BAD_TIME_SHARE = 0.01

@@ -55,6 +55,8 @@ def verdict_lines(result: ReplayResult) -> list[str]:
     """Per test with a verdict or a gap, its isolation as ``diagnose`` prints it: ``"T11:"``
     then ``"  verdict   25.260 -   68.500 s  V1.P2 stuck"`` (prefixed by the run's label when
     two runs are compared); then what did not run and the data-quality lines."""
+    from workbench.diag.pipeline import not_run_text
+
     out = []
     for test in result.tests:
         lines = []
@@ -62,9 +64,7 @@ def verdict_lines(result: ReplayResult) -> list[str]:
             tag = f"{label} " if len(result.labels) > 1 else ""
             lines += [f"  {tag}verdict {line}" for line in test.verdicts.get(label, [])]
         if test.not_run:
-            items = [f"{key} ({why})" for key, why in test.not_run.items()]
-            more = f", and {len(items) - 6} more" if len(items) > 6 else ""
-            lines.append(f"  not run: {', '.join(items[:6])}{more}")
+            lines.append(f"  not run: {not_run_text(test.not_run, most=6)}")
         lines += [f"  data quality: {line}" for line in test.quality]
         if lines:
             out += [f"{test.test_id}:", *lines]
