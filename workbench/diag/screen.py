@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -173,10 +174,22 @@ class DataQuality:
     non_increasing: int = 0
     #: rms deviation of the time steps from the sample period, as a share of it
     jitter: float = 0.0
-    #: channel -> quantisation step [SI] (channels whose increments are multiples of one step)
-    quantised: dict[str, float] = field(default_factory=dict)
     #: the spike events: (test time [s], channel), in time order
     spike_times: list[tuple[float, str]] = field(default_factory=list)
+    #: the test's samples, for the facts worked out only when asked (:attr:`quantised`)
+    record: TestRecord | None = field(default=None, compare=False, repr=False)
+
+    @cached_property
+    def quantised(self) -> dict[str, float]:
+        """Channel -> quantisation step [SI] of the channels whose increments are whole
+        multiples of one step (worked out on first use: calibration's analyses never ask)."""
+        out: dict[str, float] = {}
+        if self.record is not None:
+            for j, c in enumerate(self.record.channels):
+                step = quantisation_step(self.record.data[j])
+                if step is not None:
+                    out[c] = step
+        return out
 
     @property
     def n_events(self) -> int:
@@ -278,8 +291,8 @@ class Screen:
         self._t_last = float(t[-1])
 
     def finish(self, record: TestRecord) -> DataQuality:
-        """The counts, and the per-test facts over the whole ``record`` (jitter,
-        quantisation) that need every sample."""
+        """The counts, and the per-test facts over the whole ``record`` that need every
+        sample (the jitter now; the quantisation when asked)."""
         q = self.quality
         q.spike_times.sort()
         q.non_increasing += int(record.meta.extra.get(DROPPED_TIME_STAMPS, 0) or 0)
@@ -299,10 +312,7 @@ class Screen:
             regular = dt[(dt > 0.0) & (dt <= GAP_PERIODS * self.period_s)]
             if regular.size:
                 q.jitter = float(np.sqrt(np.mean((regular / self.period_s - 1.0) ** 2)))
-        for j, c in enumerate(record.channels):
-            step = quantisation_step(record.data[j])
-            if step is not None:
-                q.quantised[c] = step
+        q.record = record
         return q
 
 
