@@ -59,9 +59,9 @@ from typing import Any
 
 import numpy as np
 
-from workbench.channels import SECTIONS
 from workbench.errors import WorkbenchError
 from workbench.sim.params import BAR
+from workbench.sim.sensors import signal_kind
 
 __all__ = [
     "ARTEFACTS",
@@ -97,7 +97,7 @@ ISSUE_19: tuple[str, ...] = (
 )  # fmt: skip
 _INLETS = {"cold-inlet": 275.0, "warm-inlet": 300.0}
 
-#: ADC step per signal [SI] (module docstring); branch and feed flows differ.
+#: ADC step per signal kind (:func:`~workbench.sim.sensors.signal_kind`) [SI] (module docstring).
 QUANTISATION_STEPS: Mapping[str, float] = {
     "pressure": 0.01 * BAR, "temperature": 0.05, "branch_flow": 1.0e-3, "feed_flow": 1.0e-4,
     "MR": 1.0e-3,
@@ -198,17 +198,6 @@ def delayed(y: np.ndarray, delay_samples: float) -> np.ndarray:
     return np.array(out, dtype=np.float64)
 
 
-def _signal_kind(channel: str) -> str:
-    section, signal = channel.split(".", 1)
-    if signal in ("P1", "P2", "P", "Pc"):
-        return "pressure"
-    if signal.startswith("T"):
-        return "temperature"
-    if signal == "Q":
-        return "branch_flow" if section in SECTIONS else "feed_flow"
-    return signal
-
-
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(first index, length) of each run of True."""
     d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
@@ -265,7 +254,7 @@ def apply_record_artefacts(
     if "quantisation" in names:
         steps = {}
         for i, c in enumerate(channels):
-            step = QUANTISATION_STEPS.get(_signal_kind(c))
+            step = QUANTISATION_STEPS.get(signal_kind(c))
             if step is not None:
                 out[i] = step * np.round(out[i] / step)
                 steps[c] = step

@@ -19,7 +19,13 @@ from workbench.channels import SECTIONS
 from workbench.record import Fault
 from workbench.sim.params import BenchParams
 
-__all__ = ["first_order_lag", "noise_sigma", "lag_tau_s", "apply_sensor_fault"]
+__all__ = [
+    "first_order_lag",
+    "signal_kind",
+    "noise_sigma",
+    "lag_tau_s",
+    "apply_sensor_fault",
+]
 
 
 @njit(cache=True)
@@ -52,17 +58,31 @@ def lag_tau_s(channel: str, bench: BenchParams) -> float:
     return 0.0
 
 
+def signal_kind(channel: str) -> str:
+    """What a channel's transducer measures: ``pressure``, ``temperature``, ``branch_flow``,
+    ``feed_flow``, else the signal's own name (``MR``)."""
+    section, signal = channel.split(".", 1)
+    if signal in ("P1", "P2", "P", "Pc"):
+        return "pressure"
+    if signal.startswith("T"):
+        return "temperature"
+    if signal == "Q":
+        return "branch_flow" if section in SECTIONS else "feed_flow"
+    return signal
+
+
 def noise_sigma(channel: str, bench: BenchParams, feed_nominal_kg_s: dict[str, float]) -> float:
     """Noise 1 sigma of a channel in SI units (0 for the derived MR)."""
     s = bench.sensors
-    section, signal = channel.split(".", 1)
-    if signal in ("P1", "P2", "P", "Pc"):
+    kind = signal_kind(channel)
+    if kind == "pressure":
         return s.pressure_sigma_pa
-    if signal.startswith("T"):
+    if kind == "temperature":
         return s.temperature_sigma_k
-    if signal == "Q":
-        if section in SECTIONS:
-            return s.flow_sigma_frac * bench.branch(section).q_nom_kg_s
+    section = channel.split(".", 1)[0]
+    if kind == "branch_flow":
+        return s.flow_sigma_frac * bench.branch(section).q_nom_kg_s
+    if kind == "feed_flow":
         return s.flow_sigma_frac * feed_nominal_kg_s[section]
     return 0.0
 
