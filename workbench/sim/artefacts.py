@@ -61,7 +61,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.sim.params import BAR
-from workbench.sim.sensors import signal_kind
+from workbench.sim.sensors import delayed, signal_kind
 
 __all__ = [
     "ARTEFACTS",
@@ -76,7 +76,7 @@ __all__ = [
     "parse_artefacts",
     "artefact_inputs",
     "apply_record_artefacts",
-    "delayed",
+    "delayed",  # of workbench.sim.sensors, the skew's delay
 ]
 
 #: Artefacts that change the simulation's inputs.
@@ -184,18 +184,6 @@ def artefact_inputs(
         if n in names:
             t_in = k
     return ArtefactInputs(d, burns, BLOWDOWN_PA if "blowdown" in names else 0.0, t_in)
-
-
-def delayed(y: np.ndarray, delay_samples: float) -> np.ndarray:
-    """``y`` delayed by ``delay_samples`` (>= 0; linear interpolation for a fraction), the
-    first value held before the start (a copy)."""
-    m = int(np.floor(delay_samples))
-    frac = delay_samples - m
-    idx = np.arange(y.size)
-    out = y[np.clip(idx - m, 0, None)]
-    if frac > 1e-12:
-        out = (1.0 - frac) * out + frac * y[np.clip(idx - m - 1, 0, None)]
-    return np.array(out, dtype=np.float64)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

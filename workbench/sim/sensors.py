@@ -1,4 +1,5 @@
-"""Sensor models: first-order lag of the temperature probes, white noise, sensor faults.
+"""Sensor models: first-order lag of the temperature probes, transport delay, white noise, sensor
+faults.
 
 A first-order lag ``tau dy/dt = u - y`` is applied to the sampled true signal with the exact
 discretisation for an input linear between samples (first-order hold), ``e = exp(-dt/tau)``,
@@ -21,6 +22,7 @@ from workbench.sim.params import BenchParams
 
 __all__ = [
     "first_order_lag",
+    "delayed",
     "signal_kind",
     "noise_sigma",
     "lag_tau_s",
@@ -46,6 +48,18 @@ def first_order_lag(u: np.ndarray, dt_s: float, tau_s: float) -> np.ndarray:
     if tau_s <= 0.0:
         return np.array(u, dtype=np.float64)
     return _lag(np.ascontiguousarray(u, dtype=np.float64), float(dt_s), float(tau_s))
+
+
+def delayed(y: np.ndarray, delay_samples: float) -> np.ndarray:
+    """``y`` delayed by ``delay_samples`` (>= 0; linear interpolation for a fraction), the
+    first value held before the start (a copy)."""
+    m = int(np.floor(delay_samples))
+    frac = delay_samples - m
+    idx = np.arange(y.size)
+    out = y[np.clip(idx - m, 0, None)]
+    if frac > 1e-12:
+        out = (1.0 - frac) * out + frac * y[np.clip(idx - m - 1, 0, None)]
+    return np.array(out, dtype=np.float64)
 
 
 def lag_tau_s(channel: str, bench: BenchParams) -> float:

@@ -24,7 +24,6 @@ from workbench.sim.artefacts import (
     apply_record_artefacts,
     artefact_inputs,
     check_artefacts,
-    delayed,
 )
 from workbench.sim.combustion import choked_flux_factor, regulator_setpoints_pa
 from workbench.sim.failures import check_faults, fault_table
@@ -66,7 +65,13 @@ from workbench.sim.profile import (
     varied_bench,
     water_density_kg_m3,
 )
-from workbench.sim.sensors import apply_sensor_fault, first_order_lag, lag_tau_s, noise_sigma
+from workbench.sim.sensors import (
+    apply_sensor_fault,
+    delayed,
+    first_order_lag,
+    lag_tau_s,
+    noise_sigma,
+)
 from workbench.sim.water import N_BRANCH_AUX, pack_branch
 
 __all__ = [
