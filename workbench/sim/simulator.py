@@ -376,6 +376,18 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
     truth_data = truth_rows[[index[c] for c in ALL_CHANNELS]]
     n = spec.n_samples
     t = np.arange(n) / spec.rate_hz - spec.ignition_s
+    feed_nom = _feed_nominal(spec, bench)
+    sigma = {c: _sigma(c, bench, feed_nom, var) for c in ALL_CHANNELS}
+    measured = _measure(spec, bench, t, truth_data, var, feed_nom, sigma)
+    extra = _extra(spec, var)
+    t_rec, channels = t, ALL_CHANNELS
+    if inputs is not None:
+        t_rec, measured, channels, dq = apply_record_artefacts(
+            t, measured, ALL_CHANNELS, spec.artefacts,
+            seed=spec.seed, rate_hz=spec.rate_hz, sigma=sigma,
+        )  # fmt: skip
+        extra["artefacts"] = list(spec.artefacts)
+        extra["data_quality"] = {**inputs.truth(), **dq}
     meta = TestMeta(
         campaign=spec.campaign,
         test_id=spec.test_id,
@@ -383,23 +395,9 @@ def simulate(spec: SimSpec, bench: BenchParams | None = None) -> SimResult:
         nominal=not spec.faults,
         operating_point=spec.operating_point,
         faults=spec.faults,
-        extra=_extra(spec, var),
+        extra=extra,
     )
     truth = TestRecord(t, truth_data, ALL_CHANNELS, meta)
-    measured = _measure(spec, bench, t, truth, var)
-    t_rec, channels = t, ALL_CHANNELS
-    if inputs is not None:
-        feed_nom = _feed_nominal(spec, bench)
-        sigma = {c: _sigma(c, bench, feed_nom, var) for c in ALL_CHANNELS}
-        t_rec, measured, channels, dq = apply_record_artefacts(
-            t, measured, ALL_CHANNELS, spec.artefacts,
-            seed=spec.seed, rate_hz=spec.rate_hz, sigma=sigma,
-        )  # fmt: skip
-        extra = dict(meta.extra)
-        extra["artefacts"] = list(spec.artefacts)
-        extra["data_quality"] = {**inputs.truth(), **dq}
-        meta = replace(meta, extra=extra)
-        truth = TestRecord(t, truth_data, ALL_CHANNELS, meta)
     internal_names = (
         tuple(f"{s}.{sig}" for s in SECTIONS for sig in INTERNAL_SIGNALS)
         + _COMBUSTION_INTERNAL
@@ -496,27 +494,29 @@ def _measure(
     spec: SimSpec,
     bench: BenchParams,
     t: np.ndarray,
-    truth: TestRecord,
-    var: Variation | None = None,
+    truth: np.ndarray,
+    var: Variation | None,
+    feed_nom: dict[str, float],
+    sigmas: dict[str, float],
 ) -> np.ndarray:
-    """Sensor outputs: lag, noise (seeded, channel by channel), offsets, MR from the measured
-    flows, the sensor faults, then the acquisition of the slow channels (held samples). The
-    bench-like structure (second lags, delays, gains, coloured noise from ``[seed, 4]``)
-    replaces the lag and mixes the white noise with an AR(1) one of the same sigma."""
+    """Sensor outputs of the ``truth`` rows (:data:`ALL_CHANNELS`): lag, noise of ``sigmas``
+    (seeded, channel by channel), offsets, MR from the measured flows, the sensor faults, then
+    the acquisition of the slow channels (held samples). The bench-like structure (second
+    lags, delays, gains, coloured noise from ``[seed, 4]``) replaces the lag and mixes the
+    white noise with an AR(1) one of the same sigma."""
     rng = np.random.default_rng(spec.seed)
     fault_rng = np.random.default_rng([spec.seed, 1])
     st = var.structure if var is not None else None
     colour_rng = np.random.default_rng([spec.seed, 4]) if st is not None else None
     dt_s = 1.0 / spec.rate_hz
-    feed_nom = _feed_nominal(spec, bench)
-    out = np.empty_like(truth.data)
+    out = np.empty_like(truth)
     for i, name in enumerate(ALL_CHANNELS):
         if st is not None and var is not None:
-            y = _structured(name, truth.data[i], t, dt_s, var)
+            y = _structured(name, truth[i], t, dt_s, var)
         else:
             tau_s = lag_tau_s(name, bench) if var is None else var.lag_s.get(name, 0.0)
-            y = first_order_lag(truth.data[i], dt_s, tau_s)
-        sigma = _sigma(name, bench, feed_nom, var)
+            y = first_order_lag(truth[i], dt_s, tau_s)
+        sigma = sigmas[name]
         if spec.noise and sigma > 0:
             white = rng.normal(0.0, sigma, y.size)
             if st is not None and colour_rng is not None:
