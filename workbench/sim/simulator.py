@@ -50,6 +50,7 @@ from workbench.sim.integrate import (
     G_VC,
     G_WALL_FRAC,
     G_WATER_RAMP,
+    _supply_pa,
     run_kernel,
 )
 from workbench.sim.params import BenchParams, WaterProps, default_bench
@@ -420,8 +421,6 @@ def supply_pressure_pa(spec: SimSpec, bench: BenchParams | None = None) -> np.nd
     """The water supply pressure [Pa] the simulation of ``spec`` runs with (the kernel's law,
     with the profile's drift and ripple and a ``blowdown``), at the regular samples of its
     record (file time ``k / rate_hz``; a ``long`` or ``two-burn`` record's full length)."""
-    from workbench.sim.integrate import _supply_pa
-
     spec, bench, var, inputs = _prepare(spec, bench)
     g = _globals(spec, bench, var, inputs)
     return np.array([_supply_pa(k / spec.rate_hz, g) for k in range(spec.n_samples)])
