@@ -1,4 +1,5 @@
-"""Sensor models: first-order lag of the temperature probes, white noise, sensor faults.
+"""Sensor models: first-order lag of the temperature probes, transport delay, white noise, sensor
+faults.
 
 A first-order lag ``tau dy/dt = u - y`` is applied to the sampled true signal with the exact
 discretisation for an input linear between samples (first-order hold), ``e = exp(-dt/tau)``,
@@ -19,7 +20,14 @@ from workbench.channels import SECTIONS
 from workbench.record import Fault
 from workbench.sim.params import BenchParams
 
-__all__ = ["first_order_lag", "noise_sigma", "lag_tau_s", "apply_sensor_fault"]
+__all__ = [
+    "first_order_lag",
+    "delayed",
+    "signal_kind",
+    "noise_sigma",
+    "lag_tau_s",
+    "apply_sensor_fault",
+]
 
 
 @njit(cache=True)
@@ -42,6 +50,18 @@ def first_order_lag(u: np.ndarray, dt_s: float, tau_s: float) -> np.ndarray:
     return _lag(np.ascontiguousarray(u, dtype=np.float64), float(dt_s), float(tau_s))
 
 
+def delayed(y: np.ndarray, delay_samples: float) -> np.ndarray:
+    """``y`` delayed by ``delay_samples`` (>= 0; linear interpolation for a fraction), the
+    first value held before the start (a copy)."""
+    m = int(np.floor(delay_samples))
+    frac = delay_samples - m
+    idx = np.arange(y.size)
+    out = y[np.clip(idx - m, 0, None)]
+    if frac > 1e-12:
+        out = (1.0 - frac) * out + frac * y[np.clip(idx - m - 1, 0, None)]
+    return np.array(out, dtype=np.float64)
+
+
 def lag_tau_s(channel: str, bench: BenchParams) -> float:
     """Lag time constant of a channel's sensor [s] (0: no lag)."""
     signal = channel.split(".", 1)[1]
@@ -52,17 +72,31 @@ def lag_tau_s(channel: str, bench: BenchParams) -> float:
     return 0.0
 
 
+def signal_kind(channel: str) -> str:
+    """What a channel's transducer measures: ``pressure``, ``temperature``, ``branch_flow``,
+    ``feed_flow``, else the signal's own name (``MR``)."""
+    section, signal = channel.split(".", 1)
+    if signal in ("P1", "P2", "P", "Pc"):
+        return "pressure"
+    if signal.startswith("T"):
+        return "temperature"
+    if signal == "Q":
+        return "branch_flow" if section in SECTIONS else "feed_flow"
+    return signal
+
+
 def noise_sigma(channel: str, bench: BenchParams, feed_nominal_kg_s: dict[str, float]) -> float:
     """Noise 1 sigma of a channel in SI units (0 for the derived MR)."""
     s = bench.sensors
-    section, signal = channel.split(".", 1)
-    if signal in ("P1", "P2", "P", "Pc"):
+    kind = signal_kind(channel)
+    if kind == "pressure":
         return s.pressure_sigma_pa
-    if signal.startswith("T"):
+    if kind == "temperature":
         return s.temperature_sigma_k
-    if signal == "Q":
-        if section in SECTIONS:
-            return s.flow_sigma_frac * bench.branch(section).q_nom_kg_s
+    section = channel.split(".", 1)[0]
+    if kind == "branch_flow":
+        return s.flow_sigma_frac * bench.branch(section).q_nom_kg_s
+    if kind == "feed_flow":
         return s.flow_sigma_frac * feed_nominal_kg_s[section]
     return 0.0
 
