@@ -113,7 +113,7 @@ def _settings(records: list[Any], guard: str) -> tuple[Any, Any]:
 
 def run_cell(cell: Cell) -> CellResult:
     from workbench.diag.pipeline import Pipeline
-    from workbench.evaluate.check import score_run
+    from workbench.evaluate.check import score_analysis
     from workbench.sim import simulate
 
     start = time.perf_counter()
@@ -131,10 +131,7 @@ def run_cell(cell: Cell) -> CellResult:
             cache[ids] = _settings(calibration, cell.guard)
         settings, sensor = cache[ids]
         analysis = Pipeline(settings, sensor, workers=1).analyse(record)
-        meta = record.meta
-        return analysis, score_run(
-            analysis.traces, analysis.verdict, meta.faults, meta.nominal, analysis.quality.lines()
-        )
+        return analysis, score_analysis(analysis)
 
     for k, rec in enumerate(nominal):
         try:

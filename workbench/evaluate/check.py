@@ -57,6 +57,7 @@ __all__ = [
     "TestCheck",
     "CheckReport",
     "check_campaign",
+    "score_analysis",
     "format_report",
     "on_place",
     "score_run",
@@ -302,11 +303,13 @@ def _check_job(
     for r, sensor in runs:  # settings with the same sensor tables share the checks' traces
         previous = Pipeline(r.settings, sensor).analyse(record, like=previous)
         previous.require_ran(campaign.path_of(test_id))
-        out[r.label] = _score(previous)
+        out[r.label] = score_analysis(previous)
     return out
 
 
-def _score(analysis: Any) -> RunOutcome:
+def score_analysis(analysis: Any) -> RunOutcome:
+    """:func:`score_run` of a pipeline analysis (its data-quality lines and what did not run
+    carried along): how ``check`` scores each test under each setting."""
     meta = analysis.record.meta
     run = score_run(analysis.traces, analysis.verdict, meta.faults, meta.nominal,
                     analysis.quality.lines())  # fmt: skip
@@ -361,7 +364,7 @@ def _check_and_record(
     def analyse(record: TestRecord, run: SettingsRun) -> Analysis:
         label, pipeline = pipelines[run.label]
         analysis = pipeline.analyse(record)
-        scored.setdefault(record.meta.test_id, {})[label] = _score(analysis)
+        scored.setdefault(record.meta.test_id, {})[label] = score_analysis(analysis)
         return analysis
 
     write_replay(output, open_source(campaign.root), shown, analyse)
