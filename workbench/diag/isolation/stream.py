@@ -12,7 +12,7 @@ from workbench.channels import BRANCH_SIGNALS, branch_channel
 from workbench.diag.base import Flags, Trace
 from workbench.diag.isolation.rules import evaluate
 from workbench.diag.isolation.settle import SETTLE_S, Settler
-from workbench.diag.isolation.signatures import COMPONENT_DIAGNOSERS, SIGNED
+from workbench.diag.isolation.signatures import COMPONENT_DIAGNOSERS, SIGNED, flag_signs
 from workbench.diag.isolation.verdicts import TestVerdict, Verdict, VerdictSpan, median_step
 
 __all__ = ["Isolator", "isolate"]
@@ -83,9 +83,7 @@ class Isolator:
         for u, (how, count) in zip(units, self._plan, strict=True):
             if how == _SIGNED:
                 if u.flag.any():
-                    up = u.s1 > u.threshold
-                    m[r][u.flag & up] = 1
-                    m[r][u.flag & ~up] = -1
+                    m[r] = flag_signs(u)
             elif how == _FLAG:
                 m[r] = u.flag
             elif how == _CHANNELS:
