@@ -55,11 +55,10 @@ class Settler:
     ambiguous: set[str] = field(default_factory=set)
     #: slot -> test time its evidence appeared [s] (while it has some)
     first: dict[str, float] = field(default_factory=dict)
-    overdue_s: float = OVERDUE_S
 
     def overdue(self, t_s: float) -> frozenset[str]:
-        """The slots whose evidence is older than ``overdue_s`` at ``t_s``."""
-        return frozenset(s for s, t0 in self.first.items() if t_s >= t0 + self.overdue_s)
+        """The slots whose evidence is older than ``OVERDUE_S`` at ``t_s``."""
+        return frozenset(s for s, t0 in self.first.items() if t_s >= t0 + OVERDUE_S)
 
     def seen(self, slots: frozenset[str], t_s: float) -> None:
         """The slots with evidence in the run of flags starting at ``t_s``."""
@@ -99,7 +98,7 @@ class Settler:
 
     def overdue_at(self, t_s: float) -> float:
         """The next test time after ``t_s`` at which a slot's evidence becomes overdue."""
-        due = [t0 + self.overdue_s for t0 in self.first.values()]
+        due = [t0 + OVERDUE_S for t0 in self.first.values()]
         return min((d for d in due if d > t_s), default=math.inf)
 
     def shown(self, raw: tuple[Verdict, ...], t_s: float) -> tuple[Verdict, ...]:

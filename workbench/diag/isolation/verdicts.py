@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "NAMED",
     "Verdict",
     "VerdictSpan",
     "TestVerdict",
@@ -19,10 +18,6 @@ __all__ = [
 ]
 
 _NAMES = {"L2": "L2 outlet obstruction", "L3": "L3 leak"}
-#: Verdict kinds that name a fault or an explanation; ``pending`` names none.
-NAMED: tuple[str, ...] = (
-    "L1", "L2", "L3", "bias/drift", "stuck", "out of range", "unexplained",
-    "common mode")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -153,9 +148,6 @@ class TestVerdict:
                 out.append(s)
                 longest.append(d)
         return out
-
-    def first(self, start_s: float = -np.inf) -> VerdictSpan | None:
-        return next((s for s in self.spans if s.stop_s > start_s), None)
 
     def lines(self, most: int = 8) -> list[str]:
         """Text lines printed by ``diagnose``: verdict spans (the first ``most``), gaps."""
