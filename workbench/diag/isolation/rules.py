@@ -132,8 +132,7 @@ def _thermal_only(sec: str, column: Mapping[str, int]) -> bool:
         return False
     if any(column.get(f"{r}/{sec}", 0) for r in HYDRAULIC):
         return False
-    return not any(column.get(f"{k}/{branch_channel(sec, s)}", 0)
-                   for k in ("stuck", "range") for s in BRANCH_SIGNALS)  # fmt: skip
+    return not _channel_verdicts(sec, column)[0]
 
 
 def common_flags(column: Mapping[str, int]) -> list[str]:
@@ -159,16 +158,15 @@ def _combustion(column: Mapping[str, int]) -> tuple[list[Verdict], frozenset[str
     """The L1 or common-mode verdict of a column, and the flag keys it explains."""
     thermal = [sec for sec in SECTIONS if _thermal_only(sec, column)]
     common = common_flags(column)
-    if len(thermal) >= 2 and not any(column.get(f"KF-T/{s}", 0) < 0 for s in thermal):
-        # the combustion side heats every branch: thermal flags on two branches or more,
-        # KF-T (where raised) reading the walls hotter than its model
-        keys = [f"{d}/{sec}" for sec in thermal for d in THERMAL_DIAGNOSERS
-                if column.get(f"{d}/{sec}", 0)]  # fmt: skip
-        keys += [k for k in common if k not in keys]
+    # thermal flags on two branches or more (the keys of the raised ones)
+    heated = [f"{d}/{sec}" for sec in thermal for d in THERMAL_DIAGNOSERS
+              if column.get(f"{d}/{sec}", 0)] if len(thermal) >= 2 else []  # fmt: skip
+    if heated and not any(column.get(f"KF-T/{s}", 0) < 0 for s in thermal):
+        # the combustion side heats every branch, KF-T (where raised) reading the walls
+        # hotter than its model
+        keys = heated + [k for k in common if k not in heated]
         return [Verdict("L1", "GH2", 0, tuple(keys))], frozenset(keys)
-    if len(thermal) >= 2:
-        common += [f"{d}/{sec}" for sec in thermal for d in THERMAL_DIAGNOSERS
-                   if column.get(f"{d}/{sec}", 0) and f"{d}/{sec}" not in common]  # fmt: skip
+    common += [k for k in heated if k not in common]
     if not common:
         return [], frozenset()
     support = tuple(_flag_text(k, column) for k in common)
