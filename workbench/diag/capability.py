@@ -41,11 +41,12 @@ from typing import Any
 import numpy as np
 
 from workbench.channels import BRANCH_SIGNALS, SECTIONS
-from workbench.diag.base import Status, Trace
+from workbench.diag.base import Status
 from workbench.diag.registry import REGISTRY
 from workbench.diag.run import run_diagnosers
 from workbench.diag.settings import Settings
 from workbench.record import Fault, TestRecord
+from workbench.vocabulary import alarm_events
 
 __all__ = [
     "Capability",
@@ -103,11 +104,6 @@ class Capability:
         return "  ".join(parts)
 
 
-def _events(tr: Trace) -> int:
-    f = tr.flag.astype(np.int8)
-    return int(np.count_nonzero(np.diff(f, prepend=0) == 1))
-
-
 def loo_false_alarms(
     records: Sequence[TestRecord], calibrate_on: Callable[[Sequence[TestRecord]], Settings]
 ) -> dict[str, float]:
@@ -119,7 +115,7 @@ def loo_false_alarms(
     for i, rec in enumerate(records):
         s = calibrate_on([r for j, r in enumerate(records) if j != i])
         for tr in run_diagnosers(rec, s, workers=1):
-            total[tr.key] = total.get(tr.key, 0) + _events(tr)
+            total[tr.key] = total.get(tr.key, 0) + alarm_events(tr.flag)
     return {k: v / len(records) for k, v in total.items()}
 
 
@@ -289,7 +285,7 @@ def capability(
     else:
         for rec in records:
             for tr in run_diagnosers(rec, settings, workers=1):
-                in_sample[tr.key] = in_sample.get(tr.key, 0) + _events(tr) / n
+                in_sample[tr.key] = in_sample.get(tr.key, 0) + alarm_events(tr.flag) / n
         loo = loo_false_alarms(records, calibrate_on) if calibrate_on is not None else {}
     _, responses = _responses(settings, *_operating_point(records))
     out = []

@@ -36,6 +36,7 @@ from workbench.diag.registry import REGISTRY
 from workbench.diag.run import run_diagnosers
 from workbench.diag.settings import Settings
 from workbench.record import TestRecord
+from workbench.vocabulary import alarm_events
 
 __all__ = [
     "MAX_WIDEN",
@@ -141,11 +142,6 @@ def held_peak(x: np.ndarray, t: np.ndarray, hold_s: float) -> float:
     return float(np.max(x))
 
 
-def _events(flag: np.ndarray) -> int:
-    f = flag.astype(np.int8)
-    return int(np.count_nonzero(np.diff(f, prepend=0) == 1))
-
-
 def _cusum_peak(tr: Trace, persist_s: float) -> float:
     if not (tr.threshold > 0.0 and math.isfinite(tr.threshold)):
         return 0.0
@@ -167,7 +163,7 @@ def _firing(record: TestRecord, settings: Settings) -> Firing:
     for tr in run_diagnosers(record, settings, workers=1):
         if REGISTRY[tr.diagnoser].has_cusum:
             b = settings.get(tr.diagnoser, tr.section)
-            out[tr.key] = (_events(tr.flag), _cusum_peak(tr, float(b.persist_s)))
+            out[tr.key] = (alarm_events(tr.flag), _cusum_peak(tr, float(b.persist_s)))
         elif tr.diagnoser == "redline":
             s = settings.get("redline", tr.section)
             gr = g.for_record(float(record.t[-1]))
@@ -175,13 +171,13 @@ def _firing(record: TestRecord, settings: Settings) -> Firing:
             z = np.abs(normalised_deviations(s, tr.section, record, g))
             for j, sig in enumerate(BRANCH_SIGNALS):
                 trip = tr.extra.get(f"trip.{sig}")
-                events = _events(np.asarray(trip)) if trip is not None else 0
+                events = alarm_events(trip) if trip is not None else 0
                 zj = np.where(armed, z[j], 0.0)
                 out[f"{tr.key}.{sig}"] = (events, held_peak(zj, record.t, s.min_time_s))
     if settings.sensor is not None:
         sensor = sensor_settings_of(None, settings)  # the channel noise of the settings
         for tr in run_checks(record, settings, sensor, checks=tuple(RELATION_CHECKS)):
-            out[tr.key] = (_events(tr.flag), _cusum_peak(tr, 0.0))
+            out[tr.key] = (alarm_events(tr.flag), _cusum_peak(tr, 0.0))
     return out
 
 
