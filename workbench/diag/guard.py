@@ -138,8 +138,22 @@ def held_peak(x: np.ndarray, t: np.ndarray, hold_s: float) -> float:
         if k > x.size:
             return 0.0
         if k > 1:
-            x = np.lib.stride_tricks.sliding_window_view(x, k).min(axis=1)
+            x = _sliding_min(x, k)
     return float(np.max(x))
+
+
+def _sliding_min(x: np.ndarray, k: int) -> np.ndarray:
+    """``min(x[i:i + k])`` for every ``i`` (``x.size - k + 1`` values, ``1 <= k <= x.size``),
+    exact: minima over windows of doubling width ``w``, then two overlapping windows of the
+    largest ``w <= k`` (O(n log k); a strided ``min(axis=1)`` is O(n k) and 50 x slower)."""
+    m: np.ndarray = x
+    w = 1
+    while 2 * w <= k:
+        m = np.minimum(m[:-w], m[w:])  # m[i] = min(x[i:i + 2 w])
+        w *= 2
+    n = x.size - k + 1
+    out: np.ndarray = np.minimum(m[:n], m[k - w : k - w + n])
+    return out
 
 
 def _cusum_peak(tr: Trace, persist_s: float) -> float:
