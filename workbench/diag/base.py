@@ -175,7 +175,7 @@ def constant_series(n: int, value: float | bool, dtype: Any = np.float64) -> np.
     diagnoser does not have), shared by the traces that need one: a test's 75 traces would
     otherwise hold some 150 copies of the same NaN series."""
     dtype = np.dtype(dtype)
-    key = (n, dtype.str, np.array(value, dtype).tobytes())
+    key = _constant_key(n, value, dtype)
     x = _CONSTANTS.get(key)
     if x is None:
         if len(_CONSTANTS) > 64:
@@ -183,6 +183,10 @@ def constant_series(n: int, value: float | bool, dtype: Any = np.float64) -> np.
         x = _CONSTANTS[key] = np.full(n, value, dtype)
         x.flags.writeable = False
     return x
+
+
+def _constant_key(n: int, value: Any, dtype: np.dtype[Any]) -> tuple[int, str, bytes]:
+    return (n, dtype.str, np.array(value, dtype).tobytes())
 
 
 def compact_rows(out: np.ndarray) -> list[np.ndarray]:
@@ -211,8 +215,9 @@ def compact_flag(row: np.ndarray) -> np.ndarray:
 
 
 def compact_status(row: np.ndarray) -> np.ndarray:
-    """A status row (float codes of :class:`Status`) as int8, shared when constant."""
-    if row.size and not row.flags.writeable:  # a constant row of :func:`compact_rows`
+    """A status row (float codes of :class:`Status`) as int8, shared when it is a constant
+    row of :func:`compact_rows`."""
+    if row.size and row is _CONSTANTS.get(_constant_key(row.size, row[0], row.dtype)):
         return constant_series(row.size, int(row[0]), np.int8)
     return row.astype(np.int8)
 
