@@ -78,6 +78,7 @@ def calibrate(
         f"{g.firing_s:g} s firing over all residuals at {g.rate_hz:g} Hz"
     )
     notes = redline_notes(settings, len(ids))
+    lines = capability_lines(caps)
     stamp = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     header = [
         f"Diagnoser settings written by workbench calibrate {workbench.__version__} on {stamp}",
@@ -86,9 +87,9 @@ def calibrate(
         design,
         "what each diagnoser can detect (FA: alarm events per nominal firing, in sample and "
         "leave-one-out; smallest failure detected, from the bench model; docs/diagnosers.md):",
-        *(f"capability: {line}" for line in capability_lines(caps) if "warning: " not in line),
+        *(f"capability: {line}" for line in lines if "warning: " not in line),
         *warnings,
-        *(line for line in capability_lines(caps) if line.startswith("warning: ")),
+        *(line for line in lines if line.startswith("warning: ")),
         *(f"note: {n}" for n in notes),
         "values in SI units, rounded to 7 significant digits",
     ]
@@ -99,7 +100,7 @@ def calibrate(
     typer.echo(
         "what each diagnoser can detect (FA: alarm events per nominal firing, LOO: left out)"
     )
-    for line in capability_lines(caps):
+    for line in lines:
         typer.echo(line)
     for n in notes:
         typer.echo(f"note: {n}")
